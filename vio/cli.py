@@ -1,0 +1,56 @@
+"""The `vio` command: parses flags, dispatches to a sub-command module, turns user errors into one line."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from collections.abc import Sequence
+
+from vio import __version__
+from vio import commands as _commands
+from vio.errors import MdvioError
+
+
+def _command_modules() -> dict[str, object]:
+    """Every module in `vio.commands`, keyed by command name (module `train_teacher` -> `train-teacher`)."""
+    found = {}
+    for info in sorted(pkgutil.iter_modules(_commands.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        found[info.name.replace("_", "-")] = importlib.import_module(f"vio.commands.{info.name}")
+    return found
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser with one sub-parser per command."""
+    parser = argparse.ArgumentParser(prog="vio", description="mdvio: visual-inertial odometry with MD-Net.")
+    parser.add_argument("--version", action="version", version=f"mdvio {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="<command>")
+    for name, module in _command_modules().items():
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `vio` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except MdvioError as err:
+        print(f"vio {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"vio {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,12 @@
+"""The one project exception: user errors (bad file, bad flag, bad data) carry a message for the CLI."""
+
+
+class MdvioError(Exception):
+    """A user-facing error. The CLI prints its message on one line of stderr and exits with code 2.
+
+    The message names the file (or flag) and what is wrong with it.
+    """
+
+
+class InputError(MdvioError):
+    """A file could not be read or holds invalid data."""
