@@ -1,0 +1,51 @@
+"""Rigid transforms as 4x4 numpy arrays `T_a_b` (p_a = T_a_b @ p_b), per docs/conventions.md."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vio.errors import InputError
+
+ROTATION_TOL = 1e-6  # max |R^T R - I| and |det R - 1| accepted from a calibration file
+
+
+def make_T(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The 4x4 transform with rotation `R (3, 3)` and translation `t (3,)`."""
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(R, dtype=float)
+    T[:3, 3] = np.asarray(t, dtype=float).reshape(3)
+    return T
+
+
+def inv_T(T: np.ndarray) -> np.ndarray:
+    """The inverse of a rigid transform: `inv_T(T_a_b) = T_b_a`, exact (no general matrix inverse)."""
+    R = T[:3, :3]
+    return make_T(R.T, -R.T @ T[:3, 3])
+
+
+def transform_points(T_a_b: np.ndarray, p_b: np.ndarray) -> np.ndarray:
+    """Points `p_b (N, 3)` expressed in frame a: `(N, 3)`."""
+    return np.asarray(p_b, dtype=float) @ T_a_b[:3, :3].T + T_a_b[:3, 3]
+
+
+def validate_T(T: object, where: str, tol: float = ROTATION_TOL) -> np.ndarray:
+    """`T` as a float 4x4 rigid transform, or an InputError naming `where` (e.g. "cam0/sensor.yaml: T_BS").
+
+    Checks the shape, finiteness, the last row (0, 0, 0, 1) and that the rotation block is orthonormal with
+    determinant +1 to `tol` (calibration files print about 12 digits, so 1e-6 leaves room for rounding).
+    """
+    try:
+        T = np.asarray(T, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{where}: not a numeric 4x4 matrix ({err})") from None
+    if T.shape != (4, 4):
+        raise InputError(f"{where}: expected a 4x4 matrix, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise InputError(f"{where}: holds NaN or inf")
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=tol):
+        raise InputError(f"{where}: last row is {T[3].tolist()}, expected [0, 0, 0, 1]")
+    R = T[:3, :3]
+    ortho_err = np.abs(R.T @ R - np.eye(3)).max()
+    if ortho_err > tol or abs(np.linalg.det(R) - 1.0) > tol:
+        raise InputError(f"{where}: rotation block is not a rotation (|R^T R - I| = {ortho_err:.2e})")
+    return T
