@@ -6,7 +6,7 @@ import numpy as np
 
 from vio.errors import InputError
 
-ROTATION_TOL = 1e-6  # max |R^T R - I| and |det R - 1| accepted from a calibration file
+ROTATION_TOL = 1e-5  # max |R^T R - I|, |det R - 1| accepted: hand-edited files print ~6 digits
 
 
 def make_T(R: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -32,7 +32,7 @@ def validate_T(T: object, where: str, tol: float = ROTATION_TOL) -> np.ndarray:
     """`T` as a float 4x4 rigid transform, or an InputError naming `where` (e.g. "cam0/sensor.yaml: T_BS").
 
     Checks the shape, finiteness, the last row (0, 0, 0, 1) and that the rotation block is orthonormal with
-    determinant +1 to `tol` (calibration files print about 12 digits, so 1e-6 leaves room for rounding).
+    determinant +1 to `tol`.
     """
     try:
         T = np.asarray(T, dtype=float)
