@@ -1,0 +1,107 @@
+"""`vio eval` as a user runs it: JSON equal to evo on real estimates, RTK ground truth, plots, clean errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from eval.geodesy import enu_to_geodetic
+from eval.trajectory_io import read_trajectory
+from tests.conftest import shared_path
+from tests.test_eval_vs_evo import _evo_ape
+from vio.cli import main
+
+
+def _vio(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "vio.cli", *args], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("seq", ["V1_02", "MH_04"])
+@pytest.mark.parametrize("align", ["se3", "sim3"])
+def test_json_ate_equals_evo_on_real_estimates(seq, align):
+    cases = shared_path("acceptance", "eval_cases")
+    gt, est = cases / f"{seq}_gt.txt", cases / f"{seq}_est.txt"
+    proc = _vio("eval", "--gt", str(gt), "--est", str(est), "--align", align, "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["align"] == align and result["pairs"] == len(read_trajectory(est))
+    assert result["ate"]["rmse"] == pytest.approx(_evo_ape(gt, est, sim3=align == "sim3"), abs=1e-4)
+    assert (result["scale"] != 1.0) == (align == "sim3")
+
+
+def test_rtk_llh_ground_truth_gives_the_metric_rmse(tmp_path, capsys):
+    cases = shared_path("acceptance", "eval_cases")
+    gt_path, est_path = cases / "V1_02_gt.txt", cases / "V1_02_est.txt"
+    gt = read_trajectory(gt_path)
+    lat, lon, alt = enu_to_geodetic(gt.p, origin=(47.3769, 8.5417, 408.0))
+    rtk = tmp_path / "rtk.csv"
+    rows = (f"{t:.6f}, {a:.11f}, {b:.11f}, {c:.5f}\n" for t, a, b, c in zip(gt.t_s, lat, lon, alt, strict=True))
+    rtk.write_text("timestamp, lat, lon, alt\n" + "".join(rows))
+    metric = {}
+    for name, gt_file in (("metric", gt_path), ("rtk", rtk)):
+        assert main(["eval", "--gt", str(gt_file), "--est", str(est_path), "--json"]) == 0
+        metric[name] = json.loads(capsys.readouterr().out)
+    assert metric["rtk"]["ate"]["rmse"] == pytest.approx(metric["metric"]["ate"]["rmse"], abs=1e-3)
+    assert metric["rtk"]["rpe"]["rot_deg"] is None  # position-only ground truth
+
+
+def test_out_writes_json_and_plots(tmp_path, capsys):
+    from eval.example import make_example
+
+    gt, est = make_example(tmp_path / "ex", seed=3)
+    out = tmp_path / "result"
+    assert main(["eval", "--gt", str(gt), "--est", str(est), "--align", "posyaw", "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    saved = json.loads((out / "eval.json").read_text())
+    assert f"{saved['ate']['rmse']:.4f}" in table
+    assert saved["pairs"] == len(read_trajectory(est))  # 20 Hz estimate fully matched to 200 Hz ground truth
+    for png in ("trajectory_top.png", "ate_over_time.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def _write(path, text):
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("gt_text", "est_text", "message"),
+    [
+        (None, "1 0 0 0 0 0 0 1\n", "no such file"),
+        ("1 0 0 0 0 0 0 1\n2 0 0 0 0 0 1\n", "1 0 0 0 0 0 0 1\n", "columns"),
+        ("1 0 0 0 0 0 0 1\n2 nan 0 0 0 0 0 1\n", "1 0 0 0 0 0 0 1\n", "NaN"),
+        ("2 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n", "1 0 0 0 0 0 0 1\n", "not strictly increasing"),
+        ("1 0 0 0 0 0 0 1\n2 1 0 0 0 0 0 1\n3 0 1 0 0 0 0 1\n", "50 0 0 0 0 0 0 1\n51 0 0 0 0 0 0 1\n", "overlap"),
+        (
+            "".join(f"{t} 1 1 1 0 0 0 1\n" for t in range(10)),
+            "".join(f"{t} 1 1 1 0 0 0 1\n" for t in range(10)),
+            "degenerate",
+        ),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(tmp_path, gt_text, est_text, message):
+    gt = str(tmp_path / "missing.txt") if gt_text is None else _write(tmp_path / "gt.txt", gt_text)
+    est = _write(tmp_path / "est.txt", est_text)
+    proc = _vio("eval", "--gt", gt, "--est", est)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+
+
+def test_help_lists_commands():
+    proc = _vio("--help")
+    assert proc.returncode == 0 and "eval" in proc.stdout
+    assert _vio("eval", "--help").returncode == 0
+
+
+def test_demo_runs_the_main_job(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "eval.json").read_text())
+    assert "ATE trans" in out and (tmp_path / "trajectory_top.png").exists()
+    # The example drifts by a seeded random walk: a clearly non-zero but bounded error.
+    assert 0.02 < summary["ate"]["rmse"] < 1.0
+    assert np.isfinite(summary["final_drift_m"])
