@@ -1,0 +1,58 @@
+"""Every tunable of the backend, with its unit and what it does."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class BackendConfig:
+    """Tunables of the sliding-window VIO. Defaults fit EuRoC-like data (20 Hz camera, 200 Hz IMU)."""
+
+    # --- sliding window / keyframes
+    lag_s: float = 2.5  # fixed-lag smoother window, s
+    keyframe_interval_s: float = 0.1  # a keyframe at least this often, s
+    keyframe_min_interval_s: float = 0.05  # never two keyframes closer than this, s
+    keyframe_min_tracked_ratio: float = 0.5  # keyframe early when fewer of the last keyframe's tracks survive
+    # --- vision
+    pixel_sigma_px: float = 2.0  # reprojection noise of one observation, px (eqvio meta: 3.7 px^2 variance)
+    focal_px: float = 460.0  # focal length that converts px to normalised units, px
+    rank_tolerance_px: float = 0.5  # triangulation rank tolerance (GTSAM's default 1.0 assumes px units!), px
+    outlier_threshold_px: float = 3.0  # observation dropped when its reprojection error exceeds this, px
+    min_track_keyframes: int = 3  # a track becomes a factor once seen in this many keyframes
+    min_parallax_px: float = 3.0  # ... and once its observations spread over this many px
+    landmark_max_distance_m: float = 40.0  # triangulated points farther than this are degenerate, m
+    max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
+    # --- IMU
+    imu_noise_scale: float = 20.0  # inflate the datasheet densities (motor vibration, unmodelled effects)
+    integration_sigma: float = 1e-4  # preintegration position integration noise, m/sqrt(s)... sigma per step
+    # --- priors
+    prior_pose_rot_sigma_rad: float = 1e-3  # first pose (gauge), rad
+    prior_pose_pos_sigma_m: float = 1e-3  # first pose (gauge), m
+    prior_velocity_sigma_mps: float = 0.05  # first velocity, m/s (moving starts use `init_velocity_sigma_mps`)
+    init_velocity_sigma_mps: float = 0.3  # velocity prior after a visual-inertial alignment, m/s
+    prior_bias_gyro_sigma: float = 5e-3  # rad/s
+    prior_bias_accel_sigma: float = 0.1  # m/s^2
+    oldest_pose_rot_sigma_rad: float = 0.05  # weak prior on the oldest pose kept (conditioning), rad
+    oldest_pose_pos_sigma_m: float = 0.1  # m
+    # --- stillness
+    zero_velocity_flow_px: float = 0.3  # median flow between keyframes below this -> zero-velocity prior, px
+    zero_velocity_sigma_mps: float = 0.01  # m/s
+    static_window_s: float = 0.5  # IMU window a static start averages, s
+    static_gyro_std_max: float = 0.1  # gyro std in that window below this (and tiny flow) -> static, rad/s
+    static_accel_std_max: float = 0.6  # accel-norm std below this (motors vibrate), m/s^2
+    # --- moving start
+    init_window_s: float = 1.5  # frames the visual-inertial alignment uses, s
+    init_min_parallax_px: float = 20.0  # parallax between first and last alignment frame, px
+    # --- health
+    max_bias_gyro: float = 0.3  # |b_g| above this means divergence, rad/s
+    max_bias_accel: float = 1.5  # |b_a| above this means divergence, m/s^2
+    max_speed_mps: float = 30.0  # |v| above this means divergence, m/s
+    reset_pose_sigma_rad: float = 0.01  # prior on the pose a reset restarts from, rad
+    reset_pose_sigma_m: float = 0.01  # m
+    reset_velocity_sigma_mps: float = 0.2  # m/s
+
+    @property
+    def pixel_sigma(self) -> float:
+        """Observation noise in normalised units."""
+        return self.pixel_sigma_px / self.focal_px

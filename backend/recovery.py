@@ -1,0 +1,42 @@
+"""Health checks on the estimate and the log of failures and recoveries that goes into the run report."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from backend.config import BackendConfig
+
+log = logging.getLogger(__name__)
+
+
+def divergence_reason(v_W: np.ndarray, bias_gyro: np.ndarray, bias_accel: np.ndarray, cfg: BackendConfig) -> str | None:
+    """Why the state looks diverged (speed or bias out of physical range, NaN), or None when healthy."""
+    if not (np.all(np.isfinite(v_W)) and np.all(np.isfinite(bias_gyro)) and np.all(np.isfinite(bias_accel))):
+        return "non-finite state"
+    if np.linalg.norm(v_W) > cfg.max_speed_mps:
+        return f"speed {np.linalg.norm(v_W):.1f} m/s"
+    if np.linalg.norm(bias_gyro) > cfg.max_bias_gyro:
+        return f"gyro bias {np.linalg.norm(bias_gyro):.3f} rad/s"
+    if np.linalg.norm(bias_accel) > cfg.max_bias_accel:
+        return f"accel bias {np.linalg.norm(bias_accel):.2f} m/s^2"
+    return None
+
+
+@dataclass
+class FailureLog:
+    """Every failure the estimator detected, and what it did about it (for report.json)."""
+
+    events: list[dict] = field(default_factory=list)
+
+    def record(self, t_s: float, kind: str, detail: str, action: str) -> None:
+        """Log one failure at sequence time `t_s` (s) and the recovery `action` taken."""
+        log.warning("backend failure at t=%.3f s: %s (%s) -> %s", t_s, kind, detail, action)
+        self.events.append({"t_s": round(t_s, 4), "kind": kind, "detail": detail[:200], "action": action})
+
+    @property
+    def n_resets(self) -> int:
+        """How many times the smoother was re-initialised."""
+        return sum(e["action"] == "reset" for e in self.events)

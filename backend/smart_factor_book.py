@@ -1,0 +1,150 @@
+"""Explicit bookkeeping of the smart projection factors in the smoother.
+
+Which track has a factor, which keyframes it covers, and its index in the smoother's graph. Every update, a
+factor whose observation set changed (a new keyframe saw the track, or a keyframe left the window) is removed by
+index (`factorsToRemove`) and rebuilt, so no smart factor ever references a marginalised pose (gtsam issue 1976).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import X
+
+from backend.config import BackendConfig
+from backend.triangulation import parallax_rad, reprojection_errors, triangulate_dlt
+
+
+@dataclass
+class TrackRecord:
+    """One track: its keyframe observations, the ones rejected as outliers, and its factor in the graph."""
+
+    obs: dict[int, np.ndarray] = field(default_factory=dict)  # keyframe index -> xy (2,)
+    outliers: set[int] = field(default_factory=set)
+    factor_index: int | None = None
+    factor_keyframes: tuple[int, ...] = ()
+
+
+@dataclass
+class FactorPlan:
+    """What one smoother update changes: new factors (in graph order), their tracks, and indices to remove."""
+
+    graph: gtsam.NonlinearFactorGraph
+    track_ids: list[int]
+    remove_indices: list[int]
+    removed_tracks: list[int]
+
+
+class SmartFactorBook:
+    """Keeps one smart factor per usable track, covering only keyframes still in the window."""
+
+    def __init__(self, T_B_C: np.ndarray, config: BackendConfig) -> None:
+        self.config = config
+        self.T_B_C = np.asarray(T_B_C, dtype=float)
+        self.body_P_sensor = gtsam.Pose3(self.T_B_C)
+        self.calibration = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)  # normalised coordinates
+        self.noise = gtsam.noiseModel.Isotropic.Sigma(2, config.pixel_sigma)
+        self.params = self._smart_params(config)
+        self.tracks: dict[int, TrackRecord] = {}
+        self.n_outliers = 0
+
+    @staticmethod
+    def _smart_params(config: BackendConfig) -> gtsam.SmartProjectionParams:
+        params = gtsam.SmartProjectionParams(
+            linMode=gtsam.LinearizationMode.HESSIAN, degMode=gtsam.DegeneracyMode.ZERO_ON_DEGENERACY
+        )
+        # Tolerances are in the measurement's units: normalised here, so scale px by 1/focal.
+        params.setRankTolerance(config.rank_tolerance_px / config.focal_px)
+        params.setLandmarkDistanceThreshold(config.landmark_max_distance_m)
+        params.setDynamicOutlierRejectionThreshold(3.0 * config.outlier_threshold_px / config.focal_px)
+        return params
+
+    def add_observations(self, keyframe: int, track_ids: np.ndarray, xy: np.ndarray) -> None:
+        """Record what keyframe `keyframe` saw: `track_ids (N,)`, normalised `xy (N, 2)`."""
+        for tid, p in zip(track_ids.tolist(), np.asarray(xy, dtype=float), strict=True):
+            self.tracks.setdefault(int(tid), TrackRecord()).obs[keyframe] = p
+
+    def drop_keyframes_before(self, keyframe: int) -> None:
+        """Forget observations of keyframes older than `keyframe` (about to be marginalised)."""
+        for tid in list(self.tracks):
+            rec = self.tracks[tid]
+            for k in [k for k in rec.obs if k < keyframe]:
+                del rec.obs[k]
+                rec.outliers.discard(k)
+            if not rec.obs and rec.factor_index is None:
+                del self.tracks[tid]
+
+    def plan(self, T_W_B: dict[int, np.ndarray]) -> FactorPlan:
+        """The factor changes that bring the graph in line with the current observations.
+
+        `T_W_B` maps keyframe index -> current body pose estimate (4x4), used to gate outliers and parallax.
+        """
+        graph = gtsam.NonlinearFactorGraph()
+        added, remove, removed_tracks = [], [], []
+        for tid, rec in self.tracks.items():
+            wanted = self._usable_keyframes(rec, T_W_B)
+            if wanted == rec.factor_keyframes:
+                continue
+            if rec.factor_index is not None:
+                remove.append(rec.factor_index)
+                removed_tracks.append(tid)
+            if wanted:
+                graph.add(self._factor(rec, wanted))
+                added.append(tid)
+            rec.factor_keyframes = wanted
+        return FactorPlan(graph, added, remove, removed_tracks)
+
+    def commit(self, plan: FactorPlan, new_indices: list[int]) -> None:
+        """Store the smoother's indices of the factors `plan` added (in the order they were added)."""
+        for tid in plan.removed_tracks:
+            self.tracks[tid].factor_index = None
+        for tid, index in zip(plan.track_ids, new_indices, strict=True):
+            self.tracks[tid].factor_index = int(index)
+        for tid in [t for t, r in self.tracks.items() if not r.obs and r.factor_index is None]:
+            del self.tracks[tid]
+
+    def forget_factors(self, keep_from_keyframe: int) -> None:
+        """After a smoother reset: no factor exists any more, observations before the restart are useless."""
+        for rec in self.tracks.values():
+            rec.factor_index = None
+            rec.factor_keyframes = ()
+        self.drop_keyframes_before(keep_from_keyframe)
+
+    @property
+    def n_factors(self) -> int:
+        """How many smart factors are in the graph now."""
+        return sum(r.factor_index is not None for r in self.tracks.values())
+
+    def _factor(self, rec: TrackRecord, keyframes: tuple[int, ...]):
+        factor = gtsam.SmartProjectionPoseFactorCal3_S2(self.noise, self.calibration, self.body_P_sensor, self.params)
+        for k in keyframes:
+            factor.add(gtsam.Point2(*rec.obs[k]), X(k))
+        return factor
+
+    def _usable_keyframes(self, rec: TrackRecord, T_W_B: dict[int, np.ndarray]) -> tuple[int, ...]:
+        """Keyframes of `rec` that a factor should use (outliers gated away), or () when not usable yet."""
+        cfg = self.config
+        ks = sorted(k for k in rec.obs if k not in rec.outliers and k in T_W_B)[-cfg.max_track_keyframes :]
+        if len(ks) < cfg.min_track_keyframes:
+            return ()
+        T_W_C = np.stack([T_W_B[k] @ self.T_B_C for k in ks])
+        xy = np.stack([rec.obs[k] for k in ks])
+        if parallax_rad(T_W_C[:, :3, :3], xy) * cfg.focal_px < cfg.min_parallax_px:
+            return ()
+        keep = np.ones(len(ks), dtype=bool)
+        threshold = cfg.outlier_threshold_px / cfg.focal_px
+        while keep.sum() >= cfg.min_track_keyframes:
+            p_W = triangulate_dlt(T_W_C[keep], xy[keep])
+            if p_W is None:
+                return ()
+            err, z = reprojection_errors(T_W_C, xy, p_W)
+            err = np.where(keep, err, -1.0)
+            worst = int(np.argmax(err))
+            if err[worst] <= threshold and np.all(z[keep] > 0):
+                return tuple(k for k, m in zip(ks, keep, strict=True) if m)
+            keep[worst] = False
+            rec.outliers.add(ks[worst])
+            self.n_outliers += 1
+        return ()

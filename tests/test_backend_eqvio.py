@@ -1,0 +1,57 @@
+"""The whole backend on GTSAM's real eqvio file (30 s of EuRoC V1_01), scored against V1_01 ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from backend.estimator import VioEstimator
+from calib.euroc_defaults import EUROC_IMU_NOISE
+from datasets.track_file import bundled_eqvio_path, read_track_file
+from eval.evaluate import evaluate
+from eval.trajectory import Trajectory
+from eval.trajectory_io import read_trajectory
+from tests.conftest import shared_path
+
+
+@pytest.fixture(scope="module")
+def run():
+    path = bundled_eqvio_path()
+    if not path.exists():
+        pytest.skip(f"gtsam wheel has no {path}")
+    tracks = read_track_file(path)
+    est = VioEstimator(tracks.T_B_C, EUROC_IMU_NOISE)
+    est.add_imu(tracks.imu)
+    states = [s for f in tracks.frames for s in est.add_frame(f)]
+    return tracks, est, states
+
+
+def test_eqvio_runs_without_reset_and_outputs_every_frame(run):
+    tracks, est, states = run
+    rep = est.report()
+    assert rep["resets"] == 0, rep["failures"]
+    assert rep["init_mode"] == "static"  # the MAV stands still for 5 s
+    first = next(i for i, f in enumerate(tracks.frames) if f.t_ns == states[0].t_ns)
+    assert len(states) == len(tracks.frames) - first
+    assert rep["zero_velocity_keyframes"] >= 20  # the still start is detected from image flow
+    assert 200 <= rep["keyframes"] <= 400  # ~10 Hz over 30 s
+
+
+def test_eqvio_ate_against_v101_ground_truth(run):
+    _, _, states = run
+    gt = read_trajectory(shared_path("acceptance", "euroc_v101_gt.txt"))
+    est = Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))
+    se3 = evaluate(gt, est, align="se3")
+    sim3 = evaluate(gt, est, align="sim3")
+    assert se3["pairs"] > 500
+    assert se3["ate"]["rmse"] < 0.10  # acceptance target; 0.042 m measured
+    assert sim3["scale"] == pytest.approx(1.0, abs=0.1)  # metric scale comes from the IMU
+
+
+def test_eqvio_gyro_bias_matches_the_still_start(run):
+    tracks, _, states = run
+    # While the MAV stands still (first 4 s), the mean gyro rate is the gyro bias.
+    still = tracks.imu.between(tracks.imu.t_ns[0], tracks.imu.t_ns[0] + int(4e9))
+    bg = np.stack([s.bias_gyro for s in states])
+    np.testing.assert_allclose(bg[-1], still.gyro.mean(axis=0), atol=0.01)
+    assert np.abs(np.stack([s.bias_accel for s in states])).max() < 0.5  # m/s^2
