@@ -1,0 +1,305 @@
+"""The synthetic 3-D street: a ring road around a city block, built from textured planar quads.
+
+Static: road, sidewalks, building façades, walls, poles and signs. Unstable: trees (foliage that changes every
+frame) and the sky background. Moving: cars and buses driving the lanes, pedestrians on the sidewalks and crossing,
+and parked cars that never move but are labelled moving (long-term movers). Geometry follows the ring of
+`datasets/synthetic/motion.py`, so every trajectory stays on the road. Label ids are Cityscapes `labelIds`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from datasets.synthetic import textures
+from datasets.synthetic.motion import RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
+from vio.errors import MdvioError
+
+# Cityscapes label ids the generator renders.
+ROAD, SIDEWALK, BUILDING, WALL, POLE, TRAFFIC_SIGN, VEGETATION, SKY, PERSON, CAR, BUS = (
+    7,
+    8,
+    11,
+    12,
+    17,
+    20,
+    21,
+    23,
+    24,
+    26,
+    28,
+)
+
+ROAD_HALF_WIDTH_M = 4.0
+FACADE_OFFSET_M = 7.0  # sidewalk from the road edge to the façades
+LANE_OFFSET_M = 2.1
+N_SEGMENTS = 48
+PRESETS = ("static", "dynamic", "loop")
+
+
+@dataclass
+class Quad:
+    """A planar convex quadrilateral, `corners (4, 3)` in its frame (world, or the mover's), textured so that
+    corners 0, 1, 2, 3 map to the texture's top-left, top-right, bottom-right, bottom-left. `variants` (unstable
+    surfaces) are alternative textures, one chosen per frame."""
+
+    corners: np.ndarray
+    texture: np.ndarray
+    label_id: int
+    variants: tuple[np.ndarray, ...] = ()
+
+
+@dataclass
+class Mover:
+    """Quads moving rigidly along the ring: ring angle `theta0 + theta_rate t`, lateral offset
+    `offset_m + sway_m sin(sway_omega t + sway_phase)`, facing along the ring (backwards when `reverse`).
+    A `billboard` turns about the vertical to face the camera (pedestrians)."""
+
+    quads: list[Quad]
+    theta0: float
+    theta_rate: float = 0.0
+    offset_m: float = 0.0
+    sway_m: float = 0.0
+    sway_omega: float = 0.0
+    sway_phase: float = 0.0
+    reverse: bool = False
+    billboard: bool = False
+
+    def pose(self, t_s: float, camera_center_W: np.ndarray) -> np.ndarray:
+        """`T_W_O` (4x4) at time `t_s`."""
+        theta = self.theta0 + self.theta_rate * t_s
+        offset = self.offset_m + self.sway_m * np.sin(self.sway_omega * t_s + self.sway_phase)
+        position, tangent = ring_point(theta, offset)
+        forward = -tangent if self.reverse else tangent
+        if self.billboard:
+            to_camera = camera_center_W[:2] - position[:2]
+            if np.linalg.norm(to_camera) > 1e-6:
+                forward = np.array([*to_camera / np.linalg.norm(to_camera), 0.0])
+        T = np.eye(4)
+        T[:3, 0] = forward
+        T[:3, 1] = np.cross([0.0, 0.0, 1.0], forward)
+        T[:3, 2] = (0.0, 0.0, 1.0)
+        T[:3, 3] = position
+        return T
+
+
+def ring_point(theta: float, offset_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The point `offset_m` outward of the ring centre line at angle `theta` (z = 0) and the unit tangent."""
+    a, b = RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
+    c, s = np.cos(theta), np.sin(theta)
+    tangent = np.array([-a * s, b * c]) / np.hypot(a * s, b * c)
+    normal = np.array([tangent[1], -tangent[0]])  # outward for a counter-clockwise ring
+    p = np.array([a * c, b * s]) + offset_m * normal
+    return np.array([p[0], p[1], 0.0]), np.array([tangent[0], tangent[1], 0.0])
+
+
+def vertical_quad(p0: np.ndarray, p1: np.ndarray, z0: float, z1: float, texture, label_id, variants=()) -> Quad:
+    """A vertical quad over the ground segment `p0 -> p1` from height `z0` to `z1` (texture upright)."""
+    corners = np.array([[*p0[:2], z1], [*p1[:2], z1], [*p1[:2], z0], [*p0[:2], z0]])
+    return Quad(corners, texture, label_id, tuple(variants))
+
+
+def box_quads(length: float, width: float, height: float, side_tex, end_tex, top_tex, label_id) -> list[Quad]:
+    """A box on the ground in its own frame (x forward, y left, z up, origin at the footprint centre):
+    four sides and the roof."""
+    x, y = length / 2, width / 2
+    fl, fr, rl, rr = np.array([x, y]), np.array([x, -y]), np.array([-x, y]), np.array([-x, -y])
+    roof = np.array([[x, y, height], [x, -y, height], [-x, -y, height], [-x, y, height]])
+    return [
+        vertical_quad(rl, fl, 0.0, height, side_tex, label_id),
+        vertical_quad(fr, rr, 0.0, height, side_tex, label_id),
+        vertical_quad(fl, fr, 0.0, height, end_tex, label_id),
+        vertical_quad(rr, rl, 0.0, height, end_tex, label_id),
+        Quad(roof, top_tex, label_id),
+    ]
+
+
+@dataclass
+class World:
+    """Static quads, movers, and whether the sky has (frame-to-frame changing) clouds."""
+
+    static_quads: list[Quad]
+    movers: list[Mover] = field(default_factory=list)
+    cloudy_sky: bool = True
+    seed: int = 0
+
+    def add_quad(self, quad: Quad) -> None:
+        """Add a static quad (e.g. a test pattern)."""
+        self.static_quads.append(quad)
+
+    def quads_at(self, t_s: float, camera_center_W: np.ndarray) -> list[Quad]:
+        """Every quad in world coordinates at time `t_s` (movers posed; billboards facing `camera_center_W`)."""
+        quads = list(self.static_quads)
+        for mover in self.movers:
+            T_W_O = mover.pose(t_s, camera_center_W)
+            for q in mover.quads:
+                quads.append(Quad(q.corners @ T_W_O[:3, :3].T + T_W_O[:3, 3], q.texture, q.label_id, q.variants))
+        return quads
+
+    def sample_static_points(self, n: int, seed: int) -> np.ndarray:
+        """`(n, 3)` random points on static surfaces (not unstable, not moving), area-weighted."""
+        from datasets.motion_labels import MOTION_LUT, STATIC
+
+        quads = [q for q in self.static_quads if MOTION_LUT[q.label_id] == STATIC and not q.variants]
+        corners = np.stack([q.corners for q in quads])
+        e1, e2, e3 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 0]
+        area_a = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)  # triangles (0,1,2) and (0,2,3)
+        area_b = 0.5 * np.linalg.norm(np.cross(e2, e3), axis=1)
+        areas = np.concatenate([area_a, area_b])
+        rng = np.random.default_rng(seed)
+        tri = rng.choice(len(areas), size=n, p=areas / areas.sum())
+        quad, second = tri % len(quads), tri >= len(quads)
+        r1, r2 = rng.random(n), rng.random(n)
+        flip = r1 + r2 > 1
+        r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
+        b = np.where(second[:, None], e3[quad], e1[quad])
+        return corners[quad, 0] + r1[:, None] * e2[quad] + r2[:, None] * b
+
+
+def _ring_segments() -> np.ndarray:
+    return np.linspace(0.0, 2.0 * np.pi, N_SEGMENTS + 1)
+
+
+def _ground(rng: np.random.Generator) -> list[Quad]:
+    """Road and both sidewalks, one quad each per ring segment."""
+    quads = []
+    thetas = _ring_segments()
+    bands = [(-ROAD_HALF_WIDTH_M, ROAD_HALF_WIDTH_M, ROAD), (ROAD_HALF_WIDTH_M, FACADE_OFFSET_M, SIDEWALK)]
+    bands.append((-FACADE_OFFSET_M, -ROAD_HALF_WIDTH_M, SIDEWALK))
+    for t0, t1 in zip(thetas[:-1], thetas[1:], strict=True):
+        for d_in, d_out, label in bands:
+            corners = np.array([ring_point(t0, d_out)[0], ring_point(t1, d_out)[0], ring_point(t1, d_in)[0]])
+            corners = np.vstack([corners, ring_point(t0, d_in)[0]])
+            tex = textures.asphalt(rng) if label == ROAD else textures.paving(rng)
+            quads.append(Quad(corners, tex, label))
+    return quads
+
+
+def _buildings(rng: np.random.Generator) -> tuple[list[Quad], list[tuple[float, float]]]:
+    """Façades on both sides; some segments are low walls with a tree spot in front. Returns the quads and the
+    (theta, offset) of the tree spots."""
+    quads, tree_spots = [], []
+    thetas = _ring_segments()
+    for side in (-1.0, 1.0):
+        height = rng.uniform(8, 16)
+        for t0, t1 in zip(thetas[:-1], thetas[1:], strict=True):
+            p0, p1 = ring_point(t0, side * FACADE_OFFSET_M)[0], ring_point(t1, side * FACADE_OFFSET_M)[0]
+            if rng.random() < 0.3:
+                height = rng.uniform(8, 16)  # a new building starts
+            if rng.random() < 0.18:
+                quads.append(vertical_quad(p0, p1, 0.0, rng.uniform(1.5, 3.0), textures.wall(rng), WALL))
+                tree_spots.append((0.5 * (t0 + t1), side * (FACADE_OFFSET_M - 1.5)))
+            else:
+                quads.append(vertical_quad(p0, p1, 0.0, height, textures.facade(rng), BUILDING))
+    return quads, tree_spots
+
+
+def _poles_and_signs(rng: np.random.Generator) -> list[Quad]:
+    """Poles at the kerb as two crossed thin quads (visible from any side), a sign on every other pole."""
+    quads = []
+    for theta in np.arange(0.0, 2 * np.pi, 2 * np.pi / 16) + rng.uniform(0, 0.2):
+        side = rng.choice([-1.0, 1.0])
+        base, tangent = ring_point(theta, side * (ROAD_HALF_WIDTH_M + 0.6))
+        normal = np.cross([0.0, 0.0, 1.0], tangent)
+        height = rng.uniform(3.0, 4.5)
+        tex = textures.metal(rng)
+        for axis in (tangent, normal):
+            quads.append(vertical_quad(base - 0.08 * axis, base + 0.08 * axis, 0.0, height, tex, POLE))
+        if rng.random() < 0.5:
+            quads.append(
+                vertical_quad(
+                    base - 0.4 * normal, base + 0.4 * normal, height - 0.7, height, textures.sign(rng), TRAFFIC_SIGN
+                )
+            )
+    return quads
+
+
+def _trees(rng: np.random.Generator, spots: list[tuple[float, float]]) -> list[Quad]:
+    """Trees as two crossed foliage quads; their texture changes every frame (unstable)."""
+    quads = []
+    for theta, offset in spots:
+        base, tangent = ring_point(theta, offset)
+        normal = np.cross([0.0, 0.0, 1.0], tangent)
+        size = rng.uniform(2.0, 3.2)
+        variants = tuple(textures.foliage(rng) for _ in range(4))
+        for axis in (tangent, normal):
+            quads.append(
+                vertical_quad(
+                    base - size / 2 * axis,
+                    base + size / 2 * axis,
+                    0.8,
+                    0.8 + 1.4 * size,
+                    variants[0],
+                    VEGETATION,
+                    variants,
+                )
+            )
+    return quads
+
+
+def _vehicle(rng: np.random.Generator, bus: bool) -> list[Quad]:
+    if bus:
+        length, width, height, label = rng.uniform(10, 12), 2.5, 3.1, BUS
+    else:
+        length, width, height, label = rng.uniform(3.9, 4.7), 1.8, rng.uniform(1.4, 1.7), CAR
+    side = textures.vehicle_side(rng, 256, 96)
+    return box_quads(length, width, height, side, textures.vehicle_side(rng, 96, 80), textures.wall(rng, 96, 96), label)
+
+
+def _pedestrian(rng: np.random.Generator) -> list[Quad]:
+    """A person as a vertical billboard in the object's y-z plane (faces +x, turned towards the camera)."""
+    w, h = rng.uniform(0.5, 0.65), rng.uniform(1.6, 1.9)
+    corners = np.array([[0.0, w / 2, h], [0.0, -w / 2, h], [0.0, -w / 2, 0.0], [0.0, w / 2, 0.0]])
+    return [Quad(corners, textures.clothing(rng), PERSON)]
+
+
+def _movers(rng: np.random.Generator, density: float) -> list[Mover]:
+    """Traffic in both lanes (a bus every few cars), parked cars at the kerb, walkers, crossing groups."""
+    movers = []
+    mean_radius = np.hypot(RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y) / np.sqrt(2)
+    for lane in (-1.0, 1.0):
+        n_vehicles = int(round(6 * density))
+        for k, theta in enumerate(np.linspace(0, 2 * np.pi, n_vehicles, endpoint=False) + rng.uniform(0, 1)):
+            speed = rng.uniform(5.0, 9.0)
+            reverse = lane > 0  # drive on the right: the outer lane runs clockwise
+            rate = -speed / mean_radius if reverse else speed / mean_radius
+            movers.append(Mover(_vehicle(rng, bus=k % 3 == 0), theta, rate, lane * LANE_OFFSET_M, reverse=reverse))
+    for _ in range(int(round(8 * density))):
+        side = rng.choice([-1.0, 1.0])
+        movers.append(Mover(_vehicle(rng, bus=False), rng.uniform(0, 2 * np.pi), 0.0, side * (ROAD_HALF_WIDTH_M - 1.0)))
+    for _ in range(int(round(24 * density))):
+        side = rng.choice([-1.0, 1.0])
+        rate = rng.choice([-1.0, 1.0]) * rng.uniform(1.0, 1.6) / mean_radius
+        offset = side * rng.uniform(ROAD_HALF_WIDTH_M + 1.0, FACADE_OFFSET_M - 0.6)
+        movers.append(Mover(_pedestrian(rng), rng.uniform(0, 2 * np.pi), rate, offset, billboard=True))
+    for _ in range(int(round(4 * density))):  # groups crossing the road back and forth
+        theta, omega, phase = rng.uniform(0, 2 * np.pi), rng.uniform(0.15, 0.3), rng.uniform(0, 2 * np.pi)
+        for _ in range(int(rng.integers(3, 6))):
+            movers.append(
+                Mover(
+                    _pedestrian(rng),
+                    theta + rng.uniform(-0.03, 0.03),
+                    offset_m=rng.uniform(-0.5, 0.5),
+                    sway_m=ROAD_HALF_WIDTH_M + 1.0,
+                    sway_omega=omega,
+                    sway_phase=phase + rng.uniform(-0.2, 0.2),
+                    billboard=True,
+                )
+            )
+    return movers
+
+
+def make_world(preset: str, seed: int) -> World:
+    """The street for a preset: "static" (no movers, no vegetation, plain sky), "dynamic" (dense traffic and
+    crowds), "loop" (the dynamic street with lighter traffic)."""
+    if preset not in PRESETS:
+        raise MdvioError(f"world preset {preset!r} is not one of {', '.join(PRESETS)}")
+    rng = np.random.default_rng([seed, 1])
+    buildings, tree_spots = _buildings(rng)
+    quads = _ground(rng) + buildings + _poles_and_signs(rng)
+    if preset == "static":
+        return World(quads, [], cloudy_sky=False, seed=seed)
+    quads += _trees(rng, tree_spots)
+    density = 1.0 if preset == "dynamic" else 0.6
+    return World(quads, _movers(rng, density), cloudy_sky=True, seed=seed)
