@@ -1,0 +1,142 @@
+"""MD-Net: a SuperPoint backbone with a motion-attribute head and a descriptor head (the paper's Fig. 2).
+
+Class order of the motion head follows the project's class ids: 0 unstable, 1 moving, 2 static.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+import torch.nn.functional as F  # noqa: N812 (the PyTorch idiom)
+from torch import nn
+
+NUM_CLASSES = 3
+DESCRIPTOR_DIM = 128  # fixed: the student must match the HardNet teacher's 128-d output
+STRIDE = 8  # three 2x2 max-pools
+
+
+@dataclass(frozen=True)
+class MDNetConfig:
+    """Size of an MD-Net.
+
+    `width` multiplies every hidden channel count (64, 128, 256); `input_scale` resizes the image before the
+    network (1.0 = full resolution). The descriptor stays 128-d and the motion head 3 classes at any width.
+    """
+
+    width: float = 1.0
+    input_scale: float = 1.0
+
+    def channels(self, base: int) -> int:
+        """`base` channels scaled by the width multiplier, at least 8."""
+        return max(8, int(round(base * self.width)))
+
+
+# The paper's network, and the CPU default: half the channels on a half-resolution image (~16x fewer FLOPs).
+PRESETS: dict[str, MDNetConfig] = {
+    "paper": MDNetConfig(width=1.0, input_scale=1.0),
+    "cpu": MDNetConfig(width=0.5, input_scale=0.5),
+}
+
+
+def conv_bn_relu(c_in: int, c_out: int, kernel: int = 3) -> nn.Sequential:
+    """Conv (no bias: BatchNorm follows) + BatchNorm + ReLU, 'same' padding."""
+    return nn.Sequential(
+        nn.Conv2d(c_in, c_out, kernel, padding=kernel // 2, bias=False),
+        nn.BatchNorm2d(c_out),
+        nn.ReLU(inplace=True),
+    )
+
+
+class Backbone(nn.Module):
+    """SuperPoint's encoder N_B: conv3x3 64,64 | pool | 64,64 | pool | 128,128 | pool | 128,128.
+
+    Shape: `(B, 1, H, W) -> (B, C, H/8, W/8)` with `C = 128 * width`.
+    """
+
+    def __init__(self, config: MDNetConfig) -> None:
+        super().__init__()
+        c64, c128 = config.channels(64), config.channels(128)
+        self.out_channels = c128
+        self.layers = nn.Sequential(
+            conv_bn_relu(1, c64),
+            conv_bn_relu(c64, c64),
+            nn.MaxPool2d(2, 2),
+            conv_bn_relu(c64, c64),
+            conv_bn_relu(c64, c64),
+            nn.MaxPool2d(2, 2),
+            conv_bn_relu(c64, c128),
+            conv_bn_relu(c128, c128),
+            nn.MaxPool2d(2, 2),
+            conv_bn_relu(c128, c128),
+            conv_bn_relu(c128, c128),
+        )
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        """`(B, 1, H, W) -> (B, C, H/8, W/8)`."""
+        return self.layers(image)
+
+
+class MotionHead(nn.Module):
+    """N_M: conv3x3 256 + BN + ReLU, conv1x1 3; `(B, C, h, w) -> (B, 3, h, w)` logits (softmax is applied by MDNet)."""
+
+    def __init__(self, c_in: int, config: MDNetConfig) -> None:
+        super().__init__()
+        c256 = config.channels(256)
+        self.layers = nn.Sequential(conv_bn_relu(c_in, c256), nn.Conv2d(c256, NUM_CLASSES, 1))
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        """`(B, C, h, w) -> (B, 3, h, w)` logits."""
+        return self.layers(features)
+
+
+class DescriptorHead(nn.Module):
+    """N_D: conv3x3 256 + BN + ReLU, conv1x1 128, L2-normalised over channels; `(B, C, h, w) -> (B, 128, h, w)`."""
+
+    def __init__(self, c_in: int, config: MDNetConfig) -> None:
+        super().__init__()
+        c256 = config.channels(256)
+        self.layers = nn.Sequential(conv_bn_relu(c_in, c256), nn.Conv2d(c256, DESCRIPTOR_DIM, 1))
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        """`(B, C, h, w) -> (B, 128, h, w)`, unit norm along dim 1."""
+        return F.normalize(self.layers(features), p=2, dim=1)
+
+
+class MDNet(nn.Module):
+    """Motion attribute + descriptor network.
+
+    Shape: `(B, 1, H, W) -> (B, 3, H/8, W/8), (B, 128, H/8, W/8)` for an image already at network resolution;
+    `forward` returns softmax probabilities (order: unstable, moving, static) and unit descriptors,
+    `forward_logits` the raw motion logits (for the cross-entropy loss) and the descriptors.
+    `input_scale` is applied by the caller (`frontend.classifiers.MDNetClassifier`), not here, so training sees
+    the same tensor sizes it feeds in.
+
+    Example:
+        >>> net = MDNet(PRESETS["cpu"]).eval()
+        >>> probs, desc = net(torch.rand(1, 1, 240, 376))
+        >>> probs.shape, desc.shape
+        (torch.Size([1, 3, 30, 47]), torch.Size([1, 128, 30, 47]))
+    """
+
+    def __init__(self, config: MDNetConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or PRESETS["paper"]
+        self.backbone = Backbone(self.config)
+        self.motion = MotionHead(self.backbone.out_channels, self.config)
+        self.descriptor = DescriptorHead(self.backbone.out_channels, self.config)
+
+    def forward_logits(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """`(B, 1, H, W) -> (B, 3, H/8, W/8)` logits, `(B, 128, H/8, W/8)` unit descriptors."""
+        features = self.backbone(image)
+        return self.motion(features), self.descriptor(features)
+
+    def forward(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """`(B, 1, H, W) -> (B, 3, H/8, W/8)` class probabilities, `(B, 128, H/8, W/8)` unit descriptors."""
+        logits, desc = self.forward_logits(image)
+        return torch.softmax(logits, dim=1), desc
+
+
+def config_to_dict(config: MDNetConfig) -> dict:
+    """The config as plain floats, for a checkpoint."""
+    return asdict(config)

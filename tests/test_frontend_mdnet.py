@@ -1,0 +1,89 @@
+"""MD-Net: the paper's layer structure, output shapes and ranges, checkpoints, packaged default weights."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torch import nn
+
+from frontend.mdnet import PRESETS, MDNet, MDNetConfig
+from frontend.weights import default_weights_path, load_mdnet, save_mdnet
+from vio.errors import InputError, MdvioError
+
+
+def _conv_bn_relu_triples(module: nn.Module) -> list[tuple[int, int, int]]:
+    """(in, out, kernel) of every conv that BatchNorm + ReLU follow, in order."""
+    layers = [m for m in module.modules() if isinstance(m, (nn.Conv2d, nn.BatchNorm2d, nn.ReLU, nn.MaxPool2d))]
+    out = []
+    for a, b, c in zip(layers, layers[1:], layers[2:], strict=False):
+        if isinstance(a, nn.Conv2d) and isinstance(b, nn.BatchNorm2d) and isinstance(c, nn.ReLU):
+            out.append((a.in_channels, a.out_channels, a.kernel_size[0]))
+    return out
+
+
+def test_paper_preset_has_the_papers_layers():
+    net = MDNet(PRESETS["paper"])
+    backbone = _conv_bn_relu_triples(net.backbone)
+    assert backbone == [(1, 64, 3), (64, 64, 3), (64, 64, 3), (64, 64, 3)] + [(64, 128, 3)] + [(128, 128, 3)] * 3
+    assert sum(isinstance(m, nn.MaxPool2d) for m in net.backbone.modules()) == 3
+    assert _conv_bn_relu_triples(net.motion) == [(128, 256, 3)]
+    assert _conv_bn_relu_triples(net.descriptor) == [(128, 256, 3)]
+    last_m, last_d = net.motion.layers[-1], net.descriptor.layers[-1]
+    assert (last_m.out_channels, last_m.kernel_size) == (3, (1, 1))
+    assert (last_d.out_channels, last_d.kernel_size) == (128, (1, 1))
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_outputs_have_stride_8_softmax_and_unit_descriptors(preset):
+    torch.manual_seed(0)
+    net = MDNet(PRESETS[preset]).eval()
+    with torch.inference_mode():
+        probs, desc = net(torch.rand(2, 1, 48, 80))
+    assert probs.shape == (2, 3, 6, 10) and desc.shape == (2, 128, 6, 10)
+    torch.testing.assert_close(probs.sum(dim=1), torch.ones(2, 6, 10))
+    assert probs.min() >= 0
+    torch.testing.assert_close(desc.norm(dim=1), torch.ones(2, 6, 10))
+
+
+def test_width_multiplier_shrinks_the_network():
+    n_paper = sum(p.numel() for p in MDNet(PRESETS["paper"]).parameters())
+    n_half = sum(p.numel() for p in MDNet(MDNetConfig(width=0.5)).parameters())
+    # conv weights scale with width^2, the 1x1 output layers with width: between 1/4 and 1/2
+    assert 0.25 * n_paper < n_half < 0.4 * n_paper
+
+
+def test_checkpoint_round_trip_keeps_config_and_outputs(tmp_path):
+    torch.manual_seed(1)
+    net = MDNet(MDNetConfig(width=0.25, input_scale=0.5))
+    net.train()
+    net(torch.rand(2, 1, 32, 32))  # move the BatchNorm running statistics away from their init
+    net.eval()
+    path = save_mdnet(tmp_path / "w.pt", net, meta={"epochs": 0})
+    loaded = load_mdnet(path)
+    assert loaded.config == net.config and not loaded.training
+    x = torch.rand(1, 1, 40, 56)
+    with torch.inference_mode():
+        for a, b in zip(net(x), loaded(x), strict=True):
+            torch.testing.assert_close(a, b)
+
+
+def test_bad_checkpoints_raise_input_errors(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        load_mdnet(tmp_path / "missing.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError, match="junk.pt"):
+        load_mdnet(tmp_path / "junk.pt")
+    torch.save({"state_dict": {}}, tmp_path / "foreign.pt")
+    with pytest.raises(InputError, match="not an mdvio MD-Net checkpoint"):
+        load_mdnet(tmp_path / "foreign.pt")
+
+
+def test_default_weights_are_looked_up_by_preset():
+    with pytest.raises(MdvioError, match="unknown MD-Net preset"):
+        default_weights_path("huge")
+    try:
+        path = default_weights_path("cpu")
+    except MdvioError as err:
+        assert "mdnet_cpu.pt" in str(err)  # none packaged yet: the message says where they go
+    else:
+        assert load_mdnet(None, "cpu").config == PRESETS["cpu"] and path.name == "mdnet_cpu.pt"
