@@ -1,0 +1,157 @@
+"""Read an EuRoC/ASL sequence (`mav0/cam0`, optional `cam1`, `imu0`, optional `state_groundtruth_estimate0`).
+
+What messy real data gets (each counted in `EurocSequence.warnings` under `"<sensor>.<kind>"` and logged once):
+- IMU longer than the images: kept whole, the pipeline crops;
+- a `data.csv` row whose image file is missing: skipped (`camN.missing_image`);
+- an image that does not decode: kept, `Frame.load()` returns None (the pipeline counts it);
+- duplicate timestamps: the first row kept (`.duplicate_timestamp`); backwards ones dropped (`.backwards_timestamp`);
+- malformed rows or NaN values: dropped (`.malformed_row`, `.nan_row`);
+- no `state_groundtruth_estimate0/data.csv`: a TUM `groundtruth.txt` beside `mav0/` is used if present
+  (`groundtruth.from_tum`), else `groundtruth` is None;
+- no `cam0` or `imu0`, an unreadable `data.csv` or a malformed `sensor.yaml`: InputError naming file and field.
+Frame timestamps are those of the files (camera clock); `cam0.timeshift_cam_imu_s` maps them to the IMU clock.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from calib.euroc_yaml import read_euroc_camera_yaml, read_euroc_imu_yaml
+from calib.sensors import CameraSensor, ImuSensor
+from datasets.euroc_csv import count, monotonic_mask, parse_numbers, read_rows
+from datasets.euroc_groundtruth import GroundTruth, read_groundtruth
+from vio.errors import InputError
+from vio.types import Frame, ImuBatch
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["EurocSequence", "GroundTruth", "load_gray", "open_euroc"]
+
+
+def load_gray(path: str) -> np.ndarray | None:
+    """The image at `path` as grayscale uint8 `(H, W)`, or None when it is missing or does not decode."""
+    img = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
+    if img is None or img.size == 0:
+        return None
+    return img
+
+
+@dataclass
+class EurocSequence:
+    """A sequence as read from disk: calibration, all IMU samples, frame lists per camera, ground truth."""
+
+    root: Path  # the folder holding mav0/
+    cam0: CameraSensor
+    cam1: CameraSensor | None
+    imu_sensor: ImuSensor
+    imu: ImuBatch
+    groundtruth: GroundTruth | None
+    warnings: Counter = field(default_factory=Counter)
+    frame_lists: dict[int, list[Frame]] = field(default_factory=dict, repr=False)
+
+    @property
+    def mav0(self) -> Path:
+        """The `mav0/` folder."""
+        return self.root / "mav0"
+
+    def camera(self, cam: int = 0) -> CameraSensor:
+        """The calibration of camera `cam` (0 or 1); InputError when the sequence has no such camera."""
+        sensor = self.cam0 if cam == 0 else self.cam1 if cam == 1 else None
+        if sensor is None:
+            raise InputError(f"{self.mav0}: no cam{cam} in this sequence")
+        return sensor
+
+    def frames(self, cam: int = 0) -> list[Frame]:
+        """The frames of camera `cam` in time order; images are decoded by `Frame.load()`."""
+        self.camera(cam)
+        return list(self.frame_lists[cam])
+
+
+def _find_mav0(root: Path) -> Path:
+    if (root / "mav0").is_dir():
+        return root / "mav0"
+    if root.name == "mav0" and root.is_dir():
+        return root
+    raise InputError(f"{root}: no mav0/ folder (expected an EuRoC/ASL sequence)")
+
+
+def _require_dir(path: Path, what: str) -> Path:
+    if not path.is_dir():
+        raise InputError(f"{path}: missing ({what})")
+    return path
+
+
+def _read_frames(cam_dir: Path, cam_id: int, warnings: Counter) -> list[Frame]:
+    """The frames listed in `camN/data.csv` whose image file exists, in time order."""
+    sensor = cam_dir.name
+    t_ns, fields = read_rows(cam_dir / "data.csv", 1, sensor, warnings)
+    paths = [cam_dir / "data" / row[0] for row in fields]
+    exists = np.array([p.is_file() for p in paths], dtype=bool)
+    count(warnings, f"{sensor}.missing_image", (~exists).sum())
+    keep = np.flatnonzero(exists)
+    keep = keep[monotonic_mask(t_ns[keep], sensor, warnings)]
+    return [Frame(int(t_ns[i]), cam_id, str(paths[i]), loader=load_gray) for i in keep]
+
+
+def _read_imu(imu_dir: Path, sensor: ImuSensor, warnings: Counter) -> ImuBatch:
+    """`imu0/data.csv` (t, w_x, w_y, w_z, a_x, a_y, a_z) in the body frame.
+
+    A non-identity `T_B_I` rotates the samples into the body; its lever arm is ignored (the body is the IMU in
+    EuRoC and in everything mdvio writes).
+    """
+    name = imu_dir.name
+    t_ns, fields = read_rows(imu_dir / "data.csv", 6, name, warnings)
+    t_ns, values = parse_numbers(t_ns, fields, 6, name, warnings)
+    keep = monotonic_mask(t_ns, name, warnings)
+    R_B_I = sensor.T_B_I[:3, :3]
+    return ImuBatch(t_ns[keep], values[keep, :3] @ R_B_I.T, values[keep, 3:6] @ R_B_I.T)
+
+
+def _check_not_empty(sequence: EurocSequence) -> None:
+    if len(sequence.imu) < 2:
+        raise InputError(f"{sequence.mav0 / 'imu0' / 'data.csv'}: fewer than 2 usable IMU samples")
+    for cam, frames in sequence.frame_lists.items():
+        if not frames:
+            raise InputError(f"{sequence.mav0 / f'cam{cam}' / 'data.csv'}: no usable frames")
+
+
+def _count_frames_outside_imu(sequence: EurocSequence) -> None:
+    t0, t1 = sequence.imu.t_ns[0], sequence.imu.t_ns[-1]
+    for cam, frames in sequence.frame_lists.items():
+        t_ns = np.array([f.t_ns for f in frames])
+        count(sequence.warnings, f"cam{cam}.frame_outside_imu", ((t_ns < t0) | (t_ns > t1)).sum())
+
+
+def open_euroc(root: str | Path) -> EurocSequence:
+    """Read the sequence in `root` (the folder holding `mav0/`, or `mav0` itself)."""
+    mav0 = _find_mav0(Path(root))
+    warnings: Counter = Counter()
+    cam0_dir = _require_dir(mav0 / "cam0", "every EuRoC sequence has cam0")
+    imu_dir = _require_dir(mav0 / "imu0", "every EuRoC sequence has imu0")
+    cam0 = read_euroc_camera_yaml(cam0_dir / "sensor.yaml", name="cam0")
+    cam1 = read_euroc_camera_yaml(mav0 / "cam1" / "sensor.yaml", name="cam1") if (mav0 / "cam1").is_dir() else None
+    imu_sensor = read_euroc_imu_yaml(imu_dir / "sensor.yaml", name="imu0")
+    frame_lists = {0: _read_frames(cam0_dir, 0, warnings)}
+    if cam1 is not None:
+        frame_lists[1] = _read_frames(mav0 / "cam1", 1, warnings)
+    sequence = EurocSequence(
+        root=mav0.parent,
+        cam0=cam0,
+        cam1=cam1,
+        imu_sensor=imu_sensor,
+        imu=_read_imu(imu_dir, imu_sensor, warnings),
+        groundtruth=read_groundtruth(mav0, warnings),
+        warnings=warnings,
+        frame_lists=frame_lists,
+    )
+    _check_not_empty(sequence)
+    _count_frames_outside_imu(sequence)
+    for kind, n in sorted(warnings.items()):
+        logger.warning("%s: %s x %d", mav0, kind, n)
+    return sequence

@@ -1,0 +1,86 @@
+"""Tolerant parsing of EuRoC/ASL `data.csv` files: integer-ns timestamps, dropped rows counted by kind.
+
+Real logs hold malformed rows, NaN samples and repeated or backwards timestamps. Each is dropped here and counted
+in a `collections.Counter` under `"<sensor>.<kind>"`, so the reader can report what it repaired.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from vio.errors import InputError
+
+
+def count(warnings: Counter, key: str, n: int) -> None:
+    """Add `n` to `warnings[key]`, leaving the Counter free of zero entries."""
+    if n:
+        warnings[key] += int(n)
+
+
+def read_rows(path: Path, n_values: int, sensor: str, warnings: Counter) -> tuple[np.ndarray, list[list[str]]]:
+    """Rows of a comma-separated file with an integer-ns timestamp first and at least `n_values` more fields.
+
+    Returns `t_ns (N,)` int64 and the remaining fields as strings; comment (`#`) and blank lines are skipped,
+    rows with a bad timestamp or too few fields are dropped and counted as `"<sensor>.malformed_row"`.
+    """
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as err:
+        raise InputError(f"{path}: cannot read ({err.strerror})") from None
+    t_ns, fields = [], []
+    for line in lines:
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        parts = [p.strip() for p in line.split(",")]
+        try:
+            stamp = int(parts[0])
+        except ValueError:
+            stamp = None
+        if stamp is None or len(parts) < n_values + 1:
+            warnings[f"{sensor}.malformed_row"] += 1
+            continue
+        t_ns.append(stamp)
+        fields.append(parts[1 : n_values + 1])
+    return np.asarray(t_ns, dtype=np.int64), fields
+
+
+def parse_numbers(t_ns: np.ndarray, fields: list[list[str]], n_values: int, sensor: str, warnings: Counter) -> tuple:
+    """`(t_ns (N,), values (N, n_values))` float64, dropping rows whose fields are not numbers
+    (`"<sensor>.malformed_row"`) or not finite (`"<sensor>.nan_row"`)."""
+    keep, values = [], []
+    for i, row in enumerate(fields):
+        try:
+            values.append([float(v) for v in row])
+            keep.append(i)
+        except ValueError:
+            warnings[f"{sensor}.malformed_row"] += 1
+    values = np.asarray(values, dtype=float).reshape(-1, n_values)
+    return drop_nonfinite(t_ns[np.asarray(keep, dtype=int)], values, sensor, warnings)
+
+
+def drop_nonfinite(t_ns: np.ndarray, values: np.ndarray, sensor: str, warnings: Counter) -> tuple:
+    """`(t_ns, values)` without the rows holding NaN or inf, counted as `"<sensor>.nan_row"`."""
+    finite = np.all(np.isfinite(values), axis=1)
+    count(warnings, f"{sensor}.nan_row", (~finite).sum())
+    return t_ns[finite], values[finite]
+
+
+def monotonic_mask(t_ns: np.ndarray, sensor: str, warnings: Counter) -> np.ndarray:
+    """`(N,)` bool: the rows to keep so that timestamps strictly increase, in file order.
+
+    A row equal to the latest kept timestamp is a duplicate (the first one is kept, `"<sensor>.duplicate_timestamp"`);
+    a row earlier than it went backwards and is dropped (`"<sensor>.backwards_timestamp"`). Earlier rows are never
+    dropped for a later one, so one row stamped far in the future also drops everything until time catches up.
+    """
+    if len(t_ns) == 0:
+        return np.zeros(0, dtype=bool)
+    latest_before = np.concatenate([[np.iinfo(np.int64).min], np.maximum.accumulate(t_ns)[:-1]])
+    duplicate = t_ns == latest_before
+    backwards = t_ns < latest_before
+    count(warnings, f"{sensor}.duplicate_timestamp", duplicate.sum())
+    count(warnings, f"{sensor}.backwards_timestamp", backwards.sum())
+    return ~(duplicate | backwards)
