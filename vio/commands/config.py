@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from vio.config import config_to_yaml, load_config
-
 HELP = "Show the pipeline configuration (built-in default, optionally overridden by a YAML file)."
 
 
@@ -17,5 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the effective configuration."""
+    from vio.config import config_to_yaml, load_config  # the sub-packages' configs load only when asked for
+
     print(config_to_yaml(load_config(args.config)), end="")
     return 0
