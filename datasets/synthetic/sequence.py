@@ -1,0 +1,131 @@
+"""Generate one synthetic sequence on disk in the EuRoC layout, plus labels and a Cityscapes-layout copy.
+
+Layout under `out_dir`:
+    mav0/cam0/{sensor.yaml, data.csv, data/<t_ns>.png, labels/<t_ns>.png (motion ids 0/1/2/255)}
+    mav0/imu0/{sensor.yaml, data.csv}
+    mav0/state_groundtruth_estimate0/data.csv     (IMU rate, with velocity and the true biases)
+    groundtruth.txt                               (TUM, T_W_B at the camera stamps)
+    cityscapes/{leftImg8bit,gtFine}/train/<city>/<city>_000000_<k>_{leftImg8bit,gtFine_labelIds}.png
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from calib.camera import CameraModel, make_camera
+from calib.euroc_defaults import (
+    EUROC_CAM0_INTRINSICS,
+    EUROC_CAM0_RADTAN,
+    EUROC_CAM0_RATE_HZ,
+    EUROC_CAM0_RESOLUTION,
+    EUROC_IMU_NOISE,
+    EUROC_T_B_C0,
+)
+from calib.euroc_yaml import write_euroc_camera_yaml, write_euroc_imu_yaml
+from calib.imu_noise import ImuNoise
+from calib.sensors import CameraSensor, ImuSensor
+from datasets.euroc_writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png, write_tum
+from datasets.synthetic.imu_sim import simulate_imu
+from datasets.synthetic.motion import make_trajectory
+from datasets.synthetic.presets import get_preset
+from datasets.synthetic.scene import SyntheticScene
+from datasets.synthetic.world import World, make_world
+from vio.errors import MdvioError
+
+DEFAULT_T0_NS = 1_600_000_000_000_000_000  # first stamp; any large epoch-like value
+
+
+@dataclass
+class SynthConfig:
+    """Everything that decides a sequence's bytes."""
+
+    preset: str = "dynamic"
+    seed: int = 0
+    duration_s: float | None = None  # None: the preset's default
+    motion: str = "handheld"
+    distortion: str = "radtan"  # or "none"
+    static_start_s: float = 0.0
+    imu_noise: ImuNoise = field(default_factory=lambda: EUROC_IMU_NOISE)
+    camera_rate_hz: float = EUROC_CAM0_RATE_HZ
+    t0_ns: int = DEFAULT_T0_NS
+    cityscapes_every: int = 1  # write every k-th frame into cityscapes/ (0: none)
+
+    def resolved_duration_s(self) -> float:
+        """The duration, the preset's default when unset."""
+        return get_preset(self.preset).default_duration_s if self.duration_s is None else float(self.duration_s)
+
+
+def euroc_camera(distortion: str) -> CameraModel:
+    """EuRoC cam0's intrinsics with its radtan distortion, or none."""
+    if distortion not in ("radtan", "none"):
+        raise MdvioError(f"--distortion {distortion!r}: use radtan or none")
+    dist = EUROC_CAM0_RADTAN if distortion == "radtan" else np.zeros(4)
+    return make_camera("radtan", EUROC_CAM0_INTRINSICS, dist, EUROC_CAM0_RESOLUTION)
+
+
+def camera_stamps_ns(duration_s: float, rate_hz: float, t0_ns: int) -> np.ndarray:
+    """Frame stamps `t0_ns + round(k * 1e9 / rate_hz)` within `[0, duration_s]`."""
+    n = int(np.floor(duration_s * rate_hz + 1e-9)) + 1
+    return t0_ns + np.round(np.arange(n) * (1e9 / rate_hz)).astype(np.int64)
+
+
+def check_output_dir(out_dir: Path, overwrite: bool) -> None:
+    """MdvioError when `out_dir` exists, is not empty, and `overwrite` is off."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise MdvioError(f"--out {out_dir}: exists and is not a folder")
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not overwrite:
+        raise MdvioError(f"--out {out_dir}: folder is not empty (pass --overwrite to write into it)")
+
+
+def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = None, progress: bool = True) -> Path:
+    """Write the sequence for `config` under `out_dir` and return `out_dir`. `world` overrides the preset's world
+    (e.g. with an added test pattern)."""
+    preset = get_preset(config.preset)
+    duration_s = config.resolved_duration_s()
+    if not (config.imu_noise.rate_hz > 0 and config.camera_rate_hz > 0 and duration_s > 0):
+        raise MdvioError("duration and rates must be positive")
+    traj = make_trajectory(config.motion, duration_s, config.seed, preset.loop, config.static_start_s)
+    world = make_world(preset.world, config.seed) if world is None else world
+    camera = euroc_camera(config.distortion)
+    sensor = CameraSensor(camera, EUROC_T_B_C0, config.camera_rate_hz, name="cam0")
+    imu = simulate_imu(traj, config.imu_noise, config.seed, t0_ns=config.t0_ns)
+    mav0 = Path(out_dir) / "mav0"
+    _write_imu_and_groundtruth(mav0, traj, imu, config)
+    cam_t_ns = camera_stamps_ns(duration_s, config.camera_rate_hz, config.t0_ns)
+    write_tum(Path(out_dir) / "groundtruth.txt", cam_t_ns, traj.sample((cam_t_ns - config.t0_ns) * 1e-9).T_W_B())
+    _write_frames(out_dir, sensor, SyntheticScene(world, camera, EUROC_T_B_C0, traj), cam_t_ns, config, progress)
+    return Path(out_dir)
+
+
+def _write_imu_and_groundtruth(mav0: Path, traj, imu, config: SynthConfig) -> None:
+    write_imu_csv(mav0 / "imu0", imu.imu)
+    write_euroc_imu_yaml(mav0 / "imu0" / "sensor.yaml", ImuSensor(config.imu_noise), comment="mdvio synthetic IMU")
+    motion = traj.sample((imu.imu.t_ns - config.t0_ns) * 1e-9)
+    gt_dir = mav0 / "state_groundtruth_estimate0"
+    write_groundtruth_csv(gt_dir, imu.imu.t_ns, motion.T_W_B(), motion.v_W, imu.bias_gyro, imu.bias_accel)
+
+
+def _write_frames(out_dir, sensor, scene: SyntheticScene, cam_t_ns: np.ndarray, config: SynthConfig, progress) -> None:
+    cam_dir = Path(out_dir) / "mav0" / "cam0"
+    for sub in ("data", "labels"):
+        (cam_dir / sub).mkdir(parents=True, exist_ok=True)
+    write_euroc_camera_yaml(cam_dir / "sensor.yaml", sensor, comment="mdvio synthetic cam0")
+    write_camera_csv(cam_dir, cam_t_ns)
+    city = f"synth{config.seed}"
+    cs_dirs = [Path(out_dir) / "cityscapes" / kind / "train" / city for kind in ("leftImg8bit", "gtFine")]
+    if config.cityscapes_every > 0:
+        for d in cs_dirs:
+            d.mkdir(parents=True, exist_ok=True)
+    stamps = tqdm(cam_t_ns, desc="vio synth", unit="frame", disable=not progress)
+    for k, t_ns in enumerate(stamps):
+        frame = scene.render((int(t_ns) - config.t0_ns) * 1e-9)
+        write_png(cam_dir / "data" / f"{int(t_ns)}.png", frame.gray)
+        write_png(cam_dir / "labels" / f"{int(t_ns)}.png", frame.motion_labels)
+        if config.cityscapes_every > 0 and k % config.cityscapes_every == 0:
+            stem = f"{city}_000000_{k:06d}"
+            write_png(cs_dirs[0] / f"{stem}_leftImg8bit.png", frame.gray)
+            write_png(cs_dirs[1] / f"{stem}_gtFine_labelIds.png", frame.label_ids)

@@ -1,0 +1,60 @@
+"""`vio synth`: write a synthetic dynamic-street sequence in the EuRoC layout (with labels and ground truth)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from calib.euroc_yaml import read_euroc_imu_yaml
+from datasets.synthetic.motion import STYLES
+from datasets.synthetic.presets import PRESETS
+from datasets.synthetic.sequence import SynthConfig, check_output_dir, generate_sequence
+from vio.errors import MdvioError
+
+HELP = "Generate a synthetic street sequence (EuRoC layout, motion labels, Cityscapes labelIds, ground truth)."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of `vio synth`."""
+    parser.add_argument("--preset", default="dynamic", help=f"one of {', '.join(PRESETS)} (default dynamic)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives identical files")
+    parser.add_argument("--duration", type=float, default=None, help="length in seconds (default: the preset's)")
+    parser.add_argument("--out", type=Path, required=True, help="output folder (holds mav0/)")
+    parser.add_argument("--motion", default="handheld", help=f"one of {', '.join(STYLES)} (default handheld)")
+    parser.add_argument("--distortion", default="radtan", help="radtan (EuRoC cam0) or none")
+    parser.add_argument("--static-start", type=float, default=0.0, help="seconds the body stays still at the start")
+    parser.add_argument("--imu-yaml", type=Path, default=None, help="an EuRoC imu0/sensor.yaml for the noise levels")
+    parser.add_argument(
+        "--cityscapes-every", type=int, default=1, help="copy every k-th frame to cityscapes/ (0: none)"
+    )
+    parser.add_argument("--overwrite", action="store_true", help="write into a non-empty --out folder")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check the flags, then generate."""
+    if args.preset not in PRESETS:
+        raise MdvioError(f"--preset {args.preset!r}: not one of {', '.join(PRESETS)}")
+    if args.motion not in STYLES:
+        raise MdvioError(f"--motion {args.motion!r}: not one of {', '.join(STYLES)}")
+    if args.duration is not None and args.duration <= 0:
+        raise MdvioError(f"--duration {args.duration}: must be > 0 seconds")
+    if args.static_start < 0:
+        raise MdvioError(f"--static-start {args.static_start}: must be >= 0 seconds")
+    if args.cityscapes_every < 0:
+        raise MdvioError(f"--cityscapes-every {args.cityscapes_every}: must be >= 0")
+    check_output_dir(args.out, args.overwrite)
+    config = SynthConfig(
+        preset=args.preset,
+        seed=args.seed,
+        duration_s=args.duration,
+        motion=args.motion,
+        distortion=args.distortion,
+        static_start_s=args.static_start,
+        cityscapes_every=args.cityscapes_every,
+    )
+    if args.imu_yaml is not None:
+        config.imu_noise = read_euroc_imu_yaml(args.imu_yaml).noise
+    generate_sequence(config, args.out, progress=not args.no_progress)
+    print(f"wrote {args.out}")
+    return 0
