@@ -295,13 +295,15 @@ def make_camera(
     intrinsics = tuple(float(v) for v in intrinsics)
     dist = np.asarray(dist, dtype=float).reshape(-1)
     if len(intrinsics) != 4:
-        raise InputError(f"intrinsics: expected 4 values (fu, fv, cu, cv), got {len(intrinsics)}")
+        raise InputError(f"field 'intrinsics' must be 4 values (fu, fv, cu, cv), got {len(intrinsics)}")
     if dist.size != cls.n_dist:
-        raise InputError(f"distortion: model {model!r} takes {cls.n_dist} coefficients, got {dist.size}")
-    if len(resolution) != 2:
-        raise InputError(f"resolution: expected (width, height), got {list(resolution)}")
+        raise InputError(f"field 'distortion': model {model!r} takes {cls.n_dist} coefficients, got {dist.size}")
+    if len(resolution) != 2 or any(float(r) != int(r) for r in resolution):
+        raise InputError(f"field 'resolution' must be integer (width, height), got {list(resolution)}")
     if not np.all(np.isfinite(intrinsics)) or not np.all(np.isfinite(dist)):
-        raise InputError("intrinsics/distortion: hold NaN or inf")
+        raise InputError("field 'intrinsics' or 'distortion' holds NaN or inf")
     if intrinsics[0] <= 0 or intrinsics[1] <= 0 or min(resolution) <= 0:
-        raise InputError(f"intrinsics/resolution: focal lengths and size must be positive, got {intrinsics}")
+        raise InputError(
+            f"field 'intrinsics' or 'resolution': focal lengths and size must be positive, got {intrinsics}"
+        )
     return cls(int(resolution[0]), int(resolution[1]), *intrinsics, dist)

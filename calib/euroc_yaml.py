@@ -50,12 +50,15 @@ def read_euroc_camera_yaml(path: str | Path, name: str | None = None) -> CameraS
     except InputError as err:
         raise InputError(f"{path}: field 'distortion_model': {err}") from None
     resolution = require_numbers(doc, "resolution", path, count=2)
-    camera = make_camera(
-        distortion_model,
-        tuple(require_numbers(doc, "intrinsics", path, count=4)),
-        require_numbers(doc, "distortion_coefficients", path, count=n_dist),
-        (int(resolution[0]), int(resolution[1])),
-    )
+    try:
+        camera = make_camera(
+            distortion_model,
+            tuple(require_numbers(doc, "intrinsics", path, count=4)),
+            require_numbers(doc, "distortion_coefficients", path, count=n_dist),
+            tuple(resolution),
+        )
+    except InputError as err:
+        raise InputError(f"{path}: {err}") from None
     timeshift = require_float(doc, "timeshift_cam_imu", path) if "timeshift_cam_imu" in doc else 0.0
     return CameraSensor(
         camera=camera,

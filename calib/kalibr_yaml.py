@@ -41,12 +41,15 @@ def _read_kalibr_camera(entry: object, where: str, name: str, default_rate_hz: f
     except InputError as err:
         raise InputError(f"{where}: field 'distortion_model': {err}") from None
     resolution = require_numbers(entry, "resolution", where, count=2)
-    camera = make_camera(
-        distortion_model,
-        tuple(require_numbers(entry, "intrinsics", where, count=4)),
-        require_numbers(entry, "distortion_coeffs", where, count=n_dist),
-        (int(resolution[0]), int(resolution[1])),
-    )
+    try:
+        camera = make_camera(
+            distortion_model,
+            tuple(require_numbers(entry, "intrinsics", where, count=4)),
+            require_numbers(entry, "distortion_coeffs", where, count=n_dist),
+            tuple(resolution),
+        )
+    except InputError as err:
+        raise InputError(f"{where}: {err}") from None
     T_C_B = validate_T(require_matrix(entry, "T_cam_imu", where), f"{where}: field 'T_cam_imu'")
     timeshift = require_float(entry, "timeshift_cam_imu", where) if "timeshift_cam_imu" in entry else 0.0
     rate_hz = require_float(entry, "rate_hz", where, positive=True) if "rate_hz" in entry else default_rate_hz

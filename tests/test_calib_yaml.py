@@ -174,6 +174,9 @@ def write_real_cam0(tmp_path: Path) -> Path:
         ("  rows: 4\n", "  rows: 3\n", "T_BS"),
         ("0.999557249008,", "1.999557249008,", "T_BS"),
         ("resolution: [752, 480]", "resolution: [752, abc]", "resolution"),
+        ("resolution: [752, 480]", "resolution: [752.5, 480]", "resolution"),
+        ("intrinsics: [458.654,", "intrinsics: [-458.654,", "intrinsics"),
+        ("distortion_coefficients: [-0.28340811, ", "distortion_coefficients: [", "distortion_coefficients"),
         ("sensor_type: camera", "sensor_type: imu", "sensor_type"),
     ],
 )
