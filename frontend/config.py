@@ -1,0 +1,41 @@
+"""Frontend tunables, each with its unit; defaults are for a 752x480, 20 Hz camera on 2 CPU cores."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class FrontendConfig:
+    """Every knob of the frontend pipeline."""
+
+    # FAST detection
+    fast_threshold: int = 20  # FAST intensity difference, grey levels (0-255)
+    max_features: int = 200  # cap on live tracks per frame
+    grid_rows: int = 6  # bucketing grid (rows x cols) for an even spread
+    grid_cols: int = 8
+    min_distance_px: int = 12  # new corners keep this far from existing tracks, pixels
+    border_px: int = 16  # no corner closer to the image border, pixels (half a HardNet window)
+    redetect_ratio: float = 0.7  # detect new corners when live tracks < ratio * max_features
+
+    # KLT tracking
+    klt_win_px: int = 21  # window side, pixels
+    klt_levels: int = 3  # pyramid levels above the base image
+    fb_max_px: float = 0.5  # forward-backward tolerance, pixels
+
+    # two-view RANSAC
+    ransac_threshold_px: float = 1.0  # Sampson distance bound, pixels (divided by the focal length)
+    ransac_confidence: float = 0.999  # success probability of the 5-point RANSAC
+    use_rotation_prior: bool = True  # use the IMU rotation (2-point RANSAC) when the caller gives it
+
+    # classification (MD-Net or the label oracle) and the motion filter
+    classify_every_n: int = 5  # also classify on every n-th frame (re-check tracks); 0 = only when detecting
+    motion_filter: bool = True  # drop corners not classified static (False = ablation "off")
+    static_threshold: float | None = None  # None: argmax rule; else minimum P(static) to keep
+    prob_smoothing: float = 0.5  # weight of the newest class probabilities when a track is re-classified (0-1]
+
+    # descriptors, for track verification on classified frames
+    descriptor: str = "mdnet"  # mdnet | orb | freak | none
+
+    # inference
+    torch_threads: int = 2  # torch.set_num_threads for MD-Net

@@ -1,0 +1,371 @@
+"""The per-frame frontend: KLT tracks -> two-view RANSAC -> (on some frames) classify, verify, detect.
+
+MD-Net cannot run on every frame in real time on 2 cores (paper size ~0.8 s per 752x480 frame), so it runs only
+on *classified frames*: frames where new corners are needed (live tracks below `redetect_ratio * max_features`)
+and every `classify_every_n`-th frame. On a classified frame the new FAST corners get class probabilities and
+descriptors from the one network pass; existing tracks are re-classified (probabilities smoothed over time) and
+their descriptors verified against the previous check. Between classified frames tracks keep their
+probabilities and only KLT + RANSAC run.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
+from frontend.config import FrontendConfig
+from frontend.descriptors import DescriptorExtractor, make_descriptor
+from frontend.fast import detect_fast
+from frontend.mdnet import PRESETS, MDNet
+from frontend.motion_filter import FilterCounts, apply_motion_filter
+from frontend.ransac import ransac_essential
+from frontend.tracker import track_klt
+from frontend.undistort import PointUndistorter
+from frontend.weights import load_mdnet
+from vio.errors import InputError, MdvioError
+from vio.types import FrameObservations
+
+
+@dataclass
+class FrameStats:
+    """What happened to the corners of one frame, and how long each stage took (ms)."""
+
+    t_ns: int
+    tracked: int = 0  # tracks carried over that KLT kept
+    klt_lost: int = 0  # tracks KLT (or the border) lost
+    ransac_inlier_ratio: float | None = None  # None on the first frame or with < 5 tracks
+    ransac_outliers: int = 0
+    classified: bool = False  # the classifier (MD-Net / oracle) ran on this frame
+    detected: int = 0  # new FAST corners before the motion filter
+    new_kept: int = 0  # new corners that became tracks
+    filter: FilterCounts = field(default_factory=FilterCounts)  # new corners and re-checked tracks
+    desc_rejected: int = 0  # tracks dropped by descriptor verification
+    n_tracks: int = 0  # tracks output for this frame
+    times_ms: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class _Tracks:
+    """Live tracks as parallel arrays."""
+
+    ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.float32))
+    probs: np.ndarray | None = None  # (N, 3), None without a classifier
+    desc: np.ndarray | None = None  # (N, D)
+    desc_valid: np.ndarray | None = None  # (N,)
+    age: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def select(self, keep: np.ndarray) -> None:
+        """Keep only the rows where `keep` is True."""
+        for name in ("ids", "uv", "probs", "desc", "desc_valid", "age"):
+            value = getattr(self, name)
+            if value is not None:
+                setattr(self, name, value[keep])
+
+    def append(self, other: _Tracks) -> None:
+        """Add new tracks after the existing ones."""
+        for name in ("ids", "uv", "probs", "desc", "desc_valid", "age"):
+            mine, theirs = getattr(self, name), getattr(other, name)
+            if theirs is None:
+                continue
+            setattr(self, name, theirs if mine is None or len(self) == 0 else np.concatenate([mine, theirs]))
+
+
+class _Timer:
+    """Accumulates wall time per stage into a dict of milliseconds."""
+
+    def __init__(self, times_ms: dict[str, float]) -> None:
+        self.times_ms = times_ms
+
+    def stage(self, name: str):
+        timer = self
+
+        class _Stage:
+            def __enter__(self):
+                self.t0 = time.perf_counter()
+
+            def __exit__(self, *exc):
+                timer.times_ms[name] = timer.times_ms.get(name, 0.0) + 1e3 * (time.perf_counter() - self.t0)
+
+        return _Stage()
+
+
+class Frontend:
+    """Turns grayscale frames into `FrameObservations` of static tracks.
+
+    Args:
+        camera: `fx, fy, undistort_points(uv)` (a `calib.camera.CameraModel`); with a `distort(xy)` method the
+            IMU rotation prior also predicts KLT positions.
+        config: tunables.
+        classifier: MD-Net or the label oracle; None disables classification (and so the motion filter).
+        descriptor: extractor for track verification, or None. MD-Net descriptors need an MD-Net analysis:
+            from `classifier` when it is MD-Net, else from `descriptor_net`.
+        descriptor_net: an MD-Net classifier that only provides descriptors (e.g. with the oracle).
+    """
+
+    def __init__(
+        self,
+        camera: PointUndistorter,
+        config: FrontendConfig | None = None,
+        classifier: Classifier | None = None,
+        descriptor: DescriptorExtractor | None = None,
+        descriptor_net: MDNetClassifier | None = None,
+    ) -> None:
+        self.camera = camera
+        self.config = config or FrontendConfig()
+        self.classifier = classifier
+        self.descriptor = descriptor
+        self.descriptor_net = descriptor_net
+        needs_net = descriptor is not None and descriptor.name == "mdnet"
+        if needs_net and not isinstance(classifier, MDNetClassifier) and descriptor_net is None:
+            raise MdvioError("--descriptor mdnet needs MD-Net: use the mdnet classifier or give descriptor_net")
+        self.tracks = _Tracks()
+        self.next_id = 0
+        self.frame_index = 0
+        self.last_classified = -(10**9)
+        self.prev_image: np.ndarray | None = None
+        self.focal = 0.5 * (float(camera.fx) + float(camera.fy))
+
+    def process(
+        self, t_ns: int, image: np.ndarray, R_Ccur_Cprev: np.ndarray | None = None
+    ) -> tuple[FrameObservations, FrameStats]:
+        """One frame: `(H, W)` uint8 image -> observations of the live tracks and the frame's stats.
+
+        `R_Ccur_Cprev` is the optional rotation from the previous camera frame to this one (from the gyro).
+        """
+        if image is None or image.ndim != 2 or image.dtype != np.uint8:
+            raise InputError(f"frame {t_ns}: frontend needs a (H, W) uint8 grayscale image")
+        stats = FrameStats(t_ns=int(t_ns))
+        timer = _Timer(stats.times_ms)
+        t_start = time.perf_counter()
+        if self.prev_image is not None and len(self.tracks):
+            self._track(image, R_Ccur_Cprev, stats, timer)
+        need_detect = len(self.tracks) < self.config.redetect_ratio * self.config.max_features
+        every_n = self.config.classify_every_n
+        due = every_n > 0 and self.frame_index - self.last_classified >= every_n
+        if need_detect or (due and self.classifier is not None):
+            self._classified_frame(t_ns, image, need_detect, stats, timer)
+        with timer.stage("undistort"):
+            xy = self._undistort(self.tracks.uv)
+        self.tracks.age += 1
+        self.prev_image = image
+        self.frame_index += 1
+        stats.n_tracks = len(self.tracks)
+        stats.times_ms["total"] = 1e3 * (time.perf_counter() - t_start)
+        probs = None if self.tracks.probs is None else self.tracks.probs.copy()
+        return FrameObservations(int(t_ns), self.tracks.ids.copy(), xy, probs), stats
+
+    def _undistort(self, uv: np.ndarray) -> np.ndarray:
+        """`(N, 2)` pixels -> `(N, 2)` normalised, also for N = 0."""
+        return (
+            np.asarray(self.camera.undistort_points(uv.astype(np.float64)), np.float64) if len(uv) else np.zeros((0, 2))
+        )
+
+    def _track(self, image: np.ndarray, R_Ccur_Cprev: np.ndarray | None, stats: FrameStats, timer: _Timer) -> None:
+        """KLT from the previous frame, then two-view RANSAC on the undistorted tracks."""
+        cfg = self.config
+        prior = R_Ccur_Cprev if cfg.use_rotation_prior else None
+        with timer.stage("klt"):
+            prev_xy = self._undistort(self.tracks.uv)
+            predicted = self._predict(prev_xy, prior)
+            cur_uv, ok = track_klt(
+                self.prev_image,
+                image,
+                self.tracks.uv,
+                predicted,
+                cfg.klt_win_px,
+                cfg.klt_levels,
+                cfg.fb_max_px,
+                cfg.border_px / 2,
+            )
+        stats.klt_lost = int((~ok).sum())
+        stats.tracked = int(ok.sum())
+        self.tracks.select(ok)
+        self.tracks.uv = cur_uv[ok]
+        prev_xy = prev_xy[ok]
+        with timer.stage("ransac"):
+            cur_xy = self._undistort(self.tracks.uv)
+            result = ransac_essential(
+                prev_xy,
+                cur_xy,
+                cfg.ransac_threshold_px / self.focal,
+                prior,
+                cfg.ransac_confidence,
+                seed=self.frame_index,
+            )
+        if result.E is not None:
+            stats.ransac_inlier_ratio = result.inlier_ratio
+            stats.ransac_outliers = int((~result.inliers).sum())
+            self.tracks.select(result.inliers)
+
+    def _predict(self, prev_xy: np.ndarray, R_Ccur_Cprev: np.ndarray | None) -> np.ndarray | None:
+        """Pixel positions rotated by the gyro prior (infinite-depth assumption), or None."""
+        distort = getattr(self.camera, "distort", None)
+        if R_Ccur_Cprev is None or distort is None or len(prev_xy) == 0:
+            return None
+        rays = np.hstack([prev_xy, np.ones((len(prev_xy), 1))]) @ np.asarray(R_Ccur_Cprev, float).T
+        ahead = rays[:, 2] > 1e-6
+        xy = rays[:, :2] / np.where(ahead, rays[:, 2], 1.0)[:, None]
+        predicted = np.asarray(distort(xy), np.float32)
+        # points rotating behind the camera: start KLT from where they were
+        predicted[~ahead] = self.tracks.uv[~ahead]
+        return predicted
+
+    def _analyse(
+        self, t_ns: int, image: np.ndarray, timer: _Timer
+    ) -> tuple[ImageAnalysis | None, ImageAnalysis | None]:
+        """The classifier's analysis, and the one that provides MD-Net descriptors (often the same)."""
+        analysis = None
+        with timer.stage("classify"):
+            if self.classifier is not None:
+                analysis = self.classifier.analyse(image, t_ns)
+        desc_analysis = analysis
+        wants_net = self.descriptor is not None and self.descriptor.name == "mdnet"
+        if wants_net and self.descriptor_net is not None and not isinstance(self.classifier, MDNetClassifier):
+            with timer.stage("describe"):
+                desc_analysis = self.descriptor_net.analyse(image, t_ns)
+        return analysis, desc_analysis
+
+    def _classified_frame(
+        self, t_ns: int, image: np.ndarray, need_detect: bool, stats: FrameStats, timer: _Timer
+    ) -> None:
+        """Classify (re-check tracks, verify descriptors) and, if needed, detect new corners."""
+        analysis, desc_analysis = self._analyse(t_ns, image, timer)
+        stats.classified = analysis is not None
+        self.last_classified = self.frame_index
+        if len(self.tracks):
+            with timer.stage("verify"):
+                self._recheck_tracks(image, analysis, desc_analysis, stats)
+        if need_detect:
+            with timer.stage("detect"):
+                self._detect(image, analysis, desc_analysis, stats)
+
+    def _recheck_tracks(
+        self, image: np.ndarray, analysis: ImageAnalysis | None, desc_analysis: ImageAnalysis | None, stats: FrameStats
+    ) -> None:
+        """Smooth the class probabilities of live tracks, re-apply the filter, verify descriptors."""
+        cfg = self.config
+        if analysis is not None and self.tracks.probs is not None:
+            a = cfg.prob_smoothing
+            self.tracks.probs = (1 - a) * self.tracks.probs + a * analysis.class_probs_at(self.tracks.uv)
+            keep, counts = apply_motion_filter(self.tracks.probs, cfg.motion_filter, cfg.static_threshold)
+            stats.filter.add(counts)
+            self.tracks.select(keep)
+        if self.descriptor is None or not len(self.tracks):
+            return
+        desc, valid = self.descriptor.compute(image, self.tracks.uv, desc_analysis)
+        both = valid & self.tracks.desc_valid
+        bad = both & (self.descriptor.distance(desc, self.tracks.desc) > self.descriptor.max_distance)
+        stats.desc_rejected = int(bad.sum())
+        # the reference follows the track, so slow appearance change (scale, light) is tolerated
+        self.tracks.desc = np.where(valid[:, None], desc, self.tracks.desc)
+        self.tracks.desc_valid = valid | self.tracks.desc_valid
+        self.tracks.select(~bad)
+
+    def _detect(
+        self, image: np.ndarray, analysis: ImageAnalysis | None, desc_analysis: ImageAnalysis | None, stats: FrameStats
+    ) -> None:
+        """FAST corners away from live tracks, filtered by class, become new tracks."""
+        cfg = self.config
+        mask = np.full(image.shape, 255, np.uint8)
+        for u, v in np.rint(self.tracks.uv).astype(int):
+            cv2.circle(mask, (int(u), int(v)), cfg.min_distance_px, 0, -1)
+        room = cfg.max_features - len(self.tracks)
+        uv = detect_fast(image, cfg.fast_threshold, room, (cfg.grid_rows, cfg.grid_cols), cfg.border_px, mask)
+        stats.detected = len(uv)
+        new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64))
+        if analysis is not None:
+            new.probs = analysis.class_probs_at(uv)
+            keep, counts = apply_motion_filter(new.probs, cfg.motion_filter, cfg.static_threshold)
+            stats.filter.add(counts)
+            new.uv, new.probs, new.age = uv[keep], new.probs[keep], new.age[keep]
+        if self.descriptor is not None:
+            new.desc, new.desc_valid = self.descriptor.compute(image, new.uv, desc_analysis)
+        new.ids = np.arange(self.next_id, self.next_id + len(new.uv), dtype=np.int64)
+        self.next_id += len(new.uv)
+        stats.new_kept = len(new.uv)
+        self.tracks.append(new)
+
+
+def make_classifier(
+    name: str,
+    weights: str | Path | None = None,
+    preset: str = "cpu",
+    labels_dir: str | Path | None = None,
+    torch_threads: int = 2,
+    random_init_seed: int | None = None,
+) -> Classifier | None:
+    """`mdnet` (weights file, packaged default, or seeded random init), `oracle` (label folder) or `none`."""
+    if name == "none":
+        return None
+    if name == "oracle":
+        if labels_dir is None:
+            raise MdvioError("the label oracle needs a labels folder (mav0/cam0/labels)")
+        return LabelOracle(labels_dir)
+    if name == "mdnet":
+        if random_init_seed is not None:
+            torch.manual_seed(random_init_seed)
+            net = MDNet(PRESETS[preset]).eval()
+        else:
+            net = load_mdnet(weights, preset)
+        return MDNetClassifier(net, torch_threads)
+    raise MdvioError(f"unknown classifier {name!r}; choose mdnet, oracle or none")
+
+
+def build_frontend(
+    camera: PointUndistorter,
+    config: FrontendConfig | None = None,
+    classifier: str = "mdnet",
+    weights: str | Path | None = None,
+    preset: str = "cpu",
+    labels_dir: str | Path | None = None,
+    random_init_seed: int | None = None,
+) -> Frontend:
+    """A frontend from names, as the CLI spells them (`--classifier`, `--descriptor`, `--weights`, ...)."""
+    config = config or FrontendConfig()
+    clf = make_classifier(classifier, weights, preset, labels_dir, config.torch_threads, random_init_seed)
+    descriptor = make_descriptor(config.descriptor)
+    descriptor_net = None
+    if descriptor is not None and descriptor.name == "mdnet" and not isinstance(clf, MDNetClassifier):
+        descriptor_net = make_classifier("mdnet", weights, preset, None, config.torch_threads, random_init_seed)
+    return Frontend(camera, config, clf, descriptor, descriptor_net)
+
+
+def summarize(stats: list[FrameStats]) -> dict:
+    """Run totals for `report.json`: corners, drops per class, mean RANSAC inlier ratio, stage times (ms)."""
+    total = FilterCounts()
+    for s in stats:
+        total.add(s.filter)
+    ratios = [s.ransac_inlier_ratio for s in stats if s.ransac_inlier_ratio is not None]
+    stages = sorted({k for s in stats for k in s.times_ms})
+    times = {}
+    for k in stages:
+        values = np.array([s.times_ms.get(k, 0.0) for s in stats])
+        times[k] = {
+            "mean": float(values.mean()),
+            "median": float(np.median(values)),
+            "p95": float(np.percentile(values, 95)),
+        }
+    return {
+        "frames": len(stats),
+        "classified_frames": int(sum(s.classified for s in stats)),
+        "corners_detected": int(sum(s.detected for s in stats)),
+        "corners_kept": int(sum(s.new_kept for s in stats)),
+        "filter_checked": total.seen,
+        "filter_dropped": dict(total.dropped),
+        "klt_lost": int(sum(s.klt_lost for s in stats)),
+        "ransac_outliers": int(sum(s.ransac_outliers for s in stats)),
+        "desc_rejected": int(sum(s.desc_rejected for s in stats)),
+        "ransac_inlier_ratio_mean": float(np.mean(ratios)) if ratios else None,
+        "tracks_per_frame_mean": float(np.mean([s.n_tracks for s in stats])) if stats else 0.0,
+        "times_ms": times,
+    }

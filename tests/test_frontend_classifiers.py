@@ -1,0 +1,69 @@
+"""Classifiers behind one interface: the label oracle on label images, MD-Net on real frames."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from frontend.classifiers import LabelOracle, MDNetClassifier
+from frontend.mdnet import PRESETS, MDNet
+from tests.conftest import shared_path
+from vio.errors import InputError
+
+
+def _write_labels(folder, t_ns: int, shape=(60, 80)) -> np.ndarray:
+    labels = np.full(shape, 2, np.uint8)  # static
+    labels[:, 40:] = 1  # right half moving
+    labels[:10, :] = 0  # sky strip unstable
+    labels[50:, :20] = 255  # void corner
+    cv2.imwrite(str(folder / f"{t_ns}.png"), labels)
+    return labels
+
+
+def test_oracle_reads_class_shares_around_each_corner(tmp_path):
+    _write_labels(tmp_path, 100)
+    oracle = LabelOracle(tmp_path, radius_px=2)
+    analysis = oracle.analyse(np.zeros((60, 80), np.uint8), 100)
+    uv = np.array([[20.0, 30.0], [60.0, 30.0], [20.0, 3.0], [5.0, 57.0], [39.0, 30.0]])
+    probs = analysis.class_probs_at(uv)
+    np.testing.assert_allclose(probs[0], [0, 0, 1])
+    np.testing.assert_allclose(probs[1], [0, 1, 0])
+    np.testing.assert_allclose(probs[2], [1, 0, 0])
+    np.testing.assert_allclose(probs[3], [1 / 3] * 3)  # all void: no information
+    np.testing.assert_allclose(probs[4], [0, 0.4, 0.6])  # on the silhouette: 2 of 5 columns are moving
+    assert analysis.descriptors_at(uv) is None
+
+
+def test_oracle_errors_name_the_file(tmp_path):
+    with pytest.raises(InputError, match="label folder not found"):
+        LabelOracle(tmp_path / "nope")
+    oracle = LabelOracle(tmp_path)
+    with pytest.raises(InputError, match="7.png"):
+        oracle.analyse(np.zeros((60, 80), np.uint8), 7)
+    _write_labels(tmp_path, 8)
+    with pytest.raises(InputError, match="expected"):
+        oracle.analyse(np.zeros((30, 80), np.uint8), 8)
+    cv2.imwrite(str(tmp_path / "9.png"), np.full((60, 80), 7, np.uint8))
+    with pytest.raises(InputError, match="label ids"):
+        oracle.analyse(np.zeros((60, 80), np.uint8), 9)
+
+
+@pytest.mark.parametrize("preset", ["cpu", "paper"])
+def test_mdnet_classifier_gives_probabilities_at_corners_of_a_real_frame(preset):
+    torch.manual_seed(0)
+    path = shared_path("euroc_v101_micro", "mav0", "cam0", "data", "1403715273262142976.png")
+    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)[:240, :376]
+    classifier = MDNetClassifier(MDNet(PRESETS[preset]), num_threads=2)
+    assert torch.get_num_threads() == 2
+    analysis = classifier.analyse(img)
+    scale = PRESETS[preset].input_scale
+    assert analysis.probs.shape[-2:] == (round(240 * scale) // 8, round(376 * scale) // 8)
+    uv = np.array([[20.0, 20.0], [200.0, 100.0], [360.0, 230.0]])
+    probs = analysis.class_probs_at(uv)
+    assert probs.shape == (3, 3)
+    np.testing.assert_allclose(probs.sum(axis=1), 1.0, atol=1e-6)
+    # the sample at a cell centre equals that cell of the map
+    cell_centre = np.array([[(8 * 5 + 3.5 + 0.5) / scale - 0.5, (8 * 2 + 3.5 + 0.5) / scale - 0.5]])
+    np.testing.assert_allclose(analysis.class_probs_at(cell_centre)[0], analysis.probs[0, :, 2, 5].numpy(), atol=1e-5)
