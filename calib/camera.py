@@ -162,8 +162,8 @@ class PinholeRadtan(CameraModel):
     def undistort_normalised(self, xy_d: np.ndarray) -> np.ndarray:
         """Distorted normalised `(N, 2)` -> undistorted normalised `(N, 2)` by Newton's method.
 
-        Newton rather than OpenCV's default fixed-point loop: with EuRoC's k1 = -0.28 that loop leaves errors of
-        a tenth of a pixel in the corners after its 5 iterations.
+        Newton rather than OpenCV's default fixed-point loop: with EuRoC's k1 = -0.28 that loop leaves 0.01 px
+        in the corners after its 5 iterations; this converges to 1e-10 px.
         """
         xy_d = np.asarray(xy_d, dtype=float).reshape(-1, 2)
         xy = xy_d.copy()
