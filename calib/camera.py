@@ -163,7 +163,7 @@ class PinholeRadtan(CameraModel):
         """Distorted normalised `(N, 2)` -> undistorted normalised `(N, 2)` by Newton's method.
 
         Newton rather than OpenCV's default fixed-point loop: with EuRoC's k1 = -0.28 that loop leaves 0.01 px
-        in the corners after its 5 iterations; this converges to 1e-10 px.
+        in the corners after its 5 iterations; this one reaches ~1e-13 px.
         """
         xy_d = np.asarray(xy_d, dtype=float).reshape(-1, 2)
         xy = xy_d.copy()
