@@ -71,7 +71,8 @@ def ransac_essential(
     Args:
         threshold: Sampson distance bound, normalised units (pixels / focal length).
         R_1_0: optional rotation prior from the IMU (camera 0 -> camera 1); selects the 2-point solver.
-        confidence: RANSAC success probability (5-point solver). max_iters: hypotheses of the 2-point solver.
+        confidence: RANSAC success probability (5-point solver).
+        max_iters: hypothesis cap (a 5-point sample yields up to 10 hypotheses).
         seed: RNG seed, so results repeat.
 
     Returns:
@@ -85,7 +86,7 @@ def ransac_essential(
         return RansacResult(np.ones(n, bool), None, 1.0 if n else 0.0)
     cv2.setRNGSeed(seed)
     E, mask = cv2.findEssentialMat(
-        x0[:, :2], x1[:, :2], np.eye(3), method=cv2.RANSAC, prob=confidence, threshold=threshold
+        x0[:, :2], x1[:, :2], np.eye(3), method=cv2.RANSAC, prob=confidence, threshold=threshold, maxIters=max_iters
     )
     if E is None or mask is None:
         return RansacResult(np.zeros(n, bool), None, 0.0)
@@ -106,7 +107,7 @@ def ransac_essential(
 def essential_from_inliers(x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
     """Linear 8-point E from `(N >= 8, 3)` homogeneous matches, projected onto the essential manifold."""
     A = np.einsum("ni,nj->nij", x1, x0).reshape(len(x0), 9)
-    E = np.linalg.svd(A)[2][-1].reshape(3, 3)
+    E = np.linalg.svd(A, full_matrices=False)[2][-1].reshape(3, 3)
     U, _, Vt = np.linalg.svd(E)
     return U @ np.diag([1.0, 1.0, 0.0]) @ Vt
 
@@ -120,7 +121,8 @@ def _ransac_known_rotation(
         return RansacResult(np.ones(n, bool), None, 1.0 if n else 0.0)
     rng = np.random.default_rng(seed)
     a = np.cross(x0 @ R_1_0.T, x1)  # (N, 3) constraint normals
-    pairs = np.array([rng.choice(n, 2, replace=False) for _ in range(max_iters)])
+    first = rng.integers(0, n, max_iters)
+    pairs = np.stack([first, (first + rng.integers(1, n, max_iters)) % n], axis=1)  # two distinct indices
     t = np.cross(a[pairs[:, 0]], a[pairs[:, 1]])
     norm = np.linalg.norm(t, axis=1, keepdims=True)
     # a zero norm means both samples have no parallax (pure rotation): any t fits, try the best-fit one below
@@ -131,7 +133,7 @@ def _ransac_known_rotation(
     inliers = errors[best] <= threshold
     if inliers.sum() >= 2:
         # refine: t is the null vector of the inliers' constraint normals
-        t_ref = np.linalg.svd(a[inliers])[2][-1]
+        t_ref = np.linalg.svd(a[inliers], full_matrices=False)[2][-1]
         refined = sampson_distance(skew(t_ref) @ R_1_0, x0, x1) <= threshold
         if refined.sum() >= inliers.sum():
             inliers, t[best] = refined, t_ref

@@ -46,6 +46,6 @@ class OpenCvRadtan:
         if len(uv) == 0:
             return np.zeros((0, 2))
         criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
-        return cv2.undistortPointsIter(uv, self.K, np.asarray(self.dist, np.float64), None, None, criteria).reshape(
-            -1, 2
-        )
+        # iterate to convergence: the default 5 fixed iterations leave errors towards the corners
+        dist = np.asarray(self.dist, np.float64)
+        return cv2.undistortPoints(uv, self.K, dist, None, None, None, criteria).reshape(-1, 2)
