@@ -107,3 +107,11 @@ def test_bad_flags_and_existing_output_give_one_clear_error(tmp_path, capsys) ->
         assert flag in capsys.readouterr().err
     assert main(["synth", "--out", str(tmp_path / "full"), "--duration", "0.1", "--no-progress"]) == 2
     assert "--overwrite" in capsys.readouterr().err
+
+
+def test_loop_preset_ends_where_it_started(tmp_path) -> None:
+    config = SynthConfig(preset="loop", seed=2, duration_s=1.5, motion="mav", cityscapes_every=0)
+    gt = open_euroc(generate_sequence(config, tmp_path, progress=False)).groundtruth
+    np.testing.assert_allclose(gt.T_W_B[-1], gt.T_W_B[0], atol=1e-9)
+    assert np.linalg.norm(gt.T_W_B[len(gt) // 2, :3, 3] - gt.T_W_B[0, :3, 3]) > 10.0  # it went round the block
+    assert not (tmp_path / "cityscapes").exists()
