@@ -1,0 +1,58 @@
+"""The image pipeline end to end on a short synthetic street sequence (label oracle, ORB verification)."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from datasets.synthetic.sequence import SynthConfig, generate_sequence
+from eval.trajectory_io import read_trajectory
+from vio.config import PipelineConfig
+from vio.pipeline import run_sequence
+
+
+@pytest.fixture(scope="module")
+def dynamic_seq(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dyn") / "seq"
+    generate_sequence(SynthConfig("dynamic", seed=11, duration_s=3.0, cityscapes_every=0), out, progress=False)
+    return out
+
+
+def _config(**run) -> PipelineConfig:
+    config = PipelineConfig()
+    config.run.classifier = "oracle"
+    config.run.progress = False
+    config.frontend.descriptor = "orb"
+    for key, value in run.items():
+        setattr(config.run, key, value)
+    return config
+
+
+def test_run_writes_poses_and_a_full_report(dynamic_seq, tmp_path):
+    report = run_sequence(dynamic_seq, tmp_path, _config())
+    saved = json.loads((tmp_path / "report.json").read_text())
+    assert saved["status"] == "ok" and saved["frames_processed"] == saved["frames"] == 61
+    traj = read_trajectory(tmp_path / "trajectory.txt")
+    assert len(traj) == report["poses_written"] > 0
+    assert np.all(np.diff(traj.t_s) > 0)
+    for stage in ("decode", "mdnet", "fast", "tracking", "ransac", "backend"):
+        assert saved["stages_ms"][stage]["median_ms"] >= 0
+    assert saved["realtime_factor"] > 0
+    assert saved["backend"]["init_mode"] in ("static", "moving")
+    # The oracle sees the moving objects of the dynamic preset: the filter drops corners on them.
+    assert saved["frontend"]["filter_dropped"]["moving"] > 0
+    assert 0.5 < saved["frontend"]["ransac_inlier_ratio_mean"] <= 1.0
+
+
+def test_undecodable_and_missing_images_are_counted(dynamic_seq, tmp_path):
+    seq = tmp_path / "broken"
+    shutil.copytree(dynamic_seq, seq)
+    images = sorted((seq / "mav0" / "cam0" / "data").glob("*.png"))
+    images[20].write_bytes(b"not a png")
+    images[30].unlink()
+    report = run_sequence(seq, tmp_path / "out", _config(max_frames=40))
+    assert report["status"] == "ok"
+    assert report["undecodable_images"] == 1
+    assert report["reader_warnings"] == {"cam0.missing_image": 1}
+    assert report["frames"] == 40 and report["frames_processed"] == 39  # the missing one is never listed

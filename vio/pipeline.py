@@ -1,0 +1,140 @@
+"""`vio run` on an image sequence: EuRoC reader -> frontend (MD-Net, FAST, KLT, RANSAC) -> GTSAM backend -> files.
+
+Data flows one way. Poses are written as they come (`trajectory.txt`, TUM, `T_W_B` per camera frame after
+initialization) and `report.json` is refreshed every few seconds and on any stop (see `vio.run_output`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from backend.estimator import VioEstimator
+from datasets.euroc import EurocSequence, open_euroc
+from frontend.frontend import FrameStats, Frontend, build_frontend, summarize
+from vio.config import PipelineConfig
+from vio.gyro_prior import body_rotation, camera_rotation
+from vio.run_output import RunOutput
+from vio.stage_times import StageTimes
+
+log = logging.getLogger(__name__)
+
+# frontend stage names -> the names the report uses (the issue's budget: decode, MD-Net, FAST, tracking, RANSAC)
+_STAGE_NAMES = {
+    "classify": "mdnet",
+    "describe": "mdnet_descriptors",
+    "detect": "fast",
+    "klt": "tracking",
+    "ransac": "ransac",
+    "verify": "verify",
+    "undistort": "undistort",
+    "total": "frontend_total",
+}
+_REPORT_EVERY_S = 2.0
+
+
+def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
+    run = config.run
+    labels = seq.mav0 / "cam0" / "labels" if run.classifier == "oracle" else None
+    return build_frontend(seq.cam0.camera, config.frontend, run.classifier, run.weights, run.preset, labels)
+
+
+class _Loop:
+    """The per-frame state of one run: frontend, backend, timers and counters."""
+
+    def __init__(self, seq: EurocSequence, config: PipelineConfig, out: RunOutput) -> None:
+        self.seq, self.config, self.out = seq, config, out
+        self.T_B_C = seq.cam0.T_B_C
+        self.shift_ns = round(seq.cam0.timeshift_cam_imu_s * 1e9)
+        self.frontend = _make_frontend(seq, config)
+        backend_cfg = dataclasses.replace(config.backend, focal_px=float(seq.cam0.camera.fx))
+        self.estimator = VioEstimator(self.T_B_C, seq.imu_sensor.noise, backend_cfg)
+        self.estimator.add_imu(seq.imu)
+        self.times = StageTimes()
+        self.frame_stats: list[FrameStats] = []
+        self.counts: Counter = Counter()
+        self.prev_t_ns: int | None = None
+        self.bias_gyro = np.zeros(3)
+
+    def step(self, frame) -> None:
+        """Decode, track, estimate and write one frame."""
+        with self.times.stage("decode"):
+            image = frame.load()
+        if image is None:
+            self.counts["undecodable_image"] += 1
+            log.warning("frame %d: image %s does not decode; skipped", frame.t_ns, frame.path)
+            return
+        t_ns = frame.t_ns + self.shift_ns
+        prior = None
+        if self.prev_t_ns is not None:
+            R_B0_B1 = body_rotation(self.seq.imu, self.prev_t_ns, t_ns, self.bias_gyro)
+            prior = camera_rotation(R_B0_B1, self.T_B_C)
+        self.times.current = "frontend"
+        obs, stats = self.frontend.process(t_ns, image, prior)
+        for name, ms in stats.times_ms.items():
+            self.times.add(_STAGE_NAMES.get(name, name), ms)
+        self.frame_stats.append(stats)
+        with self.times.stage("backend"):
+            states = self.estimator.add_frame(obs)
+        for state in states:
+            self.out.write(state)
+            self.bias_gyro = state.bias_gyro
+        self.prev_t_ns = t_ns
+        self.counts["frames_processed"] += 1
+
+    def summary(self, duration_s: float) -> dict:
+        """The report's measured part (stages, corners, backend, real-time factor)."""
+        wall = self.out.elapsed_s()
+        frontend = summarize(self.frame_stats) if self.frame_stats else {}
+        frontend.pop("times_ms", None)
+        return {
+            "frames_processed": self.counts["frames_processed"],
+            "undecodable_images": self.counts["undecodable_image"],
+            "realtime_factor": round(duration_s / wall, 3) if wall > 0 else None,
+            "stages_ms": self.times.summary(),
+            "frontend": frontend,
+            "backend": self.estimator.report(),
+        }
+
+
+def _sequence_duration_s(frames: list) -> float:
+    return (frames[-1].t_ns - frames[0].t_ns) * 1e-9 if len(frames) > 1 else 0.0
+
+
+def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConfig | None = None) -> dict:
+    """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`."""
+    config = config or PipelineConfig()
+    seq = open_euroc(sequence)
+    frames = seq.frames(0)[: config.run.max_frames]
+    duration = _sequence_duration_s(frames)
+    base = {
+        "sequence": str(sequence),
+        "frames": len(frames),
+        "sequence_duration_s": round(duration, 3),
+        "classifier": config.run.classifier,
+        "motion_filter": config.frontend.motion_filter,
+        "descriptor": config.frontend.descriptor,
+        "reader_warnings": dict(seq.warnings),
+    }
+    with RunOutput(out_dir, base) as out:
+        loop = _Loop(seq, config, out)
+        last_save = time.perf_counter()
+        bar = tqdm(frames, desc="vio run", unit="frame", disable=not config.run.progress, leave=False)
+        try:
+            for frame in bar:
+                loop.step(frame)
+                bar.set_postfix_str(loop.times.current, refresh=False)
+                if time.perf_counter() - last_save > _REPORT_EVERY_S:
+                    out.report.update(loop.summary(duration))
+                    out.save()
+                    last_save = time.perf_counter()
+        finally:
+            bar.close()
+            out.report.update(loop.summary(duration))
+    return out.report
