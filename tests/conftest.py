@@ -24,3 +24,12 @@ def shared_path(*parts: str) -> Path:
 def rng() -> np.random.Generator:
     """A seeded generator, so every test is repeatable."""
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def synthetic_dynamic_3s(tmp_path_factory) -> Path:
+    """A 3 s `dynamic` street sequence (seed 11, EuRoC layout with labels), made once per test session."""
+    from datasets.synthetic.sequence import SynthConfig, generate_sequence
+
+    out = tmp_path_factory.mktemp("synthetic") / "dynamic_3s"
+    return generate_sequence(SynthConfig("dynamic", seed=11, duration_s=3.0, cityscapes_every=0), out, progress=False)

@@ -6,17 +6,14 @@ import shutil
 import numpy as np
 import pytest
 
-from datasets.synthetic.sequence import SynthConfig, generate_sequence
 from eval.trajectory_io import read_trajectory
 from vio.config import PipelineConfig
 from vio.pipeline import run_sequence
 
 
-@pytest.fixture(scope="module")
-def dynamic_seq(tmp_path_factory):
-    out = tmp_path_factory.mktemp("dyn") / "seq"
-    generate_sequence(SynthConfig("dynamic", seed=11, duration_s=3.0, cityscapes_every=0), out, progress=False)
-    return out
+@pytest.fixture
+def dynamic_seq(synthetic_dynamic_3s):
+    return synthetic_dynamic_3s
 
 
 def _config(**run) -> PipelineConfig:

@@ -1,0 +1,37 @@
+"""`vio ablate` writes the table, the JSON and the plot, one scored row per variant."""
+
+import json
+
+from vio.cli import main
+
+
+def test_ablate_two_variants(synthetic_dynamic_3s, tmp_path, capsys):
+    out = tmp_path / "ablation"
+    argv = [
+        "ablate",
+        "--sequence",
+        str(synthetic_dynamic_3s),
+        "--out",
+        str(out),
+        "--classifier",
+        "oracle",
+        "--variants",
+        "orb,freak",
+        "--no-progress",
+    ]
+    assert main(argv) == 0
+    rows = json.loads((out / "ablation.json").read_text())["rows"]
+    assert [r["variant"] for r in rows] == ["orb, filter on", "freak, filter on"]
+    for row in rows:
+        assert row["status"] == "ok" and row["eval_error"] is None
+        assert 0 < row["ate_rmse_m"] < 10 and row["poses"] > 0
+        assert row["corners_dropped"]["moving"] > 0
+    table = (out / "ablation.md").read_text()
+    assert table.count("| orb, filter on |") == 1 and "| freak, filter on |" in capsys.readouterr().out
+    assert (out / "ablation.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_unknown_variant_is_a_user_error(synthetic_dynamic_3s, tmp_path, capsys):
+    argv = ["ablate", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), "--variants", "sift"]
+    assert main(argv) == 2
+    assert "unknown sift" in capsys.readouterr().err

@@ -1,0 +1,143 @@
+"""The motion-filter and descriptor ablation: one sequence, several frontend variants, one table (paper III-V)."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from pathlib import Path
+
+from eval.errors import MdvioError
+from eval.evaluate import Comparison, compare
+from eval.trajectory import Trajectory
+from eval.trajectory_io import read_trajectory
+from vio.config import PipelineConfig
+from vio.pipeline import run_sequence
+from vio.run_output import write_json_atomic
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One row of the ablation: a name and the frontend switches it sets."""
+
+    name: str
+    motion_filter: bool
+    descriptor: str
+
+
+VARIANTS = (
+    Variant("mdnet, filter on", True, "mdnet"),
+    Variant("mdnet, filter off", False, "mdnet"),
+    Variant("orb, filter on", True, "orb"),
+    Variant("freak, filter on", True, "freak"),
+)
+
+
+def _variant_config(base: PipelineConfig, variant: Variant) -> PipelineConfig:
+    config = copy.deepcopy(base)
+    config.frontend.motion_filter = variant.motion_filter
+    config.frontend.descriptor = variant.descriptor
+    return config
+
+
+def _row(variant: Variant, report: dict, cmp: Comparison | None, error: str | None) -> dict:
+    frontend = report.get("frontend", {})
+    return {
+        "variant": variant.name,
+        "motion_filter": variant.motion_filter,
+        "descriptor": variant.descriptor,
+        "status": report.get("status"),
+        "ate_rmse_m": None if cmp is None else cmp.summary["ate"]["rmse"],
+        "final_drift_m": None if cmp is None else cmp.summary["final_drift_m"],
+        "path_length_m": None if cmp is None else cmp.summary["path_length_m"],
+        "eval_error": error,
+        "ransac_inlier_ratio": frontend.get("ransac_inlier_ratio_mean"),
+        "corners_kept": frontend.get("corners_kept"),
+        "corners_dropped": frontend.get("filter_dropped"),
+        "poses": report.get("poses_written"),
+        "realtime_factor": report.get("realtime_factor"),
+        "resets": report.get("backend", {}).get("resets"),
+    }
+
+
+def _score(gt: Trajectory | None, trajectory: Path, align: str) -> tuple[Comparison | None, str | None]:
+    if gt is None:
+        return None, "no ground truth"
+    try:
+        return compare(gt, read_trajectory(trajectory, "tum"), align, max_dt=0.005), None
+    except MdvioError as err:
+        return None, str(err)
+
+
+def run_ablation(
+    sequence: str | Path,
+    out_dir: str | Path,
+    base: PipelineConfig,
+    gt: Trajectory | None,
+    variants: tuple[Variant, ...] = VARIANTS,
+    align: str = "se3",
+) -> list[dict]:
+    """Run every variant into `out_dir/<n>_<name>/`, score it, and write ablation.json, .md and .png."""
+    out_dir = Path(out_dir)
+    rows, comparisons = [], {}
+    for k, variant in enumerate(variants):
+        run_dir = out_dir / f"{k}_{variant.name.replace(', ', '_').replace(' ', '_')}"
+        report = run_sequence(sequence, run_dir, _variant_config(base, variant))
+        cmp, error = _score(gt, run_dir / "trajectory.txt", align)
+        rows.append(_row(variant, report, cmp, error))
+        if cmp is not None:
+            comparisons[variant.name] = cmp
+    write_json_atomic(out_dir / "ablation.json", {"sequence": str(sequence), "align": align, "rows": rows})
+    (out_dir / "ablation.md").write_text(format_markdown(rows, str(sequence), align))
+    if comparisons:
+        plot_ablation(comparisons, out_dir / "ablation.png")
+    return rows
+
+
+def _fmt(value: object, spec: str) -> str:
+    return "–" if value is None else format(value, spec)
+
+
+def format_markdown(rows: list[dict], sequence: str, align: str) -> str:
+    """The ablation table in Markdown."""
+    lines = [
+        f"# Ablation on `{sequence}`",
+        "",
+        f"ATE after {align} alignment. Inlier ratio: two-view RANSAC, mean over frame pairs.",
+        "",
+        "| variant | ATE RMSE [m] | final drift [m] | RANSAC inliers | corners kept | dropped moving / unstable"
+        " | real-time factor | status |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        dropped = r["corners_dropped"] or {}
+        lines.append(
+            f"| {r['variant']} | {_fmt(r['ate_rmse_m'], '.3f')} | {_fmt(r['final_drift_m'], '.3f')} "
+            f"| {_fmt(r['ransac_inlier_ratio'], '.1%')} | {_fmt(r['corners_kept'], 'd')} "
+            f"| {dropped.get('moving', 0)} / {dropped.get('unstable', 0)} | {_fmt(r['realtime_factor'], '.2f')} "
+            f"| {r['status']}{'' if r['eval_error'] is None else ' (' + r['eval_error'] + ')'} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_ablation(comparisons: dict[str, Comparison], path: Path) -> Path:
+    """Top view of the ground truth and every variant's aligned trajectory."""
+    from eval.plots import plt
+
+    fig, ax = plt.subplots(figsize=(7, 6))
+    first = next(iter(comparisons.values()))
+    ax.plot(first.gt_full.p[:, 0], first.gt_full.p[:, 1], "k--", lw=1.5, label="ground truth")
+    for name, cmp in comparisons.items():
+        ax.plot(
+            cmp.est_aligned.p[:, 0],
+            cmp.est_aligned.p[:, 1],
+            lw=1.2,
+            label=f"{name} (ATE {cmp.summary['ate']['rmse']:.3f} m)",
+        )
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="Ablation: aligned trajectories")
+    ax.axis("equal")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,62 @@
+"""`vio ablate`: motion filter on/off and descriptor baselines on one sequence, scored, in one table."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "Run the motion-filter / descriptor ablation on a sequence and write ablation.md, .json and .png."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags of `vio ablate`."""
+    parser.add_argument("--sequence", required=True, help="EuRoC/ASL folder (real or from `vio synth`)")
+    parser.add_argument("--gt", default=None, help="ground-truth trajectory (default: the sequence's own)")
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--config", default=None, help="YAML overrides of the built-in configuration")
+    parser.add_argument(
+        "--classifier",
+        choices=("mdnet", "oracle"),
+        default=None,
+        help="corner classifier (default: config; oracle = synthetic label images)",
+    )
+    parser.add_argument("--weights", default=None, help="MD-Net weights file (default: the packaged one)")
+    parser.add_argument("--align", choices=("se3", "sim3", "posyaw"), default="se3", help="alignment for ATE")
+    parser.add_argument(
+        "--variants", default=None, help="comma-separated subset of: mdnet-on, mdnet-off, orb, freak (default: all)"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+_KEYS = {"mdnet-on": 0, "mdnet-off": 1, "orb": 2, "freak": 3}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the variants, print the table and where the files are."""
+    from datasets.euroc import open_euroc
+    from eval.trajectory import Trajectory
+    from eval.trajectory_io import read_trajectory
+    from vio.ablation import VARIANTS, format_markdown, run_ablation
+    from vio.config import load_config
+    from vio.errors import MdvioError
+
+    config = load_config(args.config)
+    if args.classifier:
+        config.run.classifier = args.classifier
+    if args.weights:
+        config.run.weights = args.weights
+    config.run.progress = not args.no_progress
+    variants = VARIANTS
+    if args.variants:
+        unknown = [v for v in args.variants.split(",") if v not in _KEYS]
+        if unknown:
+            raise MdvioError(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(_KEYS)}")
+        variants = tuple(VARIANTS[_KEYS[v]] for v in args.variants.split(","))
+    if args.gt:
+        gt = read_trajectory(args.gt)
+    else:
+        truth = open_euroc(args.sequence).groundtruth
+        gt = None if truth is None else Trajectory.from_T(truth.t_ns * 1e-9, truth.T_W_B)
+    rows = run_ablation(args.sequence, args.out, config, gt, variants, args.align)
+    print(format_markdown(rows, args.sequence, args.align))
+    print(f"wrote {args.out}/ablation.md, ablation.json, ablation.png")
+    return 0
