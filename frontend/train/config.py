@@ -1,0 +1,151 @@
+"""The named training configurations: `quick` (the test suite, < 2 min), `default` (the shipped CPU weights,
+<= 60 min on 2 cores) and `paper` (the paper's network and schedule, for a GPU).
+
+Every value can be overridden from `vio train` flags through `dataclasses.replace`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from frontend.train.synthetic_source import SequenceSpec
+from vio.errors import MdvioError
+
+_STYLES = ("handheld", "car", "mav")
+
+
+def _specs(worlds: tuple[str, ...], seeds: range, duration_s: float) -> tuple[SequenceSpec, ...]:
+    """Sequences cycling through worlds and motion styles, one per seed."""
+    return tuple(
+        SequenceSpec(worlds[i % len(worlds)], seed, _STYLES[i % len(_STYLES)], duration_s)
+        for i, seed in enumerate(seeds)
+    )
+
+
+@dataclass(frozen=True)
+class TeacherConfig:
+    """HardNet training on patch pairs mined from synthetic view pairs."""
+
+    sequences: tuple[SequenceSpec, ...]
+    views_per_sequence: int  # view pairs rendered per sequence
+    pairs_per_view: int  # corners kept per view pair
+    heldout_sequences: tuple[SequenceSpec, ...]
+    steps: int
+    batch_size: int = 128  # pairs per batch (HardNet's hardest-in-batch mining needs many)
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    margin: float = 1.0  # HardNet's triplet margin
+    max_rot_deg: float = 12.0  # second view: random rotation up to this
+    max_trans_m: float = 0.6  # and translation up to this (scaled per axis, forward x2)
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """MD-Net training: data, the paper's loss and schedule, and the teacher used when none is given."""
+
+    name: str
+    preset: str  # frontend.mdnet.PRESETS key: network width and input scale
+    sequences: tuple[SequenceSpec, ...]
+    frames_per_sequence: int
+    heldout_sequences: tuple[SequenceSpec, ...]
+    heldout_frames_per_sequence: int
+    teacher: TeacherConfig
+    scales: tuple[float, ...] = (1.0, 0.75)  # scale augmentation, on top of the preset's input scale
+    epochs: int = 100  # E of the schedule
+    batches_per_epoch: int = 25
+    batch_size: int = 16
+    crop_hw: tuple[int, int] = (96, 128)  # training crops at network resolution, multiples of 8
+    lr0: float = 0.01
+    lr_decay_base: float = 0.01  # b in l_e = l_0 b^(e/E)
+    weight_decay: float = 1e-6
+    lambda_motion: float = 1.0
+    lambda_desc: float = 1.0
+    reweight: bool = True
+    seed: int = 0
+    max_minutes: float | None = None  # wall-clock cap: stop after the epoch that would overrun it
+    extra_data: tuple[str, ...] = field(default=())  # Cityscapes-layout or labelled EuRoC folders
+
+
+def _quick() -> TrainConfig:
+    teacher = TeacherConfig(
+        sequences=_specs(("dynamic",), range(101, 102), 10.0),
+        views_per_sequence=3,
+        pairs_per_view=64,
+        heldout_sequences=_specs(("dynamic",), range(901, 902), 10.0),
+        steps=12,
+        batch_size=32,
+    )
+    return TrainConfig(
+        name="quick",
+        preset="cpu",
+        sequences=_specs(("dynamic",), range(101, 103), 10.0),
+        frames_per_sequence=4,
+        heldout_sequences=_specs(("dynamic",), range(901, 902), 10.0),
+        heldout_frames_per_sequence=3,
+        teacher=teacher,
+        scales=(1.0,),
+        epochs=6,
+        batches_per_epoch=5,
+        batch_size=8,
+        crop_hw=(96, 128),
+    )
+
+
+def _default() -> TrainConfig:
+    teacher = TeacherConfig(
+        sequences=_specs(("dynamic", "loop", "static"), range(201, 213), 20.0),
+        views_per_sequence=8,
+        pairs_per_view=120,
+        heldout_sequences=_specs(("dynamic", "loop"), range(951, 953), 20.0),
+        steps=150,
+        batch_size=128,
+    )
+    return TrainConfig(
+        name="default",
+        preset="cpu",
+        sequences=_specs(("dynamic", "loop", "static", "dynamic"), range(1, 9), 20.0),
+        frames_per_sequence=20,
+        heldout_sequences=_specs(("dynamic", "loop"), range(901, 905), 20.0),
+        heldout_frames_per_sequence=8,
+        teacher=teacher,
+        epochs=20,
+        batches_per_epoch=25,
+        batch_size=16,
+        crop_hw=(96, 128),
+        max_minutes=22.0,
+    )
+
+
+def _paper() -> TrainConfig:
+    teacher = TeacherConfig(
+        sequences=_specs(("dynamic", "loop", "static"), range(201, 261), 30.0),
+        views_per_sequence=20,
+        pairs_per_view=200,
+        heldout_sequences=_specs(("dynamic", "loop"), range(951, 955), 30.0),
+        steps=20000,
+        batch_size=512,
+    )
+    return TrainConfig(
+        name="paper",
+        preset="paper",
+        sequences=_specs(("dynamic", "loop", "static", "dynamic"), range(1, 61), 30.0),
+        frames_per_sequence=40,
+        heldout_sequences=_specs(("dynamic", "loop"), range(901, 911), 30.0),
+        heldout_frames_per_sequence=10,
+        teacher=teacher,
+        epochs=100,
+        batches_per_epoch=150,
+        batch_size=16,
+        crop_hw=(240, 320),
+    )
+
+
+CONFIGS = {"quick": _quick, "default": _default, "paper": _paper}
+
+
+def get_config(name: str) -> TrainConfig:
+    """The configuration called `name` (quick, default, paper)."""
+    if name not in CONFIGS:
+        raise MdvioError(f"--config {name!r}: not one of {', '.join(CONFIGS)}")
+    return CONFIGS[name]()

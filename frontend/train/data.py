@@ -1,0 +1,156 @@
+"""Training sets for MD-Net: labelled grayscale frames at network resolution with cached teacher targets.
+
+Frames come from the synthetic renderer (`synthetic_source`), Cityscapes-layout folders (`datasets.cityscapes`,
+which is also what `vio synth` writes beside its EuRoC folders) or EuRoC folders with `mav0/cam0/labels/`.
+The teacher (dense HardNet) is run once per clean frame and sampled at the centres of MD-Net's 8x8 cells, so a
+cell-aligned crop of the frame has the matching crop of the targets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from datasets.cityscapes import CityscapesMotion
+from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
+from frontend.mdnet import DESCRIPTOR_DIM, NUM_CLASSES, STRIDE
+from frontend.sampling import sample_descriptors
+from frontend.train.augment import PhotometricConfig, photometric, random_cell_crop
+from frontend.train.synthetic_source import SequenceSpec, render_labelled, resize_pair
+from vio.errors import InputError
+
+CELL_OFFSET_PX = (STRIDE - 1) / 2  # MD-Net cell (i, j) is centred on pixel (8j + 3.5, 8i + 3.5)
+
+DEFAULT_PHOTOMETRIC = PhotometricConfig()
+
+Frame = tuple[np.ndarray, np.ndarray]  # gray (H, W) uint8, motion labels (H, W) uint8
+
+
+def crop_to_stride(gray: np.ndarray, labels: np.ndarray) -> Frame:
+    """Drop the bottom/right rows and columns beyond a multiple of the network stride."""
+    h, w = (gray.shape[0] // STRIDE) * STRIDE, (gray.shape[1] // STRIDE) * STRIDE
+    return gray[:h, :w], labels[:h, :w]
+
+
+def synthetic_frames(specs: list[SequenceSpec], frames_per_sequence: int, scales: tuple[float, ...]) -> list[Frame]:
+    """Rendered frames of every sequence, each at every scale (scale augmentation), cropped to the stride."""
+    frames = []
+    for spec in specs:
+        for gray, labels in render_labelled(spec, frames_per_sequence):
+            frames += [crop_to_stride(*resize_pair(gray, labels, s)) for s in scales]
+    return frames
+
+
+def _euroc_labelled(root: Path, scale: float) -> list[Frame]:
+    cam = root / "mav0" / "cam0"
+    frames = []
+    for label_path in sorted((cam / "labels").glob("*.png")):
+        image_path = cam / "data" / label_path.name
+        gray = cv2.imread(str(image_path), cv2.IMREAD_GRAYSCALE)
+        labels = cv2.imread(str(label_path), cv2.IMREAD_UNCHANGED)
+        if gray is None or labels is None or labels.shape != gray.shape:
+            raise InputError(f"{image_path}: missing, undecodable, or a size different from {label_path}")
+        frames.append(resize_pair(gray, labels, scale))
+    return frames
+
+
+def folder_frames(root: str | Path, scale: float, split: str = "train") -> list[Frame]:
+    """Frames of a Cityscapes-layout folder (`leftImg8bit/<split>`) or an EuRoC folder with motion labels
+    (`mav0/cam0/labels/<t_ns>.png`), resized by `scale` and cropped to the stride.
+
+    Raises:
+        InputError: when the folder is neither layout or holds no labelled frame.
+    """
+    root = Path(root)
+    if (root / "leftImg8bit").is_dir():
+        ds = CityscapesMotion(root, split, scale)
+        frames = [ds[i] for i in range(len(ds))]
+    elif (root / "mav0" / "cam0" / "labels").is_dir():
+        frames = _euroc_labelled(root, scale)
+    else:
+        raise InputError(f"{root}: neither a Cityscapes layout (leftImg8bit/) nor EuRoC with mav0/cam0/labels/")
+    if not frames:
+        raise InputError(f"{root}: no labelled frames found")
+    return [crop_to_stride(*f) for f in frames]
+
+
+def to_tensor(gray: np.ndarray) -> torch.Tensor:
+    """`(H, W)` grey levels (uint8 or float in [0, 255]) -> `(1, 1, H, W)` float32 in [0, 1], as at run time."""
+    return torch.from_numpy(np.ascontiguousarray(gray, dtype=np.float32) / 255.0)[None, None]
+
+
+def cell_centres(h_cells: int, w_cells: int) -> np.ndarray:
+    """Pixel centres `(h*w, 2)` (u, v) of MD-Net's cells, row-major."""
+    v, u = np.meshgrid(np.arange(h_cells), np.arange(w_cells), indexing="ij")
+    return np.column_stack([u.ravel(), v.ravel()]).astype(np.float32) * STRIDE + CELL_OFFSET_PX
+
+
+@torch.no_grad()
+def teacher_targets(teacher: HardNetDense, gray: np.ndarray) -> np.ndarray:
+    """The teacher's unit descriptors at the cell centres of `gray (H, W)`: `(128, H/8, W/8)` float16."""
+    dense = teacher(to_tensor(gray))
+    h, w = gray.shape[0] // STRIDE, gray.shape[1] // STRIDE
+    desc = sample_descriptors(dense, cell_centres(h, w), DENSE_STRIDE, DENSE_OFFSET_PX)
+    return desc.T.reshape(DESCRIPTOR_DIM, h, w).numpy().astype(np.float16)
+
+
+@dataclass
+class PreparedSet:
+    """Frames at network resolution with their labels and teacher targets (lists, frames may differ in size)."""
+
+    images: list[np.ndarray]
+    labels: list[np.ndarray]
+    targets: list[np.ndarray]
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+    def class_counts(self) -> np.ndarray:
+        """Labelled pixels per class `(3,)` over the whole set (the N_j of the re-weighting)."""
+        return sum(np.bincount(lab[lab < NUM_CLASSES], minlength=NUM_CLASSES) for lab in self.labels)
+
+    def save(self, path: str | Path) -> None:
+        """Write the set to one `.pt` file."""
+        torch.save({"images": self.images, "labels": self.labels, "targets": self.targets}, path)
+
+    @staticmethod
+    def load(path: str | Path) -> PreparedSet:
+        """Read a set written by `save`."""
+        d = torch.load(path, weights_only=False)
+        return PreparedSet(d["images"], d["labels"], d["targets"])
+
+
+def prepare(frames: list[Frame], teacher: HardNetDense) -> PreparedSet:
+    """Run the teacher on every frame and keep frames, labels and targets together."""
+    teacher.eval()
+    targets = [teacher_targets(teacher, gray) for gray, _ in frames]
+    return PreparedSet([f[0] for f in frames], [f[1] for f in frames], targets)
+
+
+def sample_batch(
+    data: PreparedSet,
+    rng: np.random.Generator,
+    batch_size: int,
+    crop_hw: tuple[int, int],
+    photo: PhotometricConfig | None = DEFAULT_PHOTOMETRIC,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """A random batch of cell-aligned crops: images `(B, 1, h, w)` in [0, 1] (photometrically augmented),
+    labels `(B, h, w)` int64, teacher targets `(B, 128, h/8, w/8)` float32."""
+    images, labels, targets = [], [], []
+    for index in rng.integers(0, len(data), batch_size):
+        gray, lab, tgt = data.images[index], data.labels[index], data.targets[index]
+        r, c = random_cell_crop(rng, gray.shape, crop_hw)
+        crop = gray[r : r + crop_hw[0], c : c + crop_hw[1]]
+        images.append(photometric(rng, crop, photo) if photo is not None else crop.astype(np.float32))
+        labels.append(lab[r : r + crop_hw[0], c : c + crop_hw[1]])
+        rc, cc = r // STRIDE, c // STRIDE
+        targets.append(tgt[:, rc : rc + crop_hw[0] // STRIDE, cc : cc + crop_hw[1] // STRIDE])
+    return (
+        torch.from_numpy(np.stack(images)[:, None] / 255.0).float(),
+        torch.from_numpy(np.stack(labels).astype(np.int64)),
+        torch.from_numpy(np.stack(targets).astype(np.float32)),
+    )

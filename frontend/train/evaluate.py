@@ -1,0 +1,69 @@
+"""Scores of a trained MD-Net on held-out synthetic frames: per-class and mean IoU (with the trivial
+majority-class baseline), and the student-teacher descriptor cosine at FAST corners."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from datasets.motion_labels import MOTION_CLASS_NAMES
+from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
+from frontend.mdnet import NUM_CLASSES, STRIDE, MDNet
+from frontend.sampling import sample_descriptors
+from frontend.train.data import CELL_OFFSET_PX, Frame, to_tensor
+from frontend.train.losses import upsample_logits
+from frontend.train.patches import strongest_corners
+
+CORNERS_PER_FRAME = 300
+
+
+@torch.no_grad()
+def predict_labels(net: MDNet, gray: np.ndarray) -> np.ndarray:
+    """Per-pixel motion classes `(H, W)` uint8 of an image at network resolution (logits up-sampled)."""
+    logits, _ = net.eval().forward_logits(to_tensor(gray))
+    return upsample_logits(logits, gray.shape).argmax(dim=1)[0].numpy().astype(np.uint8)
+
+
+def confusion(pred: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """`(3, 3)` counts [true, predicted] over labelled pixels."""
+    keep = labels < NUM_CLASSES
+    return np.bincount(labels[keep] * NUM_CLASSES + pred[keep], minlength=NUM_CLASSES**2).reshape(3, 3)
+
+
+def iou_from_confusion(conf: np.ndarray) -> dict[str, float]:
+    """Per-class IoU and their mean, in percent."""
+    tp = np.diag(conf).astype(float)
+    union = conf.sum(0) + conf.sum(1) - tp
+    iou = np.where(union > 0, tp / np.maximum(union, 1), 0.0) * 100.0
+    out = {name: float(v) for name, v in zip(MOTION_CLASS_NAMES, iou, strict=True)}
+    out["mean"] = float(iou.mean())
+    return out
+
+
+def segmentation_iou(net: MDNet, frames: list[Frame]) -> dict[str, float]:
+    """IoU (percent) of `net` on `frames` (gray, labels at network resolution)."""
+    conf = sum(confusion(predict_labels(net, g), lab) for g, lab in frames)
+    return iou_from_confusion(conf)
+
+
+def majority_iou(frames: list[Frame], majority: int) -> dict[str, float]:
+    """IoU of the trivial classifier that answers `majority` everywhere (the bar a trained net must clear)."""
+    conf = sum(confusion(np.full_like(lab, majority), lab) for _, lab in frames)
+    return iou_from_confusion(conf)
+
+
+@torch.no_grad()
+def corner_cosine(net: MDNet, teacher: HardNetDense, frames: list[Frame]) -> float:
+    """Mean cosine between student and teacher descriptors at the strongest FAST corners of each frame."""
+    net.eval()
+    teacher.eval()
+    cosines = []
+    for gray, _ in frames:
+        uv = strongest_corners(gray, CORNERS_PER_FRAME, border_px=8)
+        if len(uv) == 0:
+            continue
+        x = to_tensor(gray)
+        student = sample_descriptors(net.forward_logits(x)[1], uv, STRIDE, CELL_OFFSET_PX)
+        target = sample_descriptors(teacher(x), uv, DENSE_STRIDE, DENSE_OFFSET_PX)
+        cosines.append((student * target).sum(dim=1).numpy())
+    return float(np.concatenate(cosines).mean()) if cosines else float("nan")

@@ -1,0 +1,79 @@
+"""MD-Net's multi-task loss (paper eqs. for L_M re-weighted, L_D, and L = lambda_M L_M + lambda_D L_D)."""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F  # noqa: N812 (the PyTorch idiom)
+
+from frontend.mdnet import NUM_CLASSES
+
+IGNORE_INDEX = 255
+
+
+def class_counts(labels: torch.Tensor, num_classes: int = NUM_CLASSES) -> torch.Tensor:
+    """Pixels per class id in `labels` (any shape, void 255 skipped): `(num_classes,)` int64."""
+    flat = labels.reshape(-1).long()
+    return torch.bincount(flat[flat < num_classes], minlength=num_classes)
+
+
+def class_weights(counts: torch.Tensor) -> torch.Tensor:
+    """The paper's w_j = (1/N_j) / sum_k (1/N_k) from class sizes `(C,)`; a class never seen gets weight 0.
+
+    Example:
+        >>> class_weights(torch.tensor([1, 1, 2]))
+        tensor([0.4000, 0.4000, 0.2000])
+    """
+    counts = counts.double()
+    inv = torch.where(counts > 0, 1.0 / counts.clamp_min(1.0), torch.zeros_like(counts))
+    if inv.sum() == 0:
+        raise ValueError("class_weights: every class count is zero")
+    return (inv / inv.sum()).float()
+
+
+def upsample_logits(logits: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """Bilinear (centre-aligned, as `frontend.sampling`) up-sampling of cell logits to pixel resolution.
+
+    Shape: `(B, C, h, w) -> (B, C, H, W)`.
+    """
+    return F.interpolate(logits, size=size, mode="bilinear", align_corners=False)
+
+
+def motion_loss(logits: torch.Tensor, labels: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:
+    """L_M = -(1/N) sum_i w_{y_i} log p_{i, y_i} over the N labelled pixels (void ignored).
+
+    `weights` None is the plain cross-entropy (every w_j = 1, the paper's "w/o re-weighting" row).
+
+    Shape: logits `(B, 3, h, w)` (cells), labels `(B, H, W)` int64 (pixels) -> scalar.
+    """
+    if logits.shape[-2:] != labels.shape[-2:]:
+        logits = upsample_logits(logits, tuple(labels.shape[-2:]))
+    per_pixel = F.cross_entropy(logits, labels, reduction="none", ignore_index=IGNORE_INDEX)
+    valid = labels != IGNORE_INDEX
+    if weights is not None:
+        per_pixel = per_pixel * weights.to(logits)[labels.clamp_max(NUM_CLASSES - 1)]
+    # divide by the pixel count, not the weight sum: the paper's sum form, per pixel
+    return per_pixel[valid].sum() / valid.sum().clamp_min(1)
+
+
+def descriptor_loss(student: torch.Tensor, teacher: torch.Tensor) -> torch.Tensor:
+    """L_D = (1/N) sum_i (1/K) sum_k (d_ik - d^_ik)^2 over the N cells, K = 128.
+
+    Shape: `(B, K, h, w)`, `(B, K, h, w)` -> scalar.
+    """
+    return F.mse_loss(student, teacher.to(student.dtype))
+
+
+def multitask_loss(
+    logits: torch.Tensor,
+    student_desc: torch.Tensor,
+    labels: torch.Tensor,
+    teacher_desc: torch.Tensor,
+    weights: torch.Tensor | None,
+    lambda_motion: float = 1.0,
+    lambda_desc: float = 1.0,
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """L = lambda_M L_M + lambda_D L_D; returns the total and its parts as floats (for logging)."""
+    l_m = motion_loss(logits, labels, weights)
+    l_d = descriptor_loss(student_desc, teacher_desc)
+    total = lambda_motion * l_m + lambda_desc * l_d
+    return total, {"loss": float(total.detach()), "motion": float(l_m.detach()), "desc": float(l_d.detach())}

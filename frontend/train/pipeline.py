@@ -1,0 +1,139 @@
+"""What `vio train` and `vio train-teacher` do end to end: generate the data, get the teacher (given, or
+trained), train MD-Net, evaluate, and write everything under one output folder.
+
+Output folder: `teacher.pth` (official HardNet layout), `trainset.pt` / `heldout.pt` (cached prepared data),
+`checkpoint.pt` (every epoch), `mdnet.pt` (`frontend.weights` format), `report.json` (metrics).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from frontend.hardnet import HardNetDense, load_hardnet
+from frontend.mdnet import PRESETS, MDNet
+from frontend.train.config import TrainConfig
+from frontend.train.data import PreparedSet, folder_frames, prepare, synthetic_frames
+from frontend.train.evaluate import corner_cosine, majority_iou, segmentation_iou
+from frontend.train.matching import sequence_accuracy
+from frontend.train.teacher_train import train_teacher
+from frontend.train.trainer import train_student
+from frontend.weights import load_mdnet, save_mdnet
+
+
+def input_scale(cfg: TrainConfig) -> float:
+    """The resize from camera images to network resolution for the configured preset."""
+    return PRESETS[cfg.preset].input_scale
+
+
+def get_teacher(cfg: TrainConfig, out_dir: Path, teacher_path: str | None, device: str, log) -> tuple[Path, dict]:
+    """The teacher checkpoint to distil from: the user's, one already in `out_dir`, or a freshly trained one."""
+    if teacher_path is not None:
+        return Path(teacher_path), {"source": str(teacher_path)}
+    path = out_dir / "teacher.pth"
+    if path.is_file():
+        return path, {"source": str(path), "reused": True}
+    log(f"training the HardNet teacher ({cfg.teacher.steps} steps) -> {path}")
+    res = train_teacher(cfg.teacher, input_scale(cfg), path, device)
+    info = {
+        "source": "vio train-teacher",
+        "train_pairs": res.n_train_pairs,
+        "steps": cfg.teacher.steps,
+        "loss_first": res.losses[0] if res.losses else None,
+        "loss_last": float(np.mean(res.losses[-10:])) if res.losses else None,
+        "heldout_pair_accuracy_init": res.heldout_accuracy_init,
+        "heldout_pair_accuracy": res.heldout_accuracy,
+        "wall_s": res.wall_s,
+    }
+    return path, info
+
+
+def get_data(cfg: TrainConfig, out_dir: Path, teacher: HardNetDense, log) -> tuple[PreparedSet, PreparedSet]:
+    """Training and held-out sets (rendered and run through the teacher once, then cached in `out_dir`)."""
+    paths = out_dir / "trainset.pt", out_dir / "heldout.pt"
+    if all(p.is_file() for p in paths):
+        return PreparedSet.load(paths[0]), PreparedSet.load(paths[1])
+    s = input_scale(cfg)
+    log(f"rendering {len(cfg.sequences)} x {cfg.frames_per_sequence} training frames at scales {cfg.scales}")
+    frames = synthetic_frames(list(cfg.sequences), cfg.frames_per_sequence, tuple(s * k for k in cfg.scales))
+    for folder in cfg.extra_data:
+        frames += folder_frames(folder, s)
+    heldout_frames = synthetic_frames(list(cfg.heldout_sequences), cfg.heldout_frames_per_sequence, (s,))
+    log(f"teacher targets for {len(frames)} training and {len(heldout_frames)} held-out frames")
+    train, heldout = prepare(frames, teacher), prepare(heldout_frames, teacher)
+    train.save(paths[0])
+    heldout.save(paths[1])
+    return train, heldout
+
+
+def evaluate_all(net: MDNet, teacher: HardNetDense, train: PreparedSet, heldout: PreparedSet, hpatches) -> dict:
+    """IoU (and the majority baseline), student-teacher cosine, and HPatches MMA when a folder is given."""
+    frames = list(zip(heldout.images, heldout.labels, strict=True))
+    majority = int(np.argmax(train.class_counts()))
+    report = {
+        "heldout_iou": segmentation_iou(net, frames),
+        "majority_baseline_iou": majority_iou(frames, majority),
+        "heldout_corner_cosine": corner_cosine(net, teacher, frames),
+        "train_class_fraction": (train.class_counts() / train.class_counts().sum()).tolist(),
+    }
+    if hpatches is not None and Path(hpatches).is_dir():
+        report["hpatches"] = {"folder": str(hpatches), **sequence_accuracy(hpatches, net, teacher)}
+    return report
+
+
+def run_training(
+    cfg: TrainConfig,
+    out_dir: str | Path,
+    teacher_path: str | None = None,
+    device: str = "cpu",
+    resume: bool = False,
+    eval_only: bool = False,
+    hpatches: str | Path | None = None,
+    log=print,
+) -> dict:
+    """`vio train`: teacher, data, MD-Net, evaluation; returns (and writes to `report.json`) the report."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    teacher_file, teacher_info = get_teacher(cfg, out_dir, teacher_path, device, log)
+    teacher = load_hardnet(teacher_file, dense=True)
+    train, heldout = get_data(cfg, out_dir, teacher, log)
+    report: dict = {"config": asdict(cfg), "teacher": teacher_info}
+    if eval_only:
+        net = load_mdnet(out_dir / "mdnet.pt")
+        old = out_dir / "report.json"
+        if old.is_file():
+            report = json.loads(old.read_text()) | {"config": asdict(cfg)}
+    else:
+        log(f"training MD-Net ({cfg.preset}) for {cfg.epochs} epochs on {len(train)} frames")
+        result = train_student(cfg, train, out_dir, device, resume)
+        net = result.net.cpu()
+        report["training"] = {
+            "history": result.history,
+            "epochs_done": result.epochs_done,
+            "stopped_by_time": result.stopped_by_time,
+            "class_weights": result.weights,
+            "student_wall_s": result.wall_s,
+        }
+    report["evaluation"] = evaluate_all(net, teacher, train, heldout, hpatches)
+    report["total_wall_s"] = report.get("total_wall_s", 0.0) + time.perf_counter() - t0
+    if not eval_only:
+        save_mdnet(out_dir / "mdnet.pt", net, {"config": cfg.name, "seed": cfg.seed, "reweight": cfg.reweight})
+    (out_dir / "report.json").write_text(json.dumps(report, indent=2, default=str))
+    return report
+
+
+def override(cfg: TrainConfig, **values) -> TrainConfig:
+    """`cfg` with every non-None value of `values` replaced."""
+    return replace(cfg, **{k: v for k, v in values.items() if v is not None})
+
+
+def torch_threads(n: int | None) -> None:
+    """Limit intra-op threads (the CPU budget is 2 cores)."""
+    if n:
+        torch.set_num_threads(n)

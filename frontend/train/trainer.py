@@ -1,0 +1,131 @@
+"""The MD-Net training loop: seeded, checkpointed every epoch, resumable bit-for-bit, with a progress bar.
+
+Every epoch draws its batches from its own generator `default_rng([seed, epoch])`, so a run resumed from the
+checkpoint of epoch e replays epochs e+1.. exactly as an uninterrupted run would.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from frontend.mdnet import PRESETS, MDNet
+from frontend.train.config import TrainConfig
+from frontend.train.data import PreparedSet, sample_batch
+from frontend.train.losses import class_weights, multitask_loss
+from frontend.train.schedule import make_optimizer, set_epoch_lr
+from vio.errors import InputError
+
+CHECKPOINT_NAME = "checkpoint.pt"
+
+
+@dataclass
+class TrainResult:
+    """What a training run did: per-epoch mean losses, epochs run, wall time, and whether the cap stopped it."""
+
+    net: MDNet
+    history: list[dict] = field(default_factory=list)
+    epochs_done: int = 0
+    wall_s: float = 0.0
+    stopped_by_time: bool = False
+    weights: list[float] | None = None
+
+
+def seed_everything(seed: int) -> None:
+    """Seed torch (model init) and ask for deterministic kernels."""
+    torch.manual_seed(seed)
+    torch.use_deterministic_algorithms(True, warn_only=True)
+
+
+def _save_checkpoint(path: Path, net, optimizer, epoch: int, history: list, weights, cfg: TrainConfig) -> None:
+    tmp = path.with_suffix(".tmp")
+    torch.save(
+        {
+            "epoch": epoch,
+            "model": net.state_dict(),
+            "optimizer": optimizer.state_dict(),
+            "history": history,
+            "weights": weights,
+            "config": asdict(cfg),
+        },
+        tmp,
+    )
+    tmp.replace(path)  # never leave a half-written checkpoint behind
+
+
+def _load_checkpoint(path: Path, net, optimizer) -> tuple[int, list]:
+    if not path.is_file():
+        raise InputError(f"{path}: no checkpoint to resume from")
+    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    net.load_state_dict(ckpt["model"])
+    optimizer.load_state_dict(ckpt["optimizer"])
+    return int(ckpt["epoch"]), list(ckpt["history"])
+
+
+def _run_epoch(net, optimizer, data, cfg: TrainConfig, epoch: int, weights, device, progress: bool) -> dict:
+    rng = np.random.default_rng([cfg.seed, epoch])
+    net.train()
+    sums: dict[str, float] = {}
+    bar = tqdm(range(cfg.batches_per_epoch), desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not progress)
+    t0 = time.perf_counter()
+    for step in bar:
+        images, labels, targets = sample_batch(data, rng, cfg.batch_size, cfg.crop_hw)
+        logits, desc = net.forward_logits(images.to(device))
+        loss, parts = multitask_loss(
+            logits, desc, labels.to(device), targets.to(device), weights, cfg.lambda_motion, cfg.lambda_desc
+        )
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        for k, v in parts.items():
+            sums[k] = sums.get(k, 0.0) + v
+        rate = (step + 1) * cfg.batch_size / (time.perf_counter() - t0)
+        bar.set_postfix(loss=f"{parts['loss']:.4f}", img_s=f"{rate:.1f}")
+    return {k: v / cfg.batches_per_epoch for k, v in sums.items()}
+
+
+def train_student(
+    cfg: TrainConfig,
+    data: PreparedSet,
+    out_dir: str | Path,
+    device: str = "cpu",
+    resume: bool = False,
+    progress: bool = True,
+) -> TrainResult:
+    """Train MD-Net of preset `cfg.preset` on `data` (teacher targets included) following the paper.
+
+    A checkpoint `out_dir/checkpoint.pt` is written after every epoch; `resume` continues from it.
+    `cfg.max_minutes` ends the run after the last epoch that fits (the checkpoint is still saved).
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    seed_everything(cfg.seed)
+    net = MDNet(PRESETS[cfg.preset]).to(device)
+    optimizer = make_optimizer(net.parameters(), cfg.lr0, cfg.weight_decay)
+    weights = class_weights(torch.from_numpy(data.class_counts())).to(device) if cfg.reweight else None
+    start, history = (0, [])
+    ckpt_path = out_dir / CHECKPOINT_NAME
+    if resume:
+        start, history = _load_checkpoint(ckpt_path, net, optimizer)
+    t_start = time.perf_counter()
+    result = TrainResult(net, history, start, weights=None if weights is None else weights.tolist())
+    for epoch in range(start, cfg.epochs):
+        t_epoch = time.perf_counter()
+        lr = set_epoch_lr(optimizer, epoch, cfg.lr0, cfg.lr_decay_base, cfg.epochs)
+        stats = _run_epoch(net, optimizer, data, cfg, epoch, weights, device, progress)
+        history.append(dict(stats, epoch=epoch + 1, lr=lr, seconds=time.perf_counter() - t_epoch))
+        _save_checkpoint(ckpt_path, net, optimizer, epoch + 1, history, result.weights, cfg)
+        result.epochs_done = epoch + 1
+        elapsed = time.perf_counter() - t_start
+        per_epoch = elapsed / (epoch + 1 - start)
+        if cfg.max_minutes is not None and elapsed + per_epoch > 60.0 * cfg.max_minutes and epoch + 1 < cfg.epochs:
+            result.stopped_by_time = True
+            break
+    result.wall_s = time.perf_counter() - t_start
+    net.eval()
+    return result
