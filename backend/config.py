@@ -11,6 +11,7 @@ class BackendConfig:
 
     # --- sliding window / keyframes
     lag_s: float = 2.5  # fixed-lag smoother window, s
+    relinearize_threshold: float = 0.01  # iSAM2 relinearizes a variable whose update exceeds this (tangent units)
     keyframe_interval_s: float = 0.1  # a keyframe at least this often, s
     keyframe_min_interval_s: float = 0.05  # never two keyframes closer than this, s
     keyframe_min_tracked_ratio: float = 0.5  # keyframe early when fewer of the last keyframe's tracks survive
@@ -36,14 +37,15 @@ class BackendConfig:
     oldest_pose_rot_sigma_rad: float = 0.05  # weak prior on the oldest pose kept (conditioning), rad
     oldest_pose_pos_sigma_m: float = 0.1  # m
     # --- stillness
-    zero_velocity_flow_px: float = 0.3  # median flow between keyframes below this -> zero-velocity prior, px
+    zero_velocity_flow_px: float = 0.3  # median flow over the baseline below this -> zero-velocity prior, px
+    zero_velocity_baseline_s: float = 0.5  # compare with the keyframe this long ago (motion grows, noise not), s
     zero_velocity_sigma_mps: float = 0.01  # m/s
     static_window_s: float = 0.5  # IMU window a static start averages, s
     static_gyro_std_max: float = 0.1  # gyro std in that window below this (and tiny flow) -> static, rad/s
     static_accel_std_max: float = 0.6  # accel-norm std below this (motors vibrate), m/s^2
     # --- moving start
     init_window_s: float = 1.5  # frames the visual-inertial alignment uses, s
-    init_min_parallax_px: float = 20.0  # parallax between first and last alignment frame, px
+    init_min_parallax_px: float = 10.0  # parallax between first and last alignment frame, px
     # --- health
     max_bias_gyro: float = 0.3  # |b_g| above this means divergence, rad/s
     max_bias_accel: float = 1.5  # |b_a| above this means divergence, m/s^2

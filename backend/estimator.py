@@ -51,6 +51,7 @@ class VioEstimator:
         self.kf = -1
         self.kf_t_s: dict[int, float] = {}
         self.last_kf_obs: FrameObservations | None = None
+        self.recent_kf_obs: list[FrameObservations] = []  # keyframes of the last zero_velocity_baseline_s
         self.timings_ms: list[float] = []
         self.window_sizes: list[int] = []
         self.factor_counts: list[int] = []
@@ -117,7 +118,7 @@ class VioEstimator:
 
     def _new_smoother(self) -> None:
         isam = gtsam.ISAM2Params()
-        isam.setRelinearizeThreshold(0.01)
+        isam.setRelinearizeThreshold(self.cfg.relinearize_threshold)
         isam.relinearizeSkip = 1
         isam.findUnusedFactorSlots = True
         self.smoother = gtsam.IncrementalFixedLagSmoother(self.cfg.lag_s, isam)
@@ -158,6 +159,7 @@ class VioEstimator:
         self.smoother.update(graph, values, stamps)  # priors only at this point: well posed
         self._refresh_estimate()
         self.last_kf_obs = init.frames[-1]
+        self.recent_kf_obs = list(init.frames)
         self._reset_pim(init.frames[-1].t_ns)
         return [
             self._keyframe_estimate(k, f.t_ns) for k, f in zip(range(first_kf, self.kf + 1), init.frames, strict=True)
@@ -188,6 +190,7 @@ class VioEstimator:
         self.smoother.update(graph, values, stamps)
         self._refresh_estimate()
         self.last_kf_obs = obs
+        self.recent_kf_obs = [obs]
         self._reset_pim(obs.t_ns)
         return self._keyframe_estimate(k, obs.t_ns)
 
@@ -242,7 +245,8 @@ class VioEstimator:
         try:
             self.smoother.update(graph, values, stamps, remove)
         except RuntimeError as err:  # IndeterminantLinearSystemException and friends
-            return self._reset(obs, predicted, "solver", str(err).splitlines()[0] if str(err) else repr(err))
+            detail = f"{type(err).__name__}: {str(err).strip().splitlines()[0] if str(err).strip() else '(no message)'}"
+            return self._reset(obs, predicted, "solver", detail)
         new_indices = list(self.smoother.getISAM2Result().getNewFactorsIndices())
         if prior_added:
             self.oldest_prior = (k_oldest, int(new_indices[n_fixed - 1]))
@@ -261,9 +265,17 @@ class VioEstimator:
 
     def _add_zero_velocity(self, graph: gtsam.NonlinearFactorGraph, obs: FrameObservations, k: int) -> None:
         """While the image does not move, velocity and accel bias are barely observable: pin velocity to zero."""
-        flow, shared = median_flow_px(obs, self.last_kf_obs, self.cfg.focal_px)
-        if shared >= 5 and flow < self.cfg.zero_velocity_flow_px:
-            sigma = self.cfg.zero_velocity_sigma_mps
+        cfg = self.cfg
+        self.recent_kf_obs = [
+            o for o in self.recent_kf_obs if (obs.t_ns - o.t_ns) * 1e-9 <= cfg.zero_velocity_baseline_s
+        ]
+        flows = [
+            median_flow_px(obs, o, cfg.focal_px)
+            for o in ((self.recent_kf_obs or [self.last_kf_obs])[0], self.last_kf_obs)
+        ]
+        self.recent_kf_obs.append(obs)
+        if all(shared >= 5 and flow < cfg.zero_velocity_flow_px for flow, shared in flows):
+            sigma = cfg.zero_velocity_sigma_mps
             graph.add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
             self.n_zero_velocity += 1
 

@@ -26,9 +26,11 @@ def preintegration_params(noise: ImuNoise, scale: float = 1.0, integration_sigma
 
 
 def integrate(pim, imu: ImuBatch, t0_ns: int, t1_ns: int) -> None:
-    """Integrate `imu` over `[t0_ns, t1_ns)` into `pim`, each sample held until the next (zero-order hold).
+    """Integrate `imu` over `[t0_ns, t1_ns)` into `pim`.
 
-    The sample in force at `t0_ns` (the last one at or before it) covers the start of the interval.
+    Between two samples the mean of both is applied (midpoint rule): holding the earlier sample instead biases
+    the integrated rotation by half a sample period of angular acceleration, a visible drift at 200 Hz.
+    Before the first / after the last sample, the nearest sample is held.
     """
     if t1_ns <= t0_ns or len(imu) == 0:
         return
@@ -36,10 +38,12 @@ def integrate(pim, imu: ImuBatch, t0_ns: int, t1_ns: int) -> None:
     i1 = int(np.searchsorted(imu.t_ns, t1_ns, side="left"))
     for i in range(i0, max(i1, i0 + 1)):
         start = max(int(imu.t_ns[i]), t0_ns)
-        end = int(imu.t_ns[i + 1]) if i + 1 < len(imu) else t1_ns
-        end = min(end, t1_ns)
+        nxt = min(i + 1, len(imu) - 1)
+        end = min(int(imu.t_ns[i + 1]) if i + 1 < len(imu) else t1_ns, t1_ns)
         if end > start:
-            pim.integrateMeasurement(imu.accel[i], imu.gyro[i], (end - start) * 1e-9)
+            accel = 0.5 * (imu.accel[i] + imu.accel[nxt])
+            gyro = 0.5 * (imu.gyro[i] + imu.gyro[nxt])
+            pim.integrateMeasurement(accel, gyro, (end - start) * 1e-9)
 
 
 def make_pim(params, bias: gtsam.imuBias.ConstantBias):

@@ -52,7 +52,7 @@ def is_static(imu: ImuBatch, first: FrameObservations, last: FrameObservations, 
     flow, shared = median_flow_px(first, last, cfg.focal_px)
     gyro_ok = np.max(imu.gyro.std(axis=0)) < cfg.static_gyro_std_max
     accel_ok = np.linalg.norm(imu.accel, axis=1).std() < cfg.static_accel_std_max
-    flow_ok = shared == 0 or flow < 3.0 * cfg.zero_velocity_flow_px
+    flow_ok = shared == 0 or flow < cfg.zero_velocity_flow_px
     return bool(gyro_ok and accel_ok and flow_ok)
 
 

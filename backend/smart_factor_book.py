@@ -25,6 +25,7 @@ class TrackRecord:
     outliers: set[int] = field(default_factory=set)
     factor_index: int | None = None
     factor_keyframes: tuple[int, ...] = ()
+    dirty: bool = True  # observations changed since the last plan
 
 
 @dataclass
@@ -64,7 +65,9 @@ class SmartFactorBook:
     def add_observations(self, keyframe: int, track_ids: np.ndarray, xy: np.ndarray) -> None:
         """Record what keyframe `keyframe` saw: `track_ids (N,)`, normalised `xy (N, 2)`."""
         for tid, p in zip(track_ids.tolist(), np.asarray(xy, dtype=float), strict=True):
-            self.tracks.setdefault(int(tid), TrackRecord()).obs[keyframe] = p
+            rec = self.tracks.setdefault(int(tid), TrackRecord())
+            rec.obs[keyframe] = p
+            rec.dirty = True
 
     def drop_keyframes_before(self, keyframe: int) -> None:
         """Forget observations of keyframes older than `keyframe` (about to be marginalised)."""
@@ -73,6 +76,7 @@ class SmartFactorBook:
             for k in [k for k in rec.obs if k < keyframe]:
                 del rec.obs[k]
                 rec.outliers.discard(k)
+                rec.dirty = True
             if not rec.obs and rec.factor_index is None:
                 del self.tracks[tid]
 
@@ -83,8 +87,12 @@ class SmartFactorBook:
         """
         graph = gtsam.NonlinearFactorGraph()
         added, remove, removed_tracks = [], [], []
+        T_W_C = {k: T @ self.T_B_C for k, T in T_W_B.items()}
         for tid, rec in self.tracks.items():
-            wanted = self._usable_keyframes(rec, T_W_B)
+            if not rec.dirty:
+                continue
+            rec.dirty = False
+            wanted = self._usable_keyframes(rec, T_W_C)
             if wanted == rec.factor_keyframes:
                 continue
             if rec.factor_index is not None:
@@ -110,6 +118,7 @@ class SmartFactorBook:
         for rec in self.tracks.values():
             rec.factor_index = None
             rec.factor_keyframes = ()
+            rec.dirty = True
         self.drop_keyframes_before(keep_from_keyframe)
 
     @property
@@ -123,13 +132,13 @@ class SmartFactorBook:
             factor.add(gtsam.Point2(*rec.obs[k]), X(k))
         return factor
 
-    def _usable_keyframes(self, rec: TrackRecord, T_W_B: dict[int, np.ndarray]) -> tuple[int, ...]:
+    def _usable_keyframes(self, rec: TrackRecord, T_W_C_k: dict[int, np.ndarray]) -> tuple[int, ...]:
         """Keyframes of `rec` that a factor should use (outliers gated away), or () when not usable yet."""
         cfg = self.config
-        ks = sorted(k for k in rec.obs if k not in rec.outliers and k in T_W_B)[-cfg.max_track_keyframes :]
+        ks = sorted(k for k in rec.obs if k not in rec.outliers and k in T_W_C_k)[-cfg.max_track_keyframes :]
         if len(ks) < cfg.min_track_keyframes:
             return ()
-        T_W_C = np.stack([T_W_B[k] @ self.T_B_C for k in ks])
+        T_W_C = np.stack([T_W_C_k[k] for k in ks])
         xy = np.stack([rec.obs[k] for k in ks])
         if parallax_rad(T_W_C[:, :3, :3], xy) * cfg.focal_px < cfg.min_parallax_px:
             return ()
