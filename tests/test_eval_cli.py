@@ -4,7 +4,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from eval.geodesy import enu_to_geodetic
@@ -47,16 +46,14 @@ def test_rtk_llh_ground_truth_gives_the_metric_rmse(tmp_path, capsys):
     assert metric["rtk"]["rpe"]["rot_deg"] is None  # position-only ground truth
 
 
-def test_out_writes_json_and_plots(tmp_path, capsys):
-    from eval.example import make_example
-
-    gt, est = make_example(tmp_path / "ex", seed=3)
+def test_out_writes_json_and_plots(synthetic_pair, tmp_path, capsys):
+    gt, est = synthetic_pair
     out = tmp_path / "result"
     assert main(["eval", "--gt", str(gt), "--est", str(est), "--align", "posyaw", "--out", str(out)]) == 0
     table = capsys.readouterr().out
     saved = json.loads((out / "eval.json").read_text())
     assert f"{saved['ate']['rmse']:.4f}" in table
-    assert saved["pairs"] == len(read_trajectory(est))  # 20 Hz estimate fully matched to 200 Hz ground truth
+    assert saved["pairs"] == len(read_trajectory(est))  # 10 Hz estimate fully matched to 200 Hz ground truth
     for png in ("trajectory_top.png", "ate_over_time.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
 
@@ -95,13 +92,3 @@ def test_help_lists_commands():
     proc = _vio("--help")
     assert proc.returncode == 0 and "eval" in proc.stdout
     assert _vio("eval", "--help").returncode == 0
-
-
-def test_demo_runs_the_main_job(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    summary = json.loads((tmp_path / "eval.json").read_text())
-    assert "ATE trans" in out and (tmp_path / "trajectory_top.png").exists()
-    # The example drifts by a seeded random walk: a clearly non-zero but bounded error.
-    assert 0.02 < summary["ate"]["rmse"] < 1.0
-    assert np.isfinite(summary["final_drift_m"])

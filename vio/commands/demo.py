@@ -1,28 +1,65 @@
-"""`vio demo`: the main job on a built-in default, so a fresh install shows a result with no data at hand."""
+"""`vio demo`: the main job on a built-in default — make a dynamic street sequence, run VIO on it, score it."""
 
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
-from eval.example import make_example
-from vio.commands import eval as eval_command
-
-HELP = "Run the main job on a built-in default example and print the ATE and where the plots are."
+HELP = "Main job on a built-in default: synthesise a dynamic street sequence, `vio run` it, `vio eval` it."
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of `vio demo`."""
     parser.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
-    parser.add_argument("--seed", type=int, default=7, help="random seed of the example (default: 7)")
+    parser.add_argument("--seed", type=int, default=7, help="seed of the synthetic sequence (default: 7)")
+    parser.add_argument("--duration", type=float, default=12.0, help="sequence length, s (default: 12)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def _use_packaged_or_oracle(config) -> None:
+    """MD-Net when trained weights are packaged; otherwise the synthetic label oracle and ORB (said on stdout)."""
+    from frontend.weights import default_weights_path
+    from vio.errors import MdvioError
+
+    try:
+        default_weights_path(config.run.preset)
+    except MdvioError:
+        print("note: no packaged MD-Net weights yet; the synthetic label oracle classifies corners, ORB verifies")
+        config.run.classifier, config.frontend.descriptor = "oracle", "orb"
 
 
 def run(args: argparse.Namespace) -> int:
-    """Make the example trajectories, then evaluate them as `vio eval --align posyaw --out` would."""
-    gt_path, est_path = make_example(args.out, seed=args.seed)
-    print(f"example ground truth: {gt_path}\nexample estimate:     {est_path}")
-    parser = argparse.ArgumentParser()
-    eval_command.add_arguments(parser)
-    eval_args = parser.parse_args(
-        ["--gt", str(gt_path), "--est", str(est_path), "--align", "posyaw", "--out", str(args.out)]
+    """Synthesise, run, evaluate; print the ATE and where the files are."""
+    from datasets.euroc import open_euroc
+    from datasets.synthetic.sequence import SynthConfig, generate_sequence
+    from eval.evaluate import compare
+    from eval.plots import write_plots
+    from eval.report import format_table
+    from eval.trajectory import Trajectory
+    from eval.trajectory_io import read_trajectory
+    from vio.config import PipelineConfig
+    from vio.pipeline import run_sequence
+
+    out = Path(args.out)
+    synth = SynthConfig("dynamic", seed=args.seed, duration_s=args.duration, cityscapes_every=0)
+    sequence = generate_sequence(synth, out / "sequence", progress=not args.no_progress)
+    config = PipelineConfig()
+    _use_packaged_or_oracle(config)
+    config.run.progress = not args.no_progress
+    report = run_sequence(sequence, out / "run", config)
+    truth = open_euroc(sequence).groundtruth
+    gt = Trajectory.from_T(truth.t_ns * 1e-9, truth.T_W_B)
+    cmp = compare(gt, read_trajectory(out / "run" / "trajectory.txt", "tum"), "posyaw", max_dt=0.005)
+    (out / "eval").mkdir(parents=True, exist_ok=True)
+    (out / "eval" / "eval.json").write_text(json.dumps(cmp.summary, indent=2) + "\n")
+    plots = write_plots(cmp, out / "eval")
+    print(format_table(cmp.summary))
+    print(f"\nsequence: {sequence} ({report['frames']} frames, dynamic street, seed {args.seed})")
+    print(
+        f"vio run:  {report['poses_written']} poses, real-time factor {report['realtime_factor']}, "
+        f"classifier {config.run.classifier}, init {report['backend']['init_mode']}"
     )
-    return eval_command.run(eval_args)
+    print(f"ATE RMSE (posyaw): {cmp.summary['ate']['rmse']:.3f} m over {cmp.summary['path_length_m']:.1f} m")
+    print(f"plots:    {', '.join(str(p) for p in plots)}")
+    return 0
