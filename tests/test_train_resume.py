@@ -1,0 +1,37 @@
+"""A resumed run reproduces an uninterrupted one bit for bit (same seed, tiny config, real rendered frames)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import torch
+
+from frontend.hardnet import HardNetDense
+from frontend.train.config import get_config
+from frontend.train.data import prepare, synthetic_frames
+from frontend.train.trainer import train_student
+
+
+def _tiny_set():
+    cfg = get_config("quick")
+    frames = synthetic_frames(list(cfg.sequences[:1]), 2, (0.5,))
+    torch.manual_seed(3)
+    return prepare(frames, HardNetDense())
+
+
+def test_resume_matches_uninterrupted_run(tmp_path):
+    torch.set_num_threads(2)
+    data = _tiny_set()
+    cfg = replace(get_config("quick"), epochs=3, batches_per_epoch=2, batch_size=4, crop_hw=(64, 96), seed=7)
+    full = train_student(cfg, data, tmp_path / "full", progress=False)
+    # max_minutes=0 stops after the first epoch, as a killed run would have left it
+    cut = train_student(replace(cfg, max_minutes=0.0), data, tmp_path / "cut", progress=False)
+    assert cut.stopped_by_time and cut.epochs_done == 1
+    resumed = train_student(cfg, data, tmp_path / "cut", resume=True, progress=False)
+    assert resumed.epochs_done == 3
+    assert [h["loss"] for h in resumed.history] == [h["loss"] for h in full.history]
+    for (name, a), (_, b) in zip(full.net.state_dict().items(), resumed.net.state_dict().items(), strict=True):
+        assert torch.equal(a, b), name
+    # a different seed gives a different run: the comparison above can fail
+    other = train_student(replace(cfg, seed=8), data, tmp_path / "other", progress=False)
+    assert other.history[0]["loss"] != full.history[0]["loss"]
