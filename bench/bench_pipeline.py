@@ -1,0 +1,83 @@
+"""Speed and accuracy of `vio run` end to end: a synthetic 752x480 20 Hz street sequence and the real excerpt.
+
+Prints the real-time factor (sequence duration / wall time), the per-stage budget (mean ms per frame and
+median / p95 where the stage ran) and the ATE. Not part of the test suite: a 60 s sequence takes minutes.
+
+    python bench/bench_pipeline.py [--duration 60] [--preset dynamic] [--classifier mdnet|oracle] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import tempfile
+from pathlib import Path
+
+import torch
+
+from datasets.euroc import open_euroc
+from datasets.synthetic.sequence import SynthConfig, generate_sequence
+from vio.config import PipelineConfig
+from vio.pipeline import run_sequence
+from vio.run_scoring import score_run
+
+REAL_EXCERPT = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro"
+
+
+def _run(sequence: Path, out: Path, classifier: str, descriptor: str) -> dict:
+    config = PipelineConfig()
+    config.run.classifier, config.frontend.descriptor, config.run.progress = classifier, descriptor, True
+    report = run_sequence(sequence, out, config)
+    report["score"] = score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)
+    return report
+
+
+def _print(name: str, report: dict) -> None:
+    frames = max(report["frames_processed"], 1)
+    print(
+        f"\n== {name}: {report['frames']} frames, {report['sequence_duration_s']} s, wall {report['wall_s']} s, "
+        f"real-time factor {report['realtime_factor']}"
+    )
+    print(f"{'stage':<18}{'ms/frame':>10}{'median':>10}{'p95':>10}{'runs':>8}")
+    for stage, t in sorted(report["stages_ms"].items(), key=lambda kv: -kv[1]["total_s"]):
+        per_frame = 1e3 * t["total_s"] / frames
+        print(f"{stage:<18}{per_frame:>10.2f}{t['median_ms']:>10.2f}{t['p95_ms']:>10.2f}{t['count']:>8}")
+    backend = report["backend"]
+    print(
+        f"init {backend['init_mode']} at {backend['init_t_s']} s, {backend['keyframes']} keyframes, "
+        f"{backend['resets']} resets; RANSAC inliers {report['frontend'].get('ransac_inlier_ratio_mean')}"
+    )
+    print(f"score: {json.dumps(report['score'])}")
+
+
+def main() -> None:
+    """Run the benchmark and print its numbers and the machine they came from."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--preset", default="dynamic")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--classifier", default="mdnet", choices=("mdnet", "oracle", "none"))
+    parser.add_argument("--descriptor", default="mdnet", choices=("mdnet", "orb", "freak", "none"))
+    parser.add_argument("--out", default=None, help="keep outputs here (default: a temporary folder)")
+    args = parser.parse_args()
+    root = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="mdvio_bench_"))
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {torch.get_num_threads()} torch threads, "
+        f"python {platform.python_version()}, torch {torch.__version__}"
+    )
+    synth = SynthConfig(args.preset, seed=args.seed, duration_s=args.duration, cityscapes_every=0)
+    sequence = generate_sequence(synth, root / "synthetic", progress=True)
+    _print(
+        f"synthetic {args.preset} seed {args.seed}",
+        _run(sequence, root / "run_synthetic", args.classifier, args.descriptor),
+    )
+    if REAL_EXCERPT.exists():
+        classifier = "none" if args.classifier == "oracle" else args.classifier
+        descriptor = "orb" if classifier == "none" and args.descriptor == "mdnet" else args.descriptor
+        _print("real EuRoC V1_01 excerpt", _run(REAL_EXCERPT, root / "run_real", classifier, descriptor))
+    print(f"\noutputs under {root}")
+
+
+if __name__ == "__main__":
+    main()
