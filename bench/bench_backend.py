@@ -1,0 +1,83 @@
+"""Backend benchmark: the eqvio file against V1_01 ground truth, and 60 s synthetic runs (issue 4 acceptance).
+
+Run: `python bench/bench_backend.py [--quick]` (prints one JSON line per case).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from backend.estimator import VioEstimator  # noqa: E402
+from calib.euroc_defaults import EUROC_IMU_NOISE  # noqa: E402
+from datasets.track_file import bundled_eqvio_path, read_track_file  # noqa: E402
+from eval.evaluate import evaluate  # noqa: E402
+from eval.trajectory import Trajectory  # noqa: E402
+from eval.trajectory_io import read_trajectory  # noqa: E402
+from tests.test_backend_synthetic import SYN_CONFIG, TrackSimConfig, _run  # noqa: E402
+
+GT_V101 = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "euroc_v101_gt.txt"
+
+
+def bench_eqvio() -> dict:
+    """ATE (se3, sim3 scale) and per-keyframe time on GTSAM's eqvio file."""
+    tracks = read_track_file(bundled_eqvio_path())
+    est = VioEstimator(tracks.T_B_C, EUROC_IMU_NOISE)
+    est.add_imu(tracks.imu)
+    tic = time.perf_counter()
+    states = [s for f in tracks.frames for s in est.add_frame(f)]
+    wall = time.perf_counter() - tic
+    traj = Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))
+    gt = read_trajectory(GT_V101)
+    rep = est.report()
+    return {
+        "case": "eqvio_30s",
+        "ate_se3_m": evaluate(gt, traj, align="se3")["ate"]["rmse"],
+        "sim3_scale": evaluate(gt, traj, align="sim3")["scale"],
+        "wall_s": wall,
+        **{k: rep[k] for k in ("keyframes", "backend_ms_median", "backend_ms_p95", "resets", "init_mode")},
+    }
+
+
+def bench_synthetic(duration_s: float) -> list[dict]:
+    """Static/moving starts with and without 5 % outliers, and a 3 s blackout."""
+    cases = {
+        "static_clean": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50)),
+        "static_outliers5": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, outlier_fraction=0.05)),
+        "moving_clean": dict(tracks=TrackSimConfig(max_tracks=50)),
+        "moving_outliers5": dict(tracks=TrackSimConfig(max_tracks=50, outlier_fraction=0.05)),
+        "blackout_3s": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, blackouts_s=((10.0, 13.0),))),
+    }
+    rows = []
+    for name, kw in cases.items():
+        est, _, _, res = _run(duration_s, config=SYN_CONFIG, **kw)
+        rep = est.report()
+        rows.append(
+            {
+                "case": f"{name}_{duration_s:.0f}s",
+                "ate_se3_m": res["ate"]["rmse"],
+                "path_m": res["path_length_m"],
+                **{k: rep[k] for k in ("backend_ms_median", "backend_ms_p95", "resets", "init_mode", "init_t_s")},
+            }
+        )
+    return rows
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="20 s synthetic runs instead of 60 s")
+    args = parser.parse_args()
+    for row in [bench_eqvio(), *bench_synthetic(20.0 if args.quick else 60.0)]:
+        print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
