@@ -1,0 +1,60 @@
+"""Training data: true correspondences between rendered views, cell-aligned crops and their teacher targets."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from frontend.hardnet import HardNetDense
+from frontend.train.augment import photometric, random_cell_crop
+from frontend.train.data import prepare, sample_batch, teacher_targets
+from frontend.train.patches import mine_sequence
+from frontend.train.synthetic_source import SequenceSpec
+
+
+def _ncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a = a.reshape(len(a), -1).astype(float)
+    b = b.reshape(len(b), -1).astype(float)
+    a = (a - a.mean(1, keepdims=True)) / (a.std(1, keepdims=True) + 1e-6)
+    b = (b - b.mean(1, keepdims=True)) / (b.std(1, keepdims=True) + 1e-6)
+    return (a * b).mean(1)
+
+
+def test_mined_pairs_show_the_same_surface(rng):
+    pairs = mine_sequence(SequenceSpec("dynamic", 5, "car", 10.0), 2, 40, rng, 0.5, 8.0, 0.4)
+    assert pairs.shape[1:] == (2, 32, 32) and len(pairs) >= 40
+    true = np.median(_ncc(pairs[:, 0], pairs[:, 1]))
+    shuffled = np.median(_ncc(pairs[:, 0], np.roll(pairs[:, 1], 7, axis=0)))
+    assert true > 0.5 and true > shuffled + 0.3, (true, shuffled)
+
+
+def test_crops_are_cell_aligned_and_targets_follow(rng):
+    torch.manual_seed(0)
+    gray = rng.integers(0, 255, (64, 96)).astype(np.uint8)
+    labels = rng.integers(0, 3, (64, 96)).astype(np.uint8)
+    teacher = HardNetDense().eval()
+    data = prepare([(gray, labels)], teacher)
+    for _ in range(5):
+        r, c = random_cell_crop(rng, (64, 96), (32, 48))
+        assert r % 8 == 0 and c % 8 == 0 and r + 32 <= 64 and c + 48 <= 96
+    images, lab, tgt = sample_batch(data, np.random.default_rng(1), 3, (32, 48), photo=None)
+    assert images.shape == (3, 1, 32, 48) and lab.shape == (3, 32, 48) and tgt.shape == (3, 128, 4, 6)
+    full = torch.from_numpy(teacher_targets(teacher, gray).astype(np.float32))
+    for k in range(3):  # find where each crop came from: its image and its targets come from the same place
+        hits = [
+            (r, c)
+            for r in range(0, 33, 8)
+            for c in range(0, 49, 8)
+            if np.array_equal(images[k, 0].numpy() * 255.0, gray[r : r + 32, c : c + 48].astype(np.float32))
+        ]
+        assert len(hits) == 1
+        r, c = hits[0]
+        torch.testing.assert_close(tgt[k], full[:, r // 8 : r // 8 + 4, c // 8 : c // 8 + 6], atol=2e-3, rtol=0)
+        assert np.array_equal(lab[k].numpy(), labels[r : r + 32, c : c + 48])
+
+
+def test_photometric_changes_stay_in_range(rng):
+    gray = rng.integers(0, 255, (40, 40)).astype(np.uint8)
+    out = photometric(rng, gray)
+    assert out.dtype == np.float32 and out.min() >= 0 and out.max() <= 255
+    assert not np.allclose(out, gray)
