@@ -10,6 +10,7 @@ matplotlib.use("Agg")  # files only: works on machines without a display
 import matplotlib.pyplot as plt  # noqa: E402
 
 from eval.evaluate import Comparison  # noqa: E402
+from eval.trajectory import Trajectory  # noqa: E402
 
 
 def plot_top_view(cmp: Comparison, path: Path, title: str = "") -> Path:
@@ -56,3 +57,18 @@ def write_plots(cmp: Comparison, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     top = plot_top_view(cmp, out_dir / "trajectory_top.png")
     return [top, plot_error_over_time(cmp, out_dir / "ate_over_time.png")]
+
+
+def plot_trajectory(traj: Trajectory, path: Path) -> Path:
+    """Top view of one trajectory (no ground truth to compare with)."""
+    fig, ax = plt.subplots(figsize=(7, 6))
+    ax.plot(traj.p[:, 0], traj.p[:, 1], lw=1.2, label="estimate")
+    ax.plot(*traj.p[0, :2], "go", label="start")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="Estimated trajectory (top view)")
+    ax.axis("equal")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -50,9 +50,9 @@ def test_interrupted_run_keeps_its_poses(eqvio_path, tmp_path):
     assert len(read_trajectory(tmp_path / "trajectory.txt").t_s) == report["poses_written"] == 101
 
 
-def test_folder_input_is_a_clear_user_error(tmp_path, capsys):
+def test_folder_without_mav0_is_a_clear_user_error(tmp_path, capsys):
     assert main(["run", "--sequence", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
-    assert "frontend" in capsys.readouterr().err
+    assert "mav0" in capsys.readouterr().err
 
 
 def test_missing_file_is_a_clear_user_error(tmp_path, capsys):

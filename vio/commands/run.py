@@ -1,4 +1,4 @@
-"""`vio run`: estimate the trajectory of a recorded sequence (for now: a feature-track replay CSV)."""
+"""`vio run`: estimate the trajectory of a recorded sequence (EuRoC/ASL folder, or a feature-track replay CSV)."""
 
 from __future__ import annotations
 
@@ -12,25 +12,90 @@ HELP = "Run visual-inertial odometry on a sequence; writes DIR/trajectory.txt (T
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of `vio run`."""
-    parser.add_argument("--sequence", required=True, help="feature-track replay CSV (e.g. eqvio_processed_30s.csv)")
+    parser.add_argument(
+        "--sequence", required=True, help="EuRoC/ASL folder (real or from `vio synth`), or a feature-track replay CSV"
+    )
     parser.add_argument("--out", required=True, help="output folder for trajectory.txt and report.json")
+    parser.add_argument("--config", default=None, help="YAML overrides of the built-in configuration")
+    parser.add_argument(
+        "--motion-filter", choices=("on", "off"), default=None, help="keep only corners classified static (default: on)"
+    )
+    parser.add_argument(
+        "--descriptor",
+        choices=("mdnet", "orb", "freak", "none"),
+        default=None,
+        help="descriptor verifying tracks (default: mdnet)",
+    )
+    parser.add_argument(
+        "--classifier",
+        choices=("mdnet", "oracle", "none"),
+        default=None,
+        help="corner classifier (default: mdnet; oracle reads synthetic label images)",
+    )
+    parser.add_argument("--weights", default=None, help="MD-Net weights file (default: the packaged one)")
+    parser.add_argument("--max-frames", type=int, default=None, help="stop after this many camera frames")
+    parser.add_argument("--plot", action="store_true", help="write DIR/trajectory.png (with ground truth if any)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _config(args: argparse.Namespace):
+    from vio.config import load_config
+
+    config = load_config(args.config)
+    if args.motion_filter is not None:
+        config.frontend.motion_filter = args.motion_filter == "on"
+    if args.descriptor is not None:
+        config.frontend.descriptor = args.descriptor
+    for key in ("classifier", "weights", "max_frames"):
+        if getattr(args, key) is not None:
+            setattr(config.run, key, getattr(args, key))
+    config.run.progress = not args.quiet
+    return config
+
+
+def _run_folder(sequence: Path, out: Path, config, plot: bool) -> dict:
+    from datasets.euroc import open_euroc
+    from vio.pipeline import run_sequence
+    from vio.run_output import write_json_atomic
+    from vio.run_scoring import score_run
+
+    report = run_sequence(sequence, out, config)
+    truth = open_euroc(sequence).groundtruth
+    report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
+    if plot and truth is None:
+        from eval.plots import plot_trajectory
+        from eval.trajectory_io import read_trajectory
+
+        plot_trajectory(read_trajectory(out / "trajectory.txt", "tum"), out / "trajectory.png")
+    write_json_atomic(out / "report.json", report)
+    return report
 
 
 def run(args: argparse.Namespace) -> int:
     """Dispatch on the input kind and run the matching pipeline."""
-    sequence = Path(args.sequence)
-    if sequence.is_dir():
-        raise MdvioError(f"{sequence}: image sequences need the frontend, which `vio run` does not have yet")
+    sequence, out = Path(args.sequence), Path(args.out)
     if not sequence.exists():
-        raise MdvioError(f"{sequence}: no such file")
-    from vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
+        raise MdvioError(f"{sequence}: no such file or folder")
+    config = _config(args)
+    if sequence.is_dir():
+        report = _run_folder(sequence, out, config, args.plot)
+    else:
+        from vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
 
-    report = run_track_file(sequence, args.out, progress=not args.quiet)
+        report = run_track_file(sequence, out, config.backend, progress=config.run.progress)
     backend = report["backend"]
     print(
-        f"{report['poses_written']} poses -> {Path(args.out) / 'trajectory.txt'}; init {backend['init_mode']} "
+        f"{report['poses_written']} poses -> {out / 'trajectory.txt'}; init {backend['init_mode']} "
         f"at {backend['init_t_s']} s, {backend['keyframes']} keyframes, backend {backend['backend_ms_median']} ms "
         f"median, {backend['resets']} resets"
+        + (f", real-time factor {report['realtime_factor']}" if "realtime_factor" in report else "")
     )
+    score = report.get("eval") or {}
+    if "se3" in score:
+        print(
+            f"ATE RMSE vs the sequence's ground truth: {score['se3']['ate_rmse_m']:.4f} m (se3), "
+            f"{score['posyaw']['ate_rmse_m']:.4f} m (posyaw)"
+        )
+    if args.plot:
+        print(f"plot: {out / 'trajectory.png'}")
     return 0

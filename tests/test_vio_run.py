@@ -1,0 +1,97 @@
+"""`vio run` as a user runs it: EuRoC folders (synthetic and real), plots, interrupts, broken input."""
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from eval.trajectory_io import read_trajectory
+from tests.conftest import shared_path
+from vio.cli import main
+
+ORACLE = ["--classifier", "oracle", "--descriptor", "orb", "--quiet"]
+
+
+def test_run_folder_scores_and_plots(synthetic_dynamic_3s, tmp_path, capsys):
+    assert main(["run", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), "--plot", *ORACLE]) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["status"] == "ok" and report["motion_filter"] is True
+    assert report["eval"]["se3"]["pairs"] == report["poses_written"] > 0
+    assert (tmp_path / "trajectory.png").read_bytes()[:4] == b"\x89PNG"
+    assert "ATE RMSE vs the sequence's ground truth" in capsys.readouterr().out
+
+
+def test_motion_filter_off_keeps_moving_corners(synthetic_dynamic_3s, tmp_path):
+    argv = ["run", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), "--motion-filter", "off"]
+    assert main([*argv, *ORACLE]) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["motion_filter"] is False and sum(report["frontend"]["filter_dropped"].values()) == 0
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_run_keeps_poses_and_report(synthetic_dynamic_3s, tmp_path, sig):
+    cmd = [
+        sys.executable,
+        "-m",
+        "vio.cli",
+        "run",
+        "--sequence",
+        str(synthetic_dynamic_3s),
+        "--out",
+        str(tmp_path),
+        *ORACLE,
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    traj_path, deadline = tmp_path / "trajectory.txt", time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if traj_path.exists() and len(traj_path.read_text().splitlines()) > 5:  # header + 5 poses
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in err
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["status"] == "interrupted" and report["frames_processed"] < report["frames"]
+    assert len(read_trajectory(traj_path)) == report["poses_written"] >= 5
+
+
+def test_corrupt_image_and_imu_gap_complete_with_counted_warnings(synthetic_dynamic_3s, tmp_path):
+    seq = tmp_path / "broken"
+    shutil.copytree(synthetic_dynamic_3s, seq)
+    images = sorted((seq / "mav0" / "cam0" / "data").glob("*.png"))
+    images[45].write_bytes(images[45].read_bytes()[:100])  # truncated PNG
+    imu_csv = seq / "mav0" / "imu0" / "data.csv"
+    lines = imu_csv.read_text().splitlines()
+    t0 = int(lines[1].split(",")[0])
+    keep = [ln for ln in lines if ln.startswith("#") or not 2.0e9 <= int(ln.split(",")[0]) - t0 < 2.3e9]
+    imu_csv.write_text("\n".join(keep) + "\n")  # a 0.3 s IMU gap
+    assert main(["run", "--sequence", str(seq), "--out", str(tmp_path / "out"), *ORACLE]) == 0
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["status"] == "ok" and report["undecodable_images"] == 1
+    traj = read_trajectory(tmp_path / "out" / "trajectory.txt")
+    assert traj.t_s[-1] - t0 * 1e-9 > 2.9  # poses go on after the gap, to the end
+    assert report["eval"]["se3"]["ate_rmse_m"] < 1.0
+
+
+def test_real_excerpt_does_not_drift_while_stationary(tmp_path):
+    excerpt = shared_path("euroc_v101_micro")
+    argv = ["run", "--sequence", str(excerpt), "--out", str(tmp_path), "--classifier", "none", "--descriptor", "orb"]
+    assert main([*argv, "--quiet"]) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    traj = read_trajectory(tmp_path / "trajectory.txt")
+    assert report["backend"]["init_mode"] == "static" and report["backend"]["resets"] == 0
+    assert len(traj) > 80  # 95 frames, less the static-init window
+    # The MAV stands still with its motors on (ground truth moves 1.7 cm): no false motion from vibration.
+    assert np.linalg.norm(traj.p - traj.p[0], axis=1).max() < 0.03
+    assert report["eval"]["se3"]["ate_rmse_m"] < 0.02
+
+
+def test_missing_sequence_is_a_user_error(tmp_path, capsys):
+    assert main(["run", "--sequence", str(tmp_path / "nope"), "--out", str(tmp_path)]) == 2
+    assert "no such file or folder" in capsys.readouterr().err
