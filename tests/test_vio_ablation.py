@@ -16,22 +16,22 @@ def test_ablate_two_variants(synthetic_dynamic_3s, tmp_path, capsys):
         "--classifier",
         "oracle",
         "--variants",
-        "orb,freak",
+        "orb-on,freak-off",
         "--no-progress",
     ]
     assert main(argv) == 0
     rows = json.loads((out / "ablation.json").read_text())["rows"]
-    assert [r["variant"] for r in rows] == ["orb, filter on", "freak, filter on"]
+    assert [r["variant"] for r in rows] == ["orb, filter on", "freak, filter off"]
     for row in rows:
         assert row["status"] == "ok" and row["eval_error"] is None
         assert 0 < row["ate_rmse_m"] < 10 and row["poses"] > 0
-        assert row["corners_dropped"]["moving"] > 0
+    assert rows[0]["corners_dropped"]["moving"] > 0 and sum(rows[1]["corners_dropped"].values()) == 0
     table = (out / "ablation.md").read_text()
-    assert table.count("| orb, filter on |") == 1 and "| freak, filter on |" in capsys.readouterr().out
+    assert table.count("| orb, filter on |") == 1 and "| freak, filter off |" in capsys.readouterr().out
     assert (out / "ablation.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_unknown_variant_is_a_user_error(synthetic_dynamic_3s, tmp_path, capsys):
-    argv = ["ablate", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), "--variants", "sift"]
+    argv = ["ablate", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), "--variants", "sift-on"]
     assert main(argv) == 2
-    assert "unknown sift" in capsys.readouterr().err
+    assert "variant 'sift-on'" in capsys.readouterr().err

@@ -24,12 +24,19 @@ class Variant:
     descriptor: str
 
 
-VARIANTS = (
-    Variant("mdnet, filter on", True, "mdnet"),
-    Variant("mdnet, filter off", False, "mdnet"),
-    Variant("orb, filter on", True, "orb"),
-    Variant("freak, filter on", True, "freak"),
-)
+DESCRIPTORS = ("mdnet", "orb", "freak")
+DEFAULT_VARIANTS = ("mdnet-on", "mdnet-off", "orb-on", "freak-on")
+
+
+def parse_variant(key: str) -> Variant:
+    """`<descriptor>-<on|off>` (e.g. `orb-off`) -> the Variant; MdvioError for anything else."""
+    descriptor, _, switch = key.partition("-")
+    if descriptor not in DESCRIPTORS or switch not in ("on", "off"):
+        raise MdvioError(f"variant {key!r}: expected <descriptor>-<on|off> with descriptor in {', '.join(DESCRIPTORS)}")
+    return Variant(f"{descriptor}, filter {switch}", switch == "on", descriptor)
+
+
+VARIANTS = tuple(parse_variant(k) for k in DEFAULT_VARIANTS)
 
 
 def _variant_config(base: PipelineConfig, variant: Variant) -> PipelineConfig:

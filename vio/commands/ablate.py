@@ -27,17 +27,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
-_KEYS = {"mdnet-on": 0, "mdnet-off": 1, "orb": 2, "freak": 3}
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the variants, print the table and where the files are."""
     from datasets.euroc import open_euroc
     from eval.trajectory import Trajectory
     from eval.trajectory_io import read_trajectory
-    from vio.ablation import VARIANTS, format_markdown, run_ablation
+    from vio.ablation import VARIANTS, format_markdown, parse_variant, run_ablation
     from vio.config import load_config
-    from vio.errors import MdvioError
 
     config = load_config(args.config)
     if args.classifier:
@@ -45,12 +41,7 @@ def run(args: argparse.Namespace) -> int:
     if args.weights:
         config.run.weights = args.weights
     config.run.progress = not args.no_progress
-    variants = VARIANTS
-    if args.variants:
-        unknown = [v for v in args.variants.split(",") if v not in _KEYS]
-        if unknown:
-            raise MdvioError(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(_KEYS)}")
-        variants = tuple(VARIANTS[_KEYS[v]] for v in args.variants.split(","))
+    variants = tuple(parse_variant(k.strip()) for k in args.variants.split(",")) if args.variants else VARIANTS
     if args.gt:
         gt = read_trajectory(args.gt)
     else:
