@@ -13,6 +13,18 @@ from eval.evaluate import Comparison  # noqa: E402
 from eval.trajectory import Trajectory  # noqa: E402
 
 
+def finish_top_view(fig: plt.Figure, ax: plt.Axes, path: Path, title: str) -> Path:
+    """Metric equal-aspect x-y axes, grid and legend; save to `path` and close the figure."""
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=title)
+    ax.axis("equal")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_top_view(cmp: Comparison, path: Path, title: str = "") -> Path:
     """Ground truth and aligned estimate in the x-y plane, the estimate coloured by its ATE (m)."""
     fig, ax = plt.subplots(figsize=(7, 6))
@@ -27,14 +39,7 @@ def plot_top_view(cmp: Comparison, path: Path, title: str = "") -> Path:
     )
     fig.colorbar(sc, ax=ax, label="ATE [m]")
     ax.plot(*cmp.gt.p[0, :2], "go", label="start")
-    ax.set(xlabel="x [m]", ylabel="y [m]", title=title or f"ATE RMSE {cmp.summary['ate']['rmse']:.4f} m")
-    ax.axis("equal")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_top_view(fig, ax, path, title or f"ATE RMSE {cmp.summary['ate']['rmse']:.4f} m")
 
 
 def plot_error_over_time(cmp: Comparison, path: Path) -> Path:
@@ -64,11 +69,4 @@ def plot_trajectory(traj: Trajectory, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7, 6))
     ax.plot(traj.p[:, 0], traj.p[:, 1], lw=1.2, label="estimate")
     ax.plot(*traj.p[0, :2], "go", label="start")
-    ax.set(xlabel="x [m]", ylabel="y [m]", title="Estimated trajectory (top view)")
-    ax.axis("equal")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_top_view(fig, ax, path, "Estimated trajectory (top view)")

@@ -128,7 +128,7 @@ def format_markdown(rows: list[dict], sequence: str, align: str) -> str:
 
 def plot_ablation(comparisons: dict[str, Comparison], path: Path) -> Path:
     """Top view of the ground truth and every variant's aligned trajectory."""
-    from eval.plots import plt
+    from eval.plots import finish_top_view, plt
 
     fig, ax = plt.subplots(figsize=(7, 6))
     first = next(iter(comparisons.values()))
@@ -140,11 +140,4 @@ def plot_ablation(comparisons: dict[str, Comparison], path: Path) -> Path:
             lw=1.2,
             label=f"{name} (ATE {cmp.summary['ate']['rmse']:.3f} m)",
         )
-    ax.set(xlabel="x [m]", ylabel="y [m]", title="Ablation: aligned trajectories")
-    ax.axis("equal")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_top_view(fig, ax, path, "Ablation: aligned trajectories")
