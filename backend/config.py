@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass
 class BackendConfig:
@@ -26,7 +28,8 @@ class BackendConfig:
     max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
     # --- IMU
     imu_noise_scale: float = 20.0  # inflate the datasheet densities (motor vibration, unmodelled effects)
-    integration_sigma: float = 1e-4  # preintegration position integration noise, m/sqrt(s)... sigma per step
+    integration_sigma: float = 1e-3  # preintegration position noise density, m/sqrt(s): decorrelates p from v in
+    # the preintegrated covariance; at 1e-4 the datasheet-tight synthetic IMU made Cholesky fail (resets)
     # --- priors
     prior_pose_rot_sigma_rad: float = 1e-3  # first pose (gauge), rad
     prior_pose_pos_sigma_m: float = 1e-3  # first pose (gauge), m
@@ -40,6 +43,10 @@ class BackendConfig:
     zero_velocity_flow_px: float = 0.3  # median flow over the baseline below this -> zero-velocity prior, px
     zero_velocity_baseline_s: float = 0.5  # compare with the keyframe this long ago (motion grows, noise not), s
     zero_velocity_sigma_mps: float = 0.01  # m/s
+    zero_velocity_imu_sigmas: float = 2.5  # still only if every gyro/accel axis' std over the baseline is below
+    # this many (modelled, i.e. scaled) white-noise sigmas per sample: slow motion the flow misses shows here
+    track_jitter_px: float = 0.0  # known frame-to-frame noise of a track position per axis, px (simulated tracks);
+    # the still-flow threshold is raised by the median flow this noise alone gives (1.18 * sqrt(2) * jitter)
     static_window_s: float = 0.5  # IMU window a static start averages, s
     static_gyro_std_max: float = 0.1  # gyro std in that window below this (and tiny flow) -> static, rad/s
     static_accel_std_max: float = 0.6  # accel-norm std below this (motors vibrate), m/s^2
@@ -58,3 +65,11 @@ class BackendConfig:
     def pixel_sigma(self) -> float:
         """Observation noise in normalised units."""
         return self.pixel_sigma_px / self.focal_px
+
+    @property
+    def still_flow_px(self) -> float:
+        """Median flow (px) below which the image is still: the motion margin plus what track jitter alone gives.
+
+        The difference of two observations with per-axis noise `s` has a Rayleigh norm of median `1.18 sqrt(2) s`.
+        """
+        return self.zero_velocity_flow_px + np.sqrt(2.0 * np.log(2.0)) * np.sqrt(2.0) * self.track_jitter_px

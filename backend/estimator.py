@@ -16,7 +16,7 @@ from gtsam.symbol_shorthand import B, V, X
 
 from backend.config import BackendConfig
 from backend.imu_preintegration import integrate, make_pim, preintegration_params
-from backend.initialization import Initializer, InitResult
+from backend.initialization import Initializer, InitResult, imu_spread_within_noise
 from backend.keyframes import KeyframePolicy, median_flow_px
 from backend.recovery import FailureLog, divergence_reason
 from backend.smart_factor_book import SmartFactorBook
@@ -40,10 +40,14 @@ class VioEstimator:
         self.T_B_C = np.asarray(T_B_C, dtype=float)
         self.gravity = imu_noise.gravity
         self.params = preintegration_params(imu_noise, self.cfg.imu_noise_scale, self.cfg.integration_sigma)
+        # Modelled white noise of one sample (continuous density * sqrt(rate)), for the stillness test.
+        scaled = imu_noise.scaled(self.cfg.imu_noise_scale)
+        self.gyro_sigma = scaled.gyro_noise_density * np.sqrt(imu_noise.rate_hz)
+        self.accel_sigma = scaled.accel_noise_density * np.sqrt(imu_noise.rate_hz)
+        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, (self.gyro_sigma, self.accel_sigma))
         self.imu = ImuBatch(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
         self.policy = KeyframePolicy(self.cfg)
         self.book = SmartFactorBook(self.T_B_C, self.cfg)
-        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg)
         self.failures = FailureLog()
         self.init_mode: str | None = None
         self.init_t_ns: int | None = None
@@ -56,6 +60,7 @@ class VioEstimator:
         self.window_sizes: list[int] = []
         self.factor_counts: list[int] = []
         self.n_zero_velocity = 0
+        self.zero_velocity_times_s: list[float] = []  # sequence time of each zero-velocity prior, s
         self.smoother = None
 
     # ------------------------------------------------------------------ public API
@@ -245,7 +250,7 @@ class VioEstimator:
         try:
             self.smoother.update(graph, values, stamps, remove)
         except RuntimeError as err:  # IndeterminantLinearSystemException and friends
-            detail = f"{type(err).__name__}: {str(err).strip().splitlines()[0] if str(err).strip() else '(no message)'}"
+            detail = f"{type(err).__name__}: {' '.join(str(err).split())[:120] or '(no message)'}"
             return self._reset(obs, predicted, "solver", detail)
         new_indices = list(self.smoother.getISAM2Result().getNewFactorsIndices())
         if prior_added:
@@ -274,10 +279,18 @@ class VioEstimator:
             for o in ((self.recent_kf_obs or [self.last_kf_obs])[0], self.last_kf_obs)
         ]
         self.recent_kf_obs.append(obs)
-        if all(shared >= 5 and flow < cfg.zero_velocity_flow_px for flow, shared in flows):
+        flow_still = all(shared >= 5 and flow < cfg.still_flow_px for flow, shared in flows)
+        if flow_still and self._imu_still(obs.t_ns):
             sigma = cfg.zero_velocity_sigma_mps
             graph.add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
             self.n_zero_velocity += 1
+            self.zero_velocity_times_s.append(self._rel_s(obs.t_ns))
+
+    def _imu_still(self, t_ns: int) -> bool:
+        """IMU spread over the stillness baseline within its modelled noise (see `imu_spread_within_noise`)."""
+        cfg = self.cfg
+        window = self.imu.between(t_ns - int(cfg.zero_velocity_baseline_s * 1e9), t_ns + 1)
+        return imu_spread_within_noise(window, self.gyro_sigma, self.accel_sigma, cfg.zero_velocity_imu_sigmas)
 
     def _oldest_pose_prior(self, graph: gtsam.NonlinearFactorGraph, k_oldest: int, remove: list[int]) -> bool:
         """Keep one weak prior on the oldest pose in the window, at its current estimate (conditioning)."""

@@ -45,14 +45,32 @@ def gravity_aligned_rotation(f_B: np.ndarray) -> np.ndarray:
     return Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
 
 
-def is_static(imu: ImuBatch, first: FrameObservations, last: FrameObservations, cfg: BackendConfig) -> bool:
-    """Still body: low gyro and accel-norm spread over the IMU window and sub-pixel image flow."""
+def imu_spread_within_noise(imu: ImuBatch, gyro_sigma: float, accel_sigma: float, n_sigmas: float) -> bool:
+    """Every gyro and accel axis' std over `imu` below `n_sigmas` times its white noise per sample.
+
+    Image flow alone cannot tell slow motion from track noise; a body that moves at all rotates or
+    accelerates, which shows in the gyro/accel spread long before it shows in the flow.
+    """
     if len(imu) < 10:
+        return False
+    gyro_ok = np.all(imu.gyro.std(axis=0) < n_sigmas * gyro_sigma)
+    accel_ok = np.all(imu.accel.std(axis=0) < n_sigmas * accel_sigma)
+    return bool(gyro_ok and accel_ok)
+
+
+def is_static(
+    imu: ImuBatch, first: FrameObservations, last: FrameObservations, cfg: BackendConfig, noise_sigmas: tuple
+) -> bool:
+    """Still body: low gyro and accel-norm spread, IMU spread within its modelled noise, little image flow.
+
+    `noise_sigmas` is the modelled white noise per sample `(gyro rad/s, accel m/s^2)`.
+    """
+    if not imu_spread_within_noise(imu, *noise_sigmas, cfg.zero_velocity_imu_sigmas):
         return False
     flow, shared = median_flow_px(first, last, cfg.focal_px)
     gyro_ok = np.max(imu.gyro.std(axis=0)) < cfg.static_gyro_std_max
     accel_ok = np.linalg.norm(imu.accel, axis=1).std() < cfg.static_accel_std_max
-    flow_ok = shared == 0 or flow < cfg.zero_velocity_flow_px
+    flow_ok = shared == 0 or flow < cfg.still_flow_px
     return bool(gyro_ok and accel_ok and flow_ok)
 
 
@@ -248,8 +266,11 @@ def moving_init(
 class Initializer:
     """Buffers the first frames and decides static vs moving start automatically."""
 
-    def __init__(self, T_B_C: np.ndarray, gravity: float, cfg: BackendConfig) -> None:
+    def __init__(
+        self, T_B_C: np.ndarray, gravity: float, cfg: BackendConfig, noise_sigmas: tuple[float, float]
+    ) -> None:
         self.T_B_C, self.gravity, self.cfg = np.asarray(T_B_C, dtype=float), gravity, cfg
+        self.noise_sigmas = noise_sigmas  # modelled IMU white noise per sample (gyro rad/s, accel m/s^2)
         self.frames: list[FrameObservations] = []
         self.attempts = 0
 
@@ -260,7 +281,7 @@ class Initializer:
         span = (obs.t_ns - self.frames[0].t_ns) * 1e-9
         if span >= cfg.static_window_s - 1e-4:
             window = imu.between(obs.t_ns - int(cfg.static_window_s * 1e9), obs.t_ns + 1)
-            if is_static(window, self.frames[0], obs, cfg):
+            if is_static(window, self.frames[0], obs, cfg, self.noise_sigmas):
                 return static_init(window, obs)
         if span < cfg.init_window_s - 1e-4:
             return None

@@ -16,12 +16,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.estimator import VioEstimator  # noqa: E402
+from backend.scenario import run_synthetic  # noqa: E402
 from calib.euroc_defaults import EUROC_IMU_NOISE  # noqa: E402
+from datasets.synthetic.tracks import TrackSimConfig  # noqa: E402
 from datasets.track_file import bundled_eqvio_path, read_track_file  # noqa: E402
 from eval.evaluate import evaluate  # noqa: E402
 from eval.trajectory import Trajectory  # noqa: E402
 from eval.trajectory_io import read_trajectory  # noqa: E402
-from tests.test_backend_synthetic import SYN_CONFIG, TrackSimConfig, _run  # noqa: E402
 
 GT_V101 = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "euroc_v101_gt.txt"
 
@@ -57,13 +58,14 @@ def bench_synthetic(duration_s: float) -> list[dict]:
     }
     rows = []
     for name, kw in cases.items():
-        est, _, _, res = _run(duration_s, config=SYN_CONFIG, **kw)
-        rep = est.report()
+        run = run_synthetic(duration_s, **kw)
+        res, rep = run.result, run.est.report()
         rows.append(
             {
                 "case": f"{name}_{duration_s:.0f}s",
                 "ate_se3_m": res["ate"]["rmse"],
                 "path_m": res["path_length_m"],
+                "sim3_scale": run.sim3_scale,
                 **{k: rep[k] for k in ("backend_ms_median", "backend_ms_p95", "resets", "init_mode", "init_t_s")},
             }
         )

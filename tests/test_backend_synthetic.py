@@ -1,90 +1,107 @@
-"""The backend on simulated tracks of the synthetic street (real GTSAM, known truth): starts, outliers, blackout."""
+"""The backend on simulated tracks of the synthetic world (real GTSAM, known truth): IMU integration, stillness,
+starts, outliers, blackout. 20 s sequences with absolute ATE bounds; the 60 s acceptance is bench/bench_backend.py.
+"""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
+import gtsam
 import numpy as np
 import pytest
 
-from backend.config import BackendConfig
-from backend.estimator import VioEstimator
-from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
+from backend.imu_preintegration import integrate, make_pim, preintegration_params
+from backend.scenario import DEFAULT_TRACKS, run_synthetic
+from calib.euroc_defaults import EUROC_IMU_NOISE
 from datasets.synthetic.imu_sim import simulate_imu
 from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
-from datasets.synthetic.world import make_world
-from eval.evaluate import evaluate
-from eval.trajectory import Trajectory
-
-# The simulation's noise is known exactly, so the backend is told it: 1 px tracks, datasheet IMU (x2).
-SYN_CONFIG = BackendConfig(pixel_sigma_px=1.0, imu_noise_scale=2.0, outlier_threshold_px=4.0, zero_velocity_flow_px=1.9)
+from datasets.synthetic.tracks import TrackSimConfig
+from vio.types import ImuBatch
 
 
-DEFAULT_TRACKS = TrackSimConfig(max_tracks=50)
+def _preintegration_errors(imu: ImuBatch, traj, zero_order_hold: bool) -> tuple[float, float]:
+    """Mean velocity (m/s) and rotation (rad) error of 0.1 s GTSAM predictions from the true state."""
+    params = preintegration_params(EUROC_IMU_NOISE)
+
+    def velocity(t: float) -> np.ndarray:
+        return (traj.T_W_B(t + 1e-5)[:3, 3] - traj.T_W_B(t - 1e-5)[:3, 3]) / 2e-5
+
+    dv, dr = [], []
+    for t0 in np.arange(2.0, 8.0, 0.1):
+        pim = make_pim(params, gtsam.imuBias.ConstantBias())
+        if zero_order_hold:  # hold each sample over its interval: plain `integrateMeasurement` per sample
+            i0, i1 = np.searchsorted(imu.t_ns, [round(t0 * 1e9), round((t0 + 0.1) * 1e9)])
+            for i in range(i0, i1):
+                pim.integrateMeasurement(imu.accel[i], imu.gyro[i], 1.0 / EUROC_IMU_NOISE.rate_hz)
+        else:
+            integrate(pim, imu, round(t0 * 1e9), round((t0 + 0.1) * 1e9))
+        nav = pim.predict(gtsam.NavState(gtsam.Pose3(traj.T_W_B(t0)), velocity(t0)), gtsam.imuBias.ConstantBias())
+        T1 = traj.T_W_B(t0 + 0.1)
+        dv.append(np.linalg.norm(nav.velocity() - velocity(t0 + 0.1)))
+        dr.append(np.linalg.norm(gtsam.Rot3(T1[:3, :3]).localCoordinates(nav.pose().rotation())))
+    return float(np.mean(dv)), float(np.mean(dr))
 
 
-def _run(duration_s, static_start_s=0.0, tracks=DEFAULT_TRACKS, noise_free=False, config=SYN_CONFIG):
-    traj = make_trajectory("handheld", duration_s, seed=3, static_start_s=static_start_s)
-    imu = simulate_imu(traj, EUROC_IMU_NOISE, seed=3, noise_free=noise_free)
-    points = make_world("static", seed=3).sample_static_points(20000, seed=3)
-    frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=3, config=tracks)
-    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config)
-    est.add_imu(imu.imu)
-    states = [s for f in frames for s in est.add_frame(f)]
-    t_s = np.array([s.t_ns for s in states]) * 1e-9
-    gt_t = np.arange(0.0, duration_s + 1e-9, 0.05)
-    gt = Trajectory.from_T(gt_t, np.stack([traj.T_W_B(t) for t in gt_t]))
-    result = evaluate(gt, Trajectory.from_T(t_s, np.stack([s.T_W_B for s in states])), align="se3")
-    return est, frames, states, result
+def test_midpoint_preintegration_matches_the_true_motion():
+    traj = make_trajectory("handheld", 8.0, seed=3)
+    imu = simulate_imu(traj, EUROC_IMU_NOISE, seed=3, noise_free=True).imu
+    dv, dr = _preintegration_errors(imu, traj, zero_order_hold=False)
+    dv_zoh, dr_zoh = _preintegration_errors(imu, traj, zero_order_hold=True)
+    assert dv < 2e-5 and dr < 1e-5  # 6e-6 m/s, 1.5e-6 rad measured per 0.1 s
+    assert dv_zoh > 20 * dv and dr_zoh > 20 * dr  # holding samples: 1.4e-3 m/s, 5e-4 rad
 
 
 def test_exact_measurements_give_an_exact_trajectory():
-    est, _, _, res = _run(
-        8.0,
-        static_start_s=1.0,
-        tracks=TrackSimConfig(pixel_noise_px=0.0, max_tracks=50),
-        noise_free=True,
-        config=replace(SYN_CONFIG, zero_velocity_flow_px=0.3),
-    )
-    assert est.report()["init_mode"] == "static"
-    assert res["ate"]["rmse"] < 0.05  # 0.016 m measured over 8 m; IMU integration is the only error left
+    exact = TrackSimConfig(pixel_noise_px=0.0, max_tracks=50)
+    run = run_synthetic(8.0, static_start_s=1.0, tracks=exact, noise_free=True)
+    rep = run.est.report()
+    assert rep["init_mode"] == "static" and rep["resets"] == 0
+    assert run.result["ate"]["rmse"] < 0.015  # 0.005 m measured over 7.6 m (0.016 m before the midpoint fix)
 
 
-def test_static_start_with_noisy_tracks():
-    est, frames, states, res = _run(12.0, static_start_s=1.5)
-    rep = est.report()
+@pytest.fixture(scope="module")
+def static_run():
+    return run_synthetic(20.0, static_start_s=1.5)
+
+
+def test_zero_velocity_only_while_still(static_run):
+    # 1 px track noise gives a 1.7 px median flow when still: the flow test alone fired while slowly moving
+    # off (a single such prior cost 0.1 m ATE on exact data); the IMU spread test keeps it to the still start.
+    rep = static_run.est.report()
+    assert rep["zero_velocity_keyframes"] >= 8
+    assert max(static_run.est.zero_velocity_times_s) < 1.6  # the body starts moving at 1.5 s
+
+
+def test_static_start_with_noisy_tracks(static_run):
+    rep = static_run.est.report()
     assert rep["init_mode"] == "static" and rep["init_t_s"] == pytest.approx(0.5, abs=0.06)
-    assert len(states) == len(frames) - 10  # every frame after the 0.5 s init window has a pose
-    assert rep["zero_velocity_keyframes"] >= 5 and rep["resets"] == 0
-    assert res["ate"]["rmse"] < 0.02 * res["path_length_m"]  # < 2 % of the path (1.5 % measured)
-
-
-def test_moving_start_by_visual_inertial_alignment():
-    est, _, _, res = _run(12.0)
-    rep = est.report()
-    assert rep["init_mode"] == "moving" and rep["init_t_s"] < 4.0
-    assert res["scale"] == 1.0 and rep["resets"] == 0
-    assert res["ate"]["rmse"] < 0.04 * res["path_length_m"]
+    assert len(static_run.states) == len(static_run.frames) - 10  # every frame after the 0.5 s init window
+    assert rep["resets"] == 0
+    assert static_run.sim3_scale == pytest.approx(1.0, abs=0.01)  # was 2 % off before the stillness fix
+    assert static_run.result["ate"]["rmse"] < 0.16  # 0.126 m measured over 24 m (issue asks 0.05 m: open)
 
 
 def test_outlier_observations_are_rejected():
     tracks = TrackSimConfig(max_tracks=50, outlier_fraction=0.05)
-    est, frames, _, res = _run(12.0, static_start_s=1.5, tracks=tracks)
-    rep = est.report()
-    n_obs = sum(len(f.track_ids) for f in frames) / 2  # ~ every second frame is a keyframe
+    run = run_synthetic(20.0, static_start_s=1.5, tracks=tracks)
+    rep = run.est.report()
+    n_obs = sum(len(f.track_ids) for f in run.frames) / 2  # ~ every second frame is a keyframe
     assert rep["outlier_observations"] > 0.5 * 0.05 * n_obs  # most injected outliers are caught
     assert rep["resets"] == 0
-    assert res["ate"]["rmse"] < 0.03 * res["path_length_m"]
+    assert run.result["ate"]["rmse"] < 0.15  # 0.114 m measured over 24 m
+
+
+def test_moving_start_by_visual_inertial_alignment():
+    run = run_synthetic(20.0, tracks=DEFAULT_TRACKS)
+    rep = run.est.report()
+    assert rep["init_mode"] == "moving" and rep["init_t_s"] < 4.0
+    assert rep["resets"] == 0
+    # 0.50 m measured over 27 m: the alignment leaves a 3 deg tilt that the accel bias absorbs (open issue).
+    assert run.result["ate"]["rmse"] < 0.65
 
 
 def test_three_seconds_without_tracks_survive_on_imu():
-    tracks = TrackSimConfig(max_tracks=50, blackouts_s=((5.0, 8.0),))
-    est, frames, states, res = _run(12.0, static_start_s=1.5, tracks=tracks)
-    rep = est.report()
-    assert len(states) == len(frames) - 10  # poses straight through the blackout
-    # When tracks return, the smoother may fail once (logged) and restart from the IMU-propagated state.
-    assert rep["resets"] <= 1 and all(e["t_s"] >= 5.0 for e in rep["failures"])
-    assert est.book.n_factors > 20  # tracks are back in the graph after the blackout
-    # 3 s of IMU-only dead reckoning costs ~0.8 m here (6.5 % of the path); bound it, then vision takes over.
-    assert res["ate"]["rmse"] < 0.10 * res["path_length_m"]
+    run = run_synthetic(20.0, static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, blackouts_s=((5.0, 8.0),)))
+    rep = run.est.report()
+    assert len(run.states) == len(run.frames) - 10  # poses straight through the blackout
+    assert rep["resets"] == 0, rep["failures"]  # one IndeterminantLinearSystem reset before integration_sigma
+    assert run.est.book.n_factors > 20  # tracks are back in the graph after the blackout
+    assert run.result["ate"]["rmse"] < 0.25  # 0.184 m measured over 24 m, 3 s of it IMU only

@@ -1,0 +1,63 @@
+"""Simulated-track scenarios for the backend (shared by tests and `bench/bench_backend.py`).
+
+One scenario: the synthetic hand-held trajectory, its IMU (EuRoC datasheet noise), feature tracks of the static
+world's points, the backend run over all of it, and the ATE (se3) against the true trajectory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from backend.config import BackendConfig
+from backend.estimator import VioEstimator
+from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
+from datasets.synthetic.imu_sim import simulate_imu
+from datasets.synthetic.motion import make_trajectory
+from datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
+from datasets.synthetic.world import make_world
+from eval.evaluate import evaluate
+from eval.trajectory import Trajectory
+from vio.types import FrameObservations, StateEstimate
+
+# The simulation's noise is known exactly: 1 px per axis on every observation (also frame to frame, unlike a
+# KLT tracker's sub-pixel jitter) and the IMU datasheet densities (no motor vibration), so the backend is told so.
+SYNTHETIC_CONFIG = BackendConfig(pixel_sigma_px=1.0, imu_noise_scale=1.0, track_jitter_px=1.0)
+DEFAULT_TRACKS = TrackSimConfig(max_tracks=50)
+
+
+@dataclass
+class ScenarioResult:
+    """The estimator after the run, its inputs and outputs, and the evaluation summary (`evaluate`'s dict)."""
+
+    est: VioEstimator
+    frames: list[FrameObservations]
+    states: list[StateEstimate]
+    result: dict
+    sim3_scale: float
+
+
+def run_synthetic(
+    duration_s: float,
+    static_start_s: float = 0.0,
+    tracks: TrackSimConfig = DEFAULT_TRACKS,
+    noise_free: bool = False,
+    config: BackendConfig = SYNTHETIC_CONFIG,
+    seed: int = 3,
+) -> ScenarioResult:
+    """Run the backend on one simulated hand-held sequence of `duration_s` seconds and score it (se3 ATE)."""
+    traj = make_trajectory("handheld", duration_s, seed=seed, static_start_s=static_start_s)
+    imu = simulate_imu(traj, EUROC_IMU_NOISE, seed=seed, noise_free=noise_free)
+    points = make_world("static", seed=seed).sample_static_points(20000, seed=seed)
+    frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=seed, config=tracks)
+    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config)
+    est.add_imu(imu.imu)
+    states = [s for f in frames for s in est.add_frame(f)]
+    t_s = np.array([s.t_ns for s in states]) * 1e-9
+    gt_t = np.arange(0.0, duration_s + 1e-9, 0.05)
+    gt = Trajectory.from_T(gt_t, np.stack([traj.T_W_B(t) for t in gt_t]))
+    out = Trajectory.from_T(t_s, np.stack([s.T_W_B for s in states]))
+    result = evaluate(gt, out, align="se3")
+    scale = evaluate(gt, out, align="sim3")["scale"]
+    return ScenarioResult(est, frames, states, result, float(scale))
