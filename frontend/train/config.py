@@ -85,6 +85,8 @@ def _quick() -> TrainConfig:
         heldout_frames_per_sequence=3,
         teacher=teacher,
         scales=(1.0,),
+        lr0=1e-3,
+        lambda_desc=128.0,
         epochs=6,
         batches_per_epoch=5,
         batch_size=8,
@@ -98,7 +100,7 @@ def _default() -> TrainConfig:
         views_per_sequence=8,
         pairs_per_view=120,
         heldout_sequences=_specs(("dynamic", "loop"), range(951, 953), 20.0),
-        steps=150,
+        steps=300,
         batch_size=128,
     )
     return TrainConfig(
@@ -109,6 +111,10 @@ def _default() -> TrainConfig:
         heldout_sequences=_specs(("dynamic", "loop"), range(901, 905), 20.0),
         heldout_frames_per_sequence=8,
         teacher=teacher,
+        # measured here (3-epoch runs on the default data): the paper's Adam lr 0.01 stalls (IoU 50 vs 75),
+        # and with lambda_D = 1 the (1/K)-scaled MSE barely moves the backbone (cosine 0.23 vs 0.46)
+        lr0=1e-3,
+        lambda_desc=128.0,  # = sum over the K = 128 dimensions instead of their mean
         epochs=20,
         batches_per_epoch=25,
         batch_size=16,

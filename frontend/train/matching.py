@@ -1,5 +1,6 @@
 """HPatches-style descriptor matching: mean matching accuracy at 1/3/5 px on image pairs with known homographies,
-for MD-Net, its HardNet teacher, ORB and SIFT, all described at the same FAST corners.
+for MD-Net, its HardNet teacher, ORB and SIFT, all described at the same FAST corners (the pipeline's
+bucketed detector, `frontend.fast.detect_fast`).
 
 A sequence folder holds `1.png .. k.png` and `H_1_j` (3x3, image 1 -> image j). Matches are mutual nearest
 neighbours; a match is correct when `H_1_j` carries the first point within t px of the second.
@@ -13,15 +14,16 @@ import cv2
 import numpy as np
 import torch
 
+from frontend.fast import detect_fast
 from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from frontend.mdnet import STRIDE, MDNet
 from frontend.sampling import sample_descriptors
 from frontend.train.data import CELL_OFFSET_PX, to_tensor
-from frontend.train.patches import strongest_corners
 from vio.errors import InputError
 
 THRESHOLDS_PX = (1, 3, 5)
-N_CORNERS = 1000
+N_CORNERS = 500
+FAST_THRESHOLD = 20  # the pipeline's detector settings (frontend.fast)
 BORDER_PX = 20  # ORB drops keypoints closer than ~16 px to the border; keep one corner set for all methods
 METHODS = ("mdnet", "teacher", "orb", "sift")
 
@@ -72,6 +74,10 @@ def describe(method: str, gray: np.ndarray, uv: np.ndarray, net: MDNet | None, t
     return np.array([k.pt for k in keypoints], np.float32).reshape(-1, 2), desc
 
 
+def _corners(gray: np.ndarray) -> np.ndarray:
+    return detect_fast(gray, FAST_THRESHOLD, N_CORNERS, border_px=BORDER_PX).astype(np.float32).reshape(-1, 2)
+
+
 def mutual_matches(desc_a: np.ndarray, desc_b: np.ndarray, binary: bool) -> np.ndarray:
     """Mutual nearest-neighbour index pairs `(M, 2)`."""
     matcher = cv2.BFMatcher(cv2.NORM_HAMMING if binary else cv2.NORM_L2, crossCheck=True)
@@ -83,8 +89,8 @@ def pair_accuracy(
     method: str, img_a: np.ndarray, img_b: np.ndarray, H_b_a: np.ndarray, net=None, teacher=None
 ) -> dict[str, float]:
     """Fraction of mutual matches within each threshold (px) for one pair, and the match count."""
-    uv_a, da = describe(method, img_a, strongest_corners(img_a, N_CORNERS, BORDER_PX), net, teacher)
-    uv_b, db = describe(method, img_b, strongest_corners(img_b, N_CORNERS, BORDER_PX), net, teacher)
+    uv_a, da = describe(method, img_a, _corners(img_a), net, teacher)
+    uv_b, db = describe(method, img_b, _corners(img_b), net, teacher)
     m = mutual_matches(np.ascontiguousarray(da), np.ascontiguousarray(db), method == "orb")
     out = {"matches": float(len(m))}
     if len(m) == 0:
