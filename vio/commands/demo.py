@@ -42,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
     from vio.pipeline import run_sequence
 
     out = Path(args.out)
-    synth = SynthConfig("dynamic", seed=args.seed, duration_s=args.duration, cityscapes_every=0)
+    # Recordings usually start standing still; the static start initialises gravity and gyro bias cleanly.
+    synth = SynthConfig("dynamic", seed=args.seed, duration_s=args.duration, static_start_s=1.0, cityscapes_every=0)
     sequence = generate_sequence(synth, out / "sequence", progress=not args.no_progress)
     config = PipelineConfig()
     _use_packaged_or_oracle(config)
