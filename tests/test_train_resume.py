@@ -24,9 +24,9 @@ def test_resume_matches_uninterrupted_run(tmp_path):
     data = _tiny_set()
     cfg = replace(get_config("quick"), epochs=3, batches_per_epoch=2, batch_size=4, crop_hw=(64, 96), seed=7)
     full = train_student(cfg, data, tmp_path / "full", progress=False)
-    # max_minutes=0 stops after the first epoch, as a killed run would have left it
-    cut = train_student(replace(cfg, max_minutes=0.0), data, tmp_path / "cut", progress=False)
-    assert cut.stopped_by_time and cut.epochs_done == 1
+    # stopped after the first epoch, as a killed run would have left it
+    cut = train_student(cfg, data, tmp_path / "cut", progress=False, stop_after=1)
+    assert cut.epochs_done == 1 and len(cut.history) == 1
     resumed = train_student(cfg, data, tmp_path / "cut", resume=True, progress=False)
     assert resumed.epochs_done == 3
     assert [h["loss"] for h in resumed.history] == [h["loss"] for h in full.history]
@@ -35,3 +35,15 @@ def test_resume_matches_uninterrupted_run(tmp_path):
     # a different seed gives a different run: the comparison above can fail
     other = train_student(replace(cfg, seed=8), data, tmp_path / "other", progress=False)
     assert other.history[0]["loss"] != full.history[0]["loss"]
+
+
+def test_wall_clock_cap_ends_the_schedule_cleanly(tmp_path):
+    torch.set_num_threads(2)
+    data = _tiny_set()
+    cfg = replace(get_config("quick"), epochs=500, batches_per_epoch=1, batch_size=2, crop_hw=(64, 96), seed=7)
+    res = train_student(replace(cfg, max_minutes=0.01), data, tmp_path / "capped", progress=False)
+    assert res.stopped_by_time and 1 <= res.epochs_done < 500
+    assert res.wall_s < 0.01 * 60 + 10  # one epoch past the cap at most
+    lrs = [h["lr"] for h in res.history]
+    assert lrs == sorted(lrs, reverse=True) and lrs[0] == cfg.lr0
+    assert (tmp_path / "capped" / "checkpoint.pt").is_file()

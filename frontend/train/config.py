@@ -38,6 +38,7 @@ class TeacherConfig:
     max_rot_deg: float = 12.0  # second view: random rotation up to this
     max_trans_m: float = 0.6  # and translation up to this (scaled per axis, forward x2)
     seed: int = 0
+    max_minutes: float | None = None  # wall-clock cap on the optimisation; the lr decay follows time then
 
 
 @dataclass(frozen=True)
@@ -63,7 +64,7 @@ class TrainConfig:
     lambda_desc: float = 1.0
     reweight: bool = True
     seed: int = 0
-    max_minutes: float | None = None  # wall-clock cap: stop after the epoch that would overrun it
+    max_minutes: float | None = None  # wall-clock cap: the lr schedule follows the clock and stops at its end
     extra_data: tuple[str, ...] = field(default=())  # Cityscapes-layout or labelled EuRoC folders
 
 
@@ -100,8 +101,9 @@ def _default() -> TrainConfig:
         views_per_sequence=8,
         pairs_per_view=120,
         heldout_sequences=_specs(("dynamic", "loop"), range(951, 953), 20.0),
-        steps=300,
+        steps=400,
         batch_size=128,
+        max_minutes=9.0,
     )
     return TrainConfig(
         name="default",
@@ -115,11 +117,11 @@ def _default() -> TrainConfig:
         # and with lambda_D = 1 the (1/K)-scaled MSE barely moves the backbone (cosine 0.23 vs 0.46)
         lr0=1e-3,
         lambda_desc=128.0,  # = sum over the K = 128 dimensions instead of their mean
-        epochs=20,
+        epochs=60,
         batches_per_epoch=25,
         batch_size=16,
         crop_hw=(96, 128),
-        max_minutes=22.0,
+        max_minutes=20.0,
     )
 
 

@@ -38,12 +38,12 @@ def get_teacher(cfg: TrainConfig, out_dir: Path, teacher_path: str | None, devic
     path = out_dir / "teacher.pth"
     if path.is_file():
         return path, {"source": str(path), "reused": True}
-    log(f"training the HardNet teacher ({cfg.teacher.steps} steps) -> {path}")
+    log(f"training the HardNet teacher (<= {cfg.teacher.steps} steps, cap {cfg.teacher.max_minutes} min) -> {path}")
     res = train_teacher(cfg.teacher, input_scale(cfg), path, device)
     info = {
         "source": "vio train-teacher",
         "train_pairs": res.n_train_pairs,
-        "steps": cfg.teacher.steps,
+        "steps": len(res.losses),
         "loss_first": res.losses[0] if res.losses else None,
         "loss_last": float(np.mean(res.losses[-10:])) if res.losses else None,
         "heldout_pair_accuracy_init": res.heldout_accuracy_init,

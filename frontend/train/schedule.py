@@ -15,6 +15,12 @@ def make_optimizer(params, lr0: float, weight_decay: float) -> torch.optim.Adam:
     return torch.optim.Adam(params, lr=lr0, weight_decay=weight_decay)
 
 
+def set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
+    """Set every parameter group's learning rate."""
+    for group in optimizer.param_groups:
+        group["lr"] = lr
+
+
 def set_epoch_lr(optimizer: torch.optim.Optimizer, epoch: int, lr0: float, decay_base: float, epochs: int) -> float:
     """Set every parameter group to the epoch's learning rate; returns it."""
     lr = learning_rate(epoch, lr0, decay_base, epochs)

@@ -51,6 +51,14 @@ def pair_accuracy(net: HardNetPatch, pairs: np.ndarray, group: int = 256) -> flo
     return hits / max(total, 1)
 
 
+def _progress(step: int, cfg: TeacherConfig, elapsed_s: float) -> float:
+    """How far along the schedule is, in [0, 1]: by steps, or by wall clock when a cap is set and nearer."""
+    frac = step / cfg.steps
+    if cfg.max_minutes is not None:
+        frac = max(frac, elapsed_s / max(60.0 * cfg.max_minutes, 1e-9))
+    return frac
+
+
 @dataclass
 class TeacherResult:
     """The trained network, the losses per step, held-out retrieval accuracy before/after, and wall time."""
@@ -77,10 +85,14 @@ def train_teacher(
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     rng = np.random.default_rng([cfg.seed, 11])
     losses = []
+    t_train = time.perf_counter()
     bar = tqdm(range(cfg.steps), desc="teacher", disable=not progress)
     for step in bar:
+        progress_frac = _progress(step, cfg, time.perf_counter() - t_train)
+        if progress_frac >= 1.0:
+            break
         for group in optimizer.param_groups:  # HardNet's linear decay to zero
-            group["lr"] = cfg.lr * (1.0 - step / cfg.steps)
+            group["lr"] = cfg.lr * (1.0 - progress_frac)
         net.train()
         batch = train[rng.choice(len(train), min(cfg.batch_size, len(train)), replace=False)]
         swap = rng.random(len(batch)) < 0.5  # either view may be the anchor
@@ -96,5 +108,5 @@ def train_teacher(
     net = net.cpu().eval()
     if out_path is not None:
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
-        save_official_checkpoint(out_path, net, epoch=cfg.steps)
+        save_official_checkpoint(out_path, net, epoch=len(losses))
     return TeacherResult(net, losses, acc0, pair_accuracy(net, heldout), len(train), time.perf_counter() - t0)

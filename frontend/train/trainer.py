@@ -18,7 +18,7 @@ from frontend.mdnet import PRESETS, MDNet
 from frontend.train.config import TrainConfig
 from frontend.train.data import PreparedSet, sample_batch
 from frontend.train.losses import class_weights, multitask_loss
-from frontend.train.schedule import make_optimizer, set_epoch_lr
+from frontend.train.schedule import make_optimizer, set_lr
 from vio.errors import InputError
 
 CHECKPOINT_NAME = "checkpoint.pt"
@@ -89,6 +89,15 @@ def _run_epoch(net, optimizer, data, cfg: TrainConfig, epoch: int, weights, devi
     return {k: v / cfg.batches_per_epoch for k, v in sums.items()}
 
 
+def _progress(epoch: int, cfg: TrainConfig, elapsed_s: float) -> float:
+    """e/E of the schedule, or the used share of the wall-clock cap when one is set and further along, so a
+    capped run still decays its learning rate to l_0 b and ends cleanly (its epochs then depend on speed)."""
+    frac = epoch / cfg.epochs
+    if cfg.max_minutes is not None:
+        frac = max(frac, elapsed_s / max(60.0 * cfg.max_minutes, 1e-9))
+    return frac
+
+
 def train_student(
     cfg: TrainConfig,
     data: PreparedSet,
@@ -96,11 +105,13 @@ def train_student(
     device: str = "cpu",
     resume: bool = False,
     progress: bool = True,
+    stop_after: int | None = None,
 ) -> TrainResult:
     """Train MD-Net of preset `cfg.preset` on `data` (teacher targets included) following the paper.
 
-    A checkpoint `out_dir/checkpoint.pt` is written after every epoch; `resume` continues from it.
-    `cfg.max_minutes` ends the run after the last epoch that fits (the checkpoint is still saved).
+    A checkpoint `out_dir/checkpoint.pt` is written after every epoch; `resume` continues from it;
+    `stop_after` ends the run after that many epochs of the schedule (to split a run across sessions).
+    With `cfg.max_minutes` the schedule runs on the wall clock: l_e = l_0 b^max(e/E, t/T), stopping at 1.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -116,15 +127,17 @@ def train_student(
     result = TrainResult(net, history, start, weights=None if weights is None else weights.tolist())
     for epoch in range(start, cfg.epochs):
         t_epoch = time.perf_counter()
-        lr = set_epoch_lr(optimizer, epoch, cfg.lr0, cfg.lr_decay_base, cfg.epochs)
+        progress_frac = _progress(epoch, cfg, t_epoch - t_start)
+        if progress_frac >= 1.0:
+            result.stopped_by_time = True
+            break
+        lr = cfg.lr0 * cfg.lr_decay_base**progress_frac
+        set_lr(optimizer, lr)
         stats = _run_epoch(net, optimizer, data, cfg, epoch, weights, device, progress)
         history.append(dict(stats, epoch=epoch + 1, lr=lr, seconds=time.perf_counter() - t_epoch))
         _save_checkpoint(ckpt_path, net, optimizer, epoch + 1, history, result.weights, cfg)
         result.epochs_done = epoch + 1
-        elapsed = time.perf_counter() - t_start
-        per_epoch = elapsed / (epoch + 1 - start)
-        if cfg.max_minutes is not None and elapsed + per_epoch > 60.0 * cfg.max_minutes and epoch + 1 < cfg.epochs:
-            result.stopped_by_time = True
+        if stop_after is not None and epoch + 1 >= stop_after:
             break
     result.wall_s = time.perf_counter() - t_start
     net.eval()

@@ -20,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch-size", type=int, default=None, help="patch pairs per batch")
     parser.add_argument("--lr", type=float, default=None, help="Adam learning rate")
     parser.add_argument("--seed", type=int, default=None, help="seed of mining and training")
+    parser.add_argument("--max-minutes", type=float, default=None, help="wall-clock cap on the optimisation")
     parser.add_argument("--device", choices=("cpu", "cuda"), default="cpu", help="torch device")
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
     parser.add_argument("--out", default="runs/teacher.pth", help="checkpoint path (default runs/teacher.pth)")
@@ -29,13 +30,21 @@ def run(args: argparse.Namespace) -> int:
     """Mine pairs, train, save the checkpoint and print the held-out retrieval accuracy."""
     torch_threads(args.threads)
     base = get_config(args.config)
-    cfg = override(base.teacher, steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
+    cfg = override(
+        base.teacher,
+        steps=args.steps,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        seed=args.seed,
+        max_minutes=args.max_minutes,
+    )
     res = train_teacher(cfg, PRESETS[base.preset].input_scale, args.out, args.device)
     summary = {
         "out": args.out,
         "train_pairs": res.n_train_pairs,
         "loss_first": res.losses[0] if res.losses else None,
         "loss_last": res.losses[-1] if res.losses else None,
+        "steps": len(res.losses),
         "heldout_pair_accuracy_init": res.heldout_accuracy_init,
         "heldout_pair_accuracy": res.heldout_accuracy,
         "wall_s": res.wall_s,
