@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import pytest
 import torch
 
 from frontend.hardnet import HardNetDense
@@ -45,5 +46,6 @@ def test_wall_clock_cap_ends_the_schedule_cleanly(tmp_path):
     assert res.stopped_by_time and 1 <= res.epochs_done < 500
     assert res.wall_s < 0.01 * 60 + 10  # one epoch past the cap at most
     lrs = [h["lr"] for h in res.history]
-    assert lrs == sorted(lrs, reverse=True) and lrs[0] == cfg.lr0
+    assert lrs == sorted(lrs, reverse=True) and lrs[0] == pytest.approx(cfg.lr0, rel=0.05)
+    assert lrs[-1] < 0.03 * cfg.lr0  # decayed to about l_0 b by the end of the cap
     assert (tmp_path / "capped" / "checkpoint.pt").is_file()
