@@ -70,7 +70,10 @@ def is_static(
     flow, shared = median_flow_px(first, last, cfg.focal_px)
     gyro_ok = np.max(imu.gyro.std(axis=0)) < cfg.static_gyro_std_max
     accel_ok = np.linalg.norm(imu.accel, axis=1).std() < cfg.static_accel_std_max
-    flow_ok = shared == 0 or flow < cfg.still_flow_px
+    # Tracks that all died within the window mean the image moved a lot; only an image without any tracks
+    # leaves the decision to the IMU (which cannot tell rest from constant velocity).
+    no_tracks = len(first.track_ids) == 0 or len(last.track_ids) == 0
+    flow_ok = no_tracks if shared == 0 else flow < cfg.still_flow_px
     return bool(gyro_ok and accel_ok and flow_ok)
 
 
