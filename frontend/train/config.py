@@ -86,9 +86,7 @@ def _quick() -> TrainConfig:
         heldout_frames_per_sequence=3,
         teacher=teacher,
         scales=(1.0,),
-        lr0=1e-3,
-        lambda_desc=128.0,
-        epochs=6,
+        epochs=6,  # the paper's lr 0.01 and lambda_D 1: fastest over these few steps
         batches_per_epoch=5,
         batch_size=8,
         crop_hw=(96, 128),
