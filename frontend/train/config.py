@@ -106,8 +106,8 @@ def _default() -> TrainConfig:
     return TrainConfig(
         name="default",
         preset="cpu",
-        sequences=_specs(("dynamic", "loop", "static", "dynamic"), range(1, 9), 20.0),
-        frames_per_sequence=20,
+        sequences=_specs(("dynamic", "loop", "static", "dynamic"), range(1, 13), 20.0),
+        frames_per_sequence=16,  # more streets, fewer frames each: held-out streets are new ones
         heldout_sequences=_specs(("dynamic", "loop"), range(901, 905), 20.0),
         heldout_frames_per_sequence=8,
         teacher=teacher,
