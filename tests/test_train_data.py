@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from frontend.hardnet import HardNetDense
 from frontend.train.augment import photometric, random_cell_crop
-from frontend.train.data import prepare, sample_batch, teacher_targets
+from frontend.train.data import folder_frames, prepare, sample_batch, teacher_targets
 from frontend.train.patches import mine_sequence
 from frontend.train.synthetic_source import SequenceSpec
+from tests.conftest import shared_path
+from vio.errors import InputError
 
 
 def _ncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -58,3 +61,12 @@ def test_photometric_changes_stay_in_range(rng):
     out = photometric(rng, gray)
     assert out.dtype == np.float32 and out.min() >= 0 and out.max() <= 255
     assert not np.allclose(out, gray)
+
+
+def test_extra_data_folders_read_cityscapes_layout_and_reject_others(tmp_path):
+    frames = folder_frames(shared_path("cityscapes_sample"), 0.5, split="val")
+    ((gray, labels),) = frames
+    assert gray.shape == labels.shape == (64, 128)  # 0.5 x (128, 256), already a multiple of the stride
+    assert set(np.unique(labels)) <= {0, 1, 2, 255}
+    with pytest.raises(InputError, match="neither a Cityscapes layout"):
+        folder_frames(tmp_path, 0.5)
