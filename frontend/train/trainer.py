@@ -84,9 +84,11 @@ def _run_epoch(net, optimizer, data, cfg: TrainConfig, epoch: int, weights, devi
         optimizer.step()
         for k, v in parts.items():
             sums[k] = sums.get(k, 0.0) + v
+        if step == 0:
+            first = parts["loss"]
         rate = (step + 1) * cfg.batch_size / (time.perf_counter() - t0)
         bar.set_postfix(loss=f"{parts['loss']:.4f}", img_s=f"{rate:.1f}")
-    return {k: v / cfg.batches_per_epoch for k, v in sums.items()}
+    return {k: v / cfg.batches_per_epoch for k, v in sums.items()} | {"first_batch_loss": first}
 
 
 def _progress(epoch: int, cfg: TrainConfig, elapsed_s: float) -> float:
