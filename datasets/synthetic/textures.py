@@ -118,6 +118,23 @@ def vehicle_side(rng: np.random.Generator, width_px: int = 256, height_px: int =
     return _to_u8(img)
 
 
+def advert(rng: np.random.Generator, width_px: int = 384, height_px: int = 128) -> np.ndarray:
+    """A bus or van side wrapped in adverts: a window band, then poster panels with blocky lettering and
+    pictures (plenty of corners, as on real city buses)."""
+    img = vehicle_side(rng, width_px, height_px).astype(np.float32)
+    y0, y1 = int(height_px * 0.5), int(height_px * 0.95)
+    x = int(width_px * 0.02)
+    while x < width_px * 0.9:
+        w = int(rng.integers(width_px // 6, width_px // 3))
+        cv2.rectangle(img, (x, y0), (min(x + w, width_px - 4), y1), float(rng.uniform(20, 235)), -1)
+        for _ in range(int(rng.integers(10, 20))):  # letters and picture blocks
+            bx, by = int(rng.integers(x, x + max(w - 12, 1))), int(rng.integers(y0, y1 - 6))
+            bw, bh = int(rng.integers(4, 14)), int(rng.integers(4, 10))
+            cv2.rectangle(img, (bx, by), (bx + bw, by + bh), float(rng.uniform(0, 255)), -1)
+        x += w + int(rng.integers(4, 12))
+    return _to_u8(img)
+
+
 def clothing(rng: np.random.Generator, width_px: int = 48, height_px: int = 140) -> np.ndarray:
     """A pedestrian billboard: head block, top and trousers with stripes or checks."""
     img = np.full((height_px, width_px), rng.uniform(60, 200), np.float32)
@@ -127,6 +144,20 @@ def clothing(rng: np.random.Generator, width_px: int = 48, height_px: int = 140)
     stripe = int(rng.integers(4, 9))
     img[height_px // 8 : height_px // 2 : stripe * 2] = 255 - top
     cv2.rectangle(img, (4, height_px // 2), (width_px - 5, height_px - 1), float(rng.uniform(20, 120)), -1)
+    return _to_u8(img)
+
+
+def patterned_clothing(rng: np.random.Generator, width_px: int = 48, height_px: int = 140) -> np.ndarray:
+    """A pedestrian billboard in patterned clothes (checks, prints) with a bag: `clothing` plus high-contrast
+    blocks, so a person close to the camera gives as many corners as a façade."""
+    img = clothing(rng, width_px, height_px).astype(np.float32)
+    cell = int(rng.integers(5, 9))
+    for y in range(height_px // 8, height_px - 2, cell):
+        for x in range(0, width_px, cell):
+            if rng.random() < 0.5:
+                cv2.rectangle(img, (x, y), (x + cell - 2, y + cell - 2), float(rng.uniform(0, 255)), -1)
+    bx, by = int(rng.integers(0, width_px // 2)), int(rng.integers(height_px // 4, height_px // 2))
+    cv2.rectangle(img, (bx, by), (bx + width_px // 3, by + height_px // 6), float(rng.uniform(0, 255)), -1)
     return _to_u8(img)
 
 

@@ -2,8 +2,10 @@
 
 Static: road, sidewalks, building façades, walls, poles and signs. Unstable: trees (foliage that changes every
 frame) and the sky background. Moving: cars and buses driving the lanes, pedestrians on the sidewalks and crossing,
-and parked cars that never move but are labelled moving (long-term movers). Geometry follows the ring of
-`datasets/synthetic/motion.py`, so every trajectory stays on the road. Label ids are Cityscapes `labelIds`.
+and parked cars that never move but are labelled moving (long-term movers); in the dynamic preset also a
+stop-and-go queue and crowds walking the camera's way at walking pace (slow, coherent motion, the kind that drags
+a pose estimate). Geometry follows the ring of `datasets/synthetic/motion.py`, so every trajectory stays on the
+road. Label ids are Cityscapes `labelIds`.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from datasets.synthetic import textures
-from datasets.synthetic.motion import RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
+from datasets.synthetic.motion import RING_MEAN_RADIUS, RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
 from vio.errors import MdvioError
 
 # Cityscapes label ids the generator renders.
@@ -37,6 +39,22 @@ LANE_OFFSET_M = 2.1
 N_SEGMENTS = 48
 PRESETS = ("static", "dynamic", "loop")
 
+# The dynamic preset's slow, coherent movers (see `_traffic_jam`, `_walking_crowds`).
+JAM_SPEED_MPS = (1.3, 2.2)  # mean speed of the queue
+JAM_GAP_M = (3.0, 7.0)  # bumper to bumper
+JAM_KINDS = (0.5, 0.35, 0.15)  # car, van, bus
+JAM_OFFSET_M = 2.7  # inward of the centre line: the inner lane's inner half, a little away from the camera
+JAM_SURGE = 0.7  # stop-and-go: speed between 0.3x and 1.7x the mean
+CROWD_GROUPS = 20  # around the ring, about one every 8 m
+CROWD_SIZE = (12, 22)  # people per group, [lo, hi)
+CROWD_SPREAD_M = (4.0, 9.0)  # along the ring
+CROWD_WIDTH_M = 2.0  # across
+CROWD_SPEED_MPS = (0.7, 1.3)  # mean pace; the hand-held camera walks about 1.3 m/s, so it slowly overtakes
+CROWD_SURGE = 0.2  # pace between 0.8x and 1.2x the mean
+CROWD_DRIFT_OMEGA = (0.15, 0.35)  # rad/s of the sideways drift: up to about 0.4 m/s across the road
+CROWD_CORRIDOR_M = 1.6  # kept free around the centre line: hand-held paths stray up to 1 m, a person is 0.65 m wide
+CROWD_RIGHT_SHARE = 0.85
+
 
 @dataclass
 class Quad:
@@ -52,9 +70,10 @@ class Quad:
 
 @dataclass
 class Mover:
-    """Quads moving rigidly along the ring: ring angle `theta0 + theta_rate t`, lateral offset
-    `offset_m + sway_m sin(sway_omega t + sway_phase)`, facing along the ring (backwards when `reverse`).
-    A `billboard` turns about the vertical to face the camera (pedestrians)."""
+    """Quads moving rigidly along the ring: ring angle `theta0 + theta_rate t + surge_rad sin(surge_omega t +
+    surge_phase)` (the surge makes stop-and-go traffic), lateral offset `offset_m + sway_m sin(sway_omega t +
+    sway_phase)`, facing along the ring (backwards when `reverse`). A `billboard` turns about the vertical to face
+    the camera (pedestrians)."""
 
     quads: list[Quad]
     theta0: float
@@ -65,10 +84,21 @@ class Mover:
     sway_phase: float = 0.0
     reverse: bool = False
     billboard: bool = False
+    surge_rad: float = 0.0
+    surge_omega: float = 0.0
+    surge_phase: float = 0.0
+    group: str = ""  # what the mover belongs to ("jam", "crowd"; "" for the free traffic and walkers)
+
+    def theta(self, t_s: float) -> float:
+        """The ring angle at time `t_s`."""
+        theta = self.theta0 + self.theta_rate * t_s
+        if self.surge_rad:  # skipped when zero, so movers without a surge keep their exact floats
+            theta += self.surge_rad * np.sin(self.surge_omega * t_s + self.surge_phase)
+        return theta
 
     def pose(self, t_s: float, camera_center_W: np.ndarray) -> np.ndarray:
         """`T_W_O` (4x4) at time `t_s`."""
-        theta = self.theta0 + self.theta_rate * t_s
+        theta = self.theta(t_s)
         offset = self.offset_m + self.sway_m * np.sin(self.sway_omega * t_s + self.sway_phase)
         position, tangent = ring_point(theta, offset)
         forward = -tangent if self.reverse else tangent
@@ -247,15 +277,30 @@ def _vehicle(rng: np.random.Generator, bus: bool) -> list[Quad]:
     return box_quads(length, width, height, side, textures.vehicle_side(rng, 96, 80), textures.wall(rng, 96, 96), label)
 
 
-def _pedestrian(rng: np.random.Generator) -> list[Quad]:
-    """A person as a vertical billboard in the object's y-z plane (faces +x, turned towards the camera)."""
+def _jam_vehicle(rng: np.random.Generator) -> list[Quad]:
+    """A vehicle of the queue: a car, a van or a bus; vans and buses carry adverts on their sides."""
+    kind = rng.choice(["car", "van", "bus"], p=JAM_KINDS)
+    if kind == "car":
+        return _vehicle(rng, bus=False)
+    length, height, label = (rng.uniform(5.0, 6.5), 2.6, CAR) if kind == "van" else (rng.uniform(10, 12), 3.1, BUS)
+    side = textures.advert(rng, 384, 128)
+    end = textures.vehicle_side(rng, 96, 80)
+    return box_quads(length, 2.2 if kind == "van" else 2.5, height, side, end, textures.wall(rng, 96, 96), label)
+
+
+def _pedestrian(rng: np.random.Generator, patterned: bool = False) -> list[Quad]:
+    """A person as a vertical billboard in the object's y-z plane (faces +x, turned towards the camera), in
+    plain or (`patterned`) patterned clothes."""
     w, h = rng.uniform(0.5, 0.65), rng.uniform(1.6, 1.9)
     corners = np.array([[0.0, w / 2, h], [0.0, -w / 2, h], [0.0, -w / 2, 0.0], [0.0, w / 2, 0.0]])
-    return [Quad(corners, textures.clothing(rng), PERSON)]
+    texture = textures.patterned_clothing(rng) if patterned else textures.clothing(rng)
+    return [Quad(corners, texture, PERSON)]
 
 
-def _movers(rng: np.random.Generator, density: float) -> list[Mover]:
-    """Traffic in both lanes (a bus every few cars), parked cars at the kerb, walkers, crossing groups."""
+def _movers(rng: np.random.Generator, density: float, jam: bool = False) -> list[Mover]:
+    """Traffic in both lanes (a bus every few cars), parked cars at the kerb, walkers, crossing groups. With `jam`
+    the inner lane and its kerb are left free for `_traffic_jam` (the draws are the same either way, so the other
+    movers do not change)."""
     movers = []
     mean_radius = np.hypot(RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y) / np.sqrt(2)
     for lane in (-1.0, 1.0):
@@ -264,10 +309,14 @@ def _movers(rng: np.random.Generator, density: float) -> list[Mover]:
             speed = rng.uniform(5.0, 9.0)
             reverse = lane > 0  # drive on the right: the outer lane runs clockwise
             rate = -speed / mean_radius if reverse else speed / mean_radius
-            movers.append(Mover(_vehicle(rng, bus=k % 3 == 0), theta, rate, lane * LANE_OFFSET_M, reverse=reverse))
+            vehicle = Mover(_vehicle(rng, bus=k % 3 == 0), theta, rate, lane * LANE_OFFSET_M, reverse=reverse)
+            if not (jam and lane < 0):
+                movers.append(vehicle)
     for _ in range(int(round(8 * density))):
         side = rng.choice([-1.0, 1.0])
-        movers.append(Mover(_vehicle(rng, bus=False), rng.uniform(0, 2 * np.pi), 0.0, side * (ROAD_HALF_WIDTH_M - 1.0)))
+        parked = Mover(_vehicle(rng, bus=False), rng.uniform(0, 2 * np.pi), 0.0, side * (ROAD_HALF_WIDTH_M - 1.0))
+        if not (jam and side < 0):  # a parked car at the inner kerb would overlap the queue
+            movers.append(parked)
     for _ in range(int(round(24 * density))):
         side = rng.choice([-1.0, 1.0])
         rate = rng.choice([-1.0, 1.0]) * rng.uniform(1.0, 1.6) / mean_radius
@@ -290,9 +339,105 @@ def _movers(rng: np.random.Generator, density: float) -> list[Mover]:
     return movers
 
 
+def _ring_length_rad(length_m: float, inward_m: float = 0.0) -> float:
+    """A ring-angle span that is at least `length_m` of arc everywhere on the line `inward_m` inside the centre
+    line. The arc per radian is smallest at the ends of the ellipse's long axis: `b` on the centre line, less the
+    offset times the curvature there, `a / b^2`."""
+    a, b = RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
+    return length_m / (b - inward_m * a / b)
+
+
+def _traffic_jam(rng: np.random.Generator) -> list[Mover]:
+    """A stop-and-go queue of cars, vans and buses in the inner lane, driving the camera's way
+    (counter-clockwise, like the ring trajectories) at about walking pace, all the way round the ring.
+
+    Why: fast traffic is inconsistent with the ego-motion and RANSAC rejects it anyway; a queue crawling beside a
+    walking camera moves almost like the street itself and covers a side of the image for seconds. Every vehicle
+    has the queue's mean rate plus a surge: a stop-and-go wave that runs once round the queue, so neighbours are
+    only slightly out of phase and never touch, and no vehicle ever reverses.
+    """
+    vehicles, lengths, gaps = [], [], []
+    # Round the ring, centre-to-centre spans sum to the lengths plus the gaps.
+    while _ring_length_rad(sum(lengths) + sum(gaps), JAM_OFFSET_M) < 2 * np.pi:
+        quads = _jam_vehicle(rng)
+        vehicles.append(quads)
+        lengths.append(float(np.ptp(np.concatenate([q.corners[:, 0] for q in quads]))))
+        gaps.append(rng.uniform(*JAM_GAP_M))
+    for seq in (vehicles, lengths, gaps):  # the last one would run into the first
+        seq.pop()
+    lengths_arr, gaps_arr = np.array(lengths), np.array(gaps)
+    spans = _ring_length_rad(0.5 * (lengths_arr + np.roll(lengths_arr, -1)) + gaps_arr, JAM_OFFSET_M)  # k to k + 1
+    spans *= 2 * np.pi / spans.sum()  # share the room out: gaps only grow
+    rate = rng.uniform(*JAM_SPEED_MPS) / RING_MEAN_RADIUS
+    omega = rng.uniform(0.25, 0.45)  # one stop-and-go cycle every 14-25 s
+    surge_rad = JAM_SURGE * rate / omega  # speed swings between (1 -+ JAM_SURGE) x the mean
+    theta0 = rng.uniform(0, 2 * np.pi)
+    starts = theta0 + np.concatenate([[0.0], np.cumsum(spans[:-1])])
+    lag = 2 * np.pi / len(vehicles)
+    return [
+        Mover(
+            quads,
+            float(th),
+            rate,
+            -JAM_OFFSET_M,
+            surge_rad=surge_rad,
+            surge_omega=omega,
+            surge_phase=k * lag,
+            group="jam",
+        )
+        for k, (quads, th) in enumerate(zip(vehicles, starts, strict=True))
+    ]
+
+
+def _crowd_band(rng: np.random.Generator) -> tuple[float, float]:
+    """Where a group walks, as the (lo, hi) lateral offsets it may use: mostly the right half of the road and the
+    right sidewalk (beside the camera's corridor), else the left sidewalk (behind the queue)."""
+    if rng.random() < CROWD_RIGHT_SHARE:
+        return CROWD_CORRIDOR_M, FACADE_OFFSET_M - 0.6
+    return -(FACADE_OFFSET_M - 0.6), -(ROAD_HALF_WIDTH_M + 0.3)
+
+
+def _walking_group(rng: np.random.Generator, theta: float) -> list[Mover]:
+    """One group walking the camera's way around ring angle `theta`: a shared pace (with pauses: a surge), a
+    shared slow sideways drift (the group drifts diagonally across its band and back), people scattered in a
+    block a few metres long and `CROWD_WIDTH_M` wide. Shared, so the group moves coherently."""
+    lo, hi = _crowd_band(rng)
+    width = min(CROWD_WIDTH_M, hi - lo)
+    drift = 0.5 * (hi - lo - width)  # the block's centre may swing this far from the band's middle
+    drift_omega = rng.uniform(*CROWD_DRIFT_OMEGA)
+    drift_phase = rng.uniform(0, 2 * np.pi)
+    rate = rng.uniform(*CROWD_SPEED_MPS) / RING_MEAN_RADIUS
+    pace_omega = rng.uniform(0.3, 0.6)
+    pace = dict(surge_rad=CROWD_SURGE * rate / pace_omega, surge_omega=pace_omega, surge_phase=rng.uniform(0, 6.3))
+    spread_rad = _ring_length_rad(rng.uniform(*CROWD_SPREAD_M))
+    people = []
+    shared = dict(sway_m=drift, sway_omega=drift_omega, sway_phase=drift_phase, billboard=True, group="crowd")
+    for _ in range(int(rng.integers(*CROWD_SIZE))):
+        offset = 0.5 * (lo + hi) + rng.uniform(-0.5, 0.5) * width
+        along = theta + rng.uniform(-0.5, 0.5) * spread_rad
+        people.append(Mover(_pedestrian(rng, patterned=True), along, rate, offset, **shared, **pace))
+    return people
+
+
+def _walking_crowds(rng: np.random.Generator) -> list[Mover]:
+    """Groups of pedestrians walking the camera's way at walking pace, spaced around the whole ring so that a
+    camera walking the ring always has one near it. Nobody walks within `CROWD_CORRIDOR_M` of the centre line,
+    where the trajectories run, so the camera never walks through a person.
+
+    Why: people who keep about pace with the camera stay in view for seconds and move slowly and coherently in
+    the image; their drift across the road and their pauses make their image motion inconsistent with the
+    camera's (a group moving exactly parallel to the camera at a constant speed would look like static structure
+    at another depth and pull nothing).
+    """
+    spacing = 2 * np.pi / CROWD_GROUPS
+    thetas = np.arange(CROWD_GROUPS) * spacing + rng.uniform(0, spacing)
+    return [person for theta in thetas for person in _walking_group(rng, float(theta))]
+
+
 def make_world(preset: str, seed: int) -> World:
-    """The street for a preset: "static" (no movers, no vegetation, plain sky), "dynamic" (dense traffic and
-    crowds), "loop" (the dynamic street with lighter traffic)."""
+    """The street for a preset: "static" (no movers, no vegetation, plain sky), "dynamic" (oncoming traffic,
+    a stop-and-go queue and crowds walking the camera's way at walking pace), "loop" (lighter free-flowing traffic
+    and walkers, no queue or crowds)."""
     if preset not in PRESETS:
         raise MdvioError(f"world preset {preset!r} is not one of {', '.join(PRESETS)}")
     rng = np.random.default_rng([seed, 1])
@@ -301,5 +446,9 @@ def make_world(preset: str, seed: int) -> World:
     if preset == "static":
         return World(quads, [], cloudy_sky=False, seed=seed)
     quads += _trees(rng, tree_spots)
-    density = 1.0 if preset == "dynamic" else 0.6
-    return World(quads, _movers(rng, density), cloudy_sky=True, seed=seed)
+    if preset == "loop":
+        return World(quads, _movers(rng, 0.6), cloudy_sky=True, seed=seed)
+    movers = _movers(rng, 1.0, jam=True)
+    crowd_rng = np.random.default_rng([seed, 4])  # its own stream: the street above stays as it was
+    movers += _traffic_jam(crowd_rng) + _walking_crowds(crowd_rng)
+    return World(quads, movers, cloudy_sky=True, seed=seed)
