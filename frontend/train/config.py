@@ -86,7 +86,8 @@ def _quick() -> TrainConfig:
         heldout_frames_per_sequence=3,
         teacher=teacher,
         scales=(1.0,),
-        epochs=6,  # the paper's lr 0.01 and lambda_D 1: fastest over these few steps
+        lr0=1e-3,  # as default: the paper's 0.01 makes these 50 steps erratic
+        epochs=10,
         batches_per_epoch=5,
         batch_size=8,
         crop_hw=(96, 128),
