@@ -51,7 +51,7 @@ CROWD_SPREAD_M = (4.0, 9.0)  # along the ring
 CROWD_WIDTH_M = 2.0  # across
 CROWD_SPEED_MPS = (0.7, 1.3)  # mean pace; the hand-held camera walks about 1.3 m/s, so it slowly overtakes
 CROWD_SURGE = 0.2  # pace between 0.8x and 1.2x the mean
-CROWD_DRIFT_OMEGA = (0.15, 0.35)  # rad/s of the sideways drift: up to about 0.4 m/s across the road
+CROWD_DRIFT_OMEGA = (0.15, 0.35)  # rad/s of the sideways drift: up to about 0.5 m/s across the road
 CROWD_CORRIDOR_M = 1.6  # kept free around the centre line: hand-held paths stray up to 1 m, a person is 0.65 m wide
 CROWD_RIGHT_SHARE = 0.85
 
