@@ -16,7 +16,7 @@ from gtsam.symbol_shorthand import B, V, X
 
 from backend.config import BackendConfig
 from backend.imu_preintegration import integrate, make_pim, preintegration_params
-from backend.initialization import Initializer, InitResult, imu_spread_within_noise
+from backend.initialization import Initializer, InitResult, anchored, imu_spread_within_noise
 from backend.keyframes import KeyframePolicy, median_flow_px
 from backend.recovery import FailureLog, divergence_reason
 from backend.smart_factor_book import SmartFactorBook
@@ -50,6 +50,7 @@ class VioEstimator:
         self.book = SmartFactorBook(self.T_B_C, self.cfg)
         self.failures = FailureLog()
         self.init_mode: str | None = None
+        self.anchor_T_W_B: np.ndarray | None = None  # last trusted pose; a re-initialization continues from it
         self.init_t_ns: int | None = None
         self.t0_ns: int | None = None
         self.kf = -1
@@ -88,7 +89,8 @@ class VioEstimator:
         integrate(self.pim, self.imu, self.pim_t_ns, obs.t_ns)
         self.pim_t_ns = obs.t_ns
         if self.policy.is_keyframe(obs, self.last_kf_obs):
-            return [self._add_keyframe(obs)]
+            state = self._add_keyframe(obs)
+            return [] if state is None else [state]
         nav = self.pim.predict(self.nav, self.bias)
         return [self._estimate(obs.t_ns, nav, self.bias, False)]
 
@@ -133,7 +135,10 @@ class VioEstimator:
     def _start(self, init: InitResult) -> list[StateEstimate]:
         """Insert the initial keyframe(s) with priors, IMU factors between them and their tracks."""
         cfg = self.cfg
-        self.init_mode, self.init_t_ns = init.mode, init.frames[-1].t_ns
+        if self.init_mode is None:
+            self.init_mode, self.init_t_ns = init.mode, init.frames[-1].t_ns
+        if self.anchor_T_W_B is not None:
+            init = anchored(init, self.anchor_T_W_B)
         self._new_smoother()
         bias = _bias(init.bias_gyro, init.bias_accel)
         graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
@@ -199,6 +204,18 @@ class VioEstimator:
         self._reset_pim(obs.t_ns)
         return self._keyframe_estimate(k, obs.t_ns)
 
+    def _reinitialize(self, obs: FrameObservations, reason: str) -> None:
+        """A diverged state cannot seed its own recovery (restarting from it diverges again and again):
+        drop the smoother and its factors, and initialise anew from the next frames, continuing from the last
+        trusted pose (`anchor_T_W_B`). Frames until then get no pose."""
+        self.failures.record(self._rel_s(obs.t_ns), "divergence", reason, "reinitialize")
+        self.smoother = None
+        self.kf_t_s.clear()
+        self.book = SmartFactorBook(self.T_B_C, self.cfg)
+        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, (self.gyro_sigma, self.accel_sigma))
+        self.good_bias = gtsam.imuBias.ConstantBias()
+        return None
+
     # ------------------------------------------------------------------ keyframes
 
     def _stamp(self, stamps: dict, k: int, t_ns: int) -> None:
@@ -218,7 +235,7 @@ class VioEstimator:
         self.bias = self.estimate.atConstantBias(B(k))
         self.good_bias = self.bias
 
-    def _add_keyframe(self, obs: FrameObservations) -> StateEstimate:
+    def _add_keyframe(self, obs: FrameObservations) -> StateEstimate | None:
         tic = time.perf_counter()
         cfg = self.cfg
         k_prev, k = self.kf, self.kf + 1
@@ -259,8 +276,8 @@ class VioEstimator:
         self._refresh_estimate()
         reason = divergence_reason(self.nav.velocity(), self.bias.gyroscope(), self.bias.accelerometer(), cfg)
         if reason:
-            self.good_bias = gtsam.imuBias.ConstantBias()
-            return self._reset(obs, predicted, "divergence", reason)
+            return self._reinitialize(obs, reason)
+        self.anchor_T_W_B = self.nav.pose().matrix()
         self.last_kf_obs = obs
         self._reset_pim(obs.t_ns)
         self.timings_ms.append((time.perf_counter() - tic) * 1e3)

@@ -34,6 +34,31 @@ class InitResult:
     bias_accel: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
+def _yaw(R: np.ndarray) -> float:
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def anchored(init: InitResult, T_W_anchor: np.ndarray) -> InitResult:
+    """The same start moved so its first pose has the anchor's position and yaw (gravity fixes roll/pitch).
+
+    A re-initialization finds its own gravity-aligned frame; this keeps the output trajectory continuous.
+    """
+    first = init.T_W_B[0]
+    dyaw = _yaw(T_W_anchor[:3, :3]) - _yaw(first[:3, :3])
+    c, s = np.cos(dyaw), np.sin(dyaw)
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = T_W_anchor[:3, 3] - T[:3, :3] @ first[:3, 3]
+    return InitResult(
+        init.mode,
+        init.frames,
+        [T @ T_W_B for T_W_B in init.T_W_B],
+        [T[:3, :3] @ v for v in init.v_W],
+        init.bias_gyro,
+        init.bias_accel,
+    )
+
+
 def gravity_aligned_rotation(f_B: np.ndarray) -> np.ndarray:
     """`R_W_B` (yaw zero) that maps the mean specific force `f_B` of a still body onto world +z."""
     z_W = np.array([0.0, 0.0, 1.0])

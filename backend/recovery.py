@@ -38,5 +38,5 @@ class FailureLog:
 
     @property
     def n_resets(self) -> int:
-        """How many times the smoother was re-initialised."""
-        return sum(e["action"] == "reset" for e in self.events)
+        """How many times the smoother was restarted (after a solver failure) or re-initialised (divergence)."""
+        return sum(e["action"] in ("reset", "reinitialize") for e in self.events)

@@ -1,0 +1,37 @@
+"""Recovery from a diverged state: detect it once, re-initialise, and carry on from the last trusted pose."""
+
+import numpy as np
+
+from backend.estimator import VioEstimator
+from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG
+from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
+from datasets.synthetic.imu_sim import simulate_imu
+from datasets.synthetic.motion import make_trajectory
+from datasets.synthetic.tracks import simulate_tracks
+from datasets.synthetic.world import make_world
+
+
+def test_accelerometer_knock_reinitialises_once_and_recovers():
+    duration = 14.0
+    traj = make_trajectory("handheld", duration, seed=3, static_start_s=1.0)
+    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=3)
+    t_s = sim.imu.t_ns * 1e-9
+    sim.imu.accel[(t_s > 6.0) & (t_s < 6.6)] += [0.0, 60.0, 0.0]  # a knock: 0.6 s of nonsense acceleration
+    points = make_world("static", seed=3).sample_static_points(20000, seed=3)
+    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
+    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, SYNTHETIC_CONFIG)
+    est.add_imu(sim.imu)
+    states = [s for f in frames for s in est.add_frame(f)]
+
+    failures = est.report()["failures"]
+    assert [f["action"] for f in failures] == ["reinitialize"]  # once, not a spiral of restarts
+    assert 6.0 < failures[0]["t_s"] < 7.5
+    t_state = np.array([s.t_ns for s in states]) * 1e-9
+    assert t_state[-1] > duration - 0.2  # poses go on to the end
+    T_align = traj.T_W_B(t_state[0]) @ np.linalg.inv(states[0].T_W_B)
+    est_p = np.stack([(T_align @ s.T_W_B)[:3, 3] for s in states])
+    err = np.linalg.norm(est_p - np.stack([traj.T_W_B(t)[:3, 3] for t in t_state]), axis=1)
+    assert err[t_state < 6.0].max() < 0.3  # fine before the knock
+    after = err[t_state > 8.0]
+    # The offset the knock caused is kept (the anchor is the last pose before detection), but it stops growing.
+    assert after.max() - after.min() < 2.0
