@@ -110,6 +110,8 @@ class LabelAnalysis:
         A window that is all void gives uniform probabilities, which the motion filter treats as uncertain.
         """
         uv = np.asarray(uv, np.float64).reshape(-1, 2)
+        if len(uv) == 0:  # a frame where every corner was lost (e.g. after a divergence)
+            return np.zeros((0, NUM_CLASSES))
         h, w = self.labels.shape
         r = self.radius_px
         offsets = np.arange(-r, r + 1)

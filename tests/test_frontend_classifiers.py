@@ -34,6 +34,7 @@ def test_oracle_reads_class_shares_around_each_corner(tmp_path):
     np.testing.assert_allclose(probs[3], [1 / 3] * 3)  # all void: no information
     np.testing.assert_allclose(probs[4], [0, 0.4, 0.6])  # on the silhouette: 2 of 5 columns are moving
     assert analysis.descriptors_at(uv) is None
+    assert analysis.class_probs_at(np.zeros((0, 2))).shape == (0, 3)  # a frame with no corners left
 
 
 def test_oracle_errors_name_the_file(tmp_path):
