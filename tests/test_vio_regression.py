@@ -15,13 +15,27 @@ from vio.pipeline import run_sequence
 from vio.run_scoring import score_run
 
 
-def _run(tmp_path: Path, synth: SynthConfig) -> tuple[dict, dict]:
-    sequence = generate_sequence(synth, tmp_path / "seq", progress=False)
+def _run(tmp_path: Path, synth: SynthConfig, classifier: str = "none", motion_filter: bool = True) -> tuple[dict, dict]:
+    sequence = tmp_path / "seq"
+    if not (sequence / "mav0").exists():
+        generate_sequence(synth, sequence, progress=False)
     config = PipelineConfig()
-    # No moving objects in these presets, so no classifier is needed; ORB verifies tracks.
-    config.run.classifier, config.frontend.descriptor, config.run.progress = "none", "orb", False
-    report = run_sequence(sequence, tmp_path / "run", config)
-    return report, score_run(tmp_path / "run" / "trajectory.txt", open_euroc(sequence).groundtruth)
+    config.run.classifier, config.frontend.descriptor, config.run.progress = classifier, "orb", False
+    config.frontend.motion_filter = motion_filter
+    out = tmp_path / f"run_{classifier}_{motion_filter}"
+    report = run_sequence(sequence, out, config)
+    return report, score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)
+
+
+def test_motion_filter_stops_the_crowd_dragging_the_pose(tmp_path):
+    # Dynamic street: a stop-and-go queue and crowds walking the camera's way; the label oracle classifies.
+    synth = SynthConfig("dynamic", seed=5, duration_s=12.0, static_start_s=1.0, camera_rate_hz=10.0, cityscapes_every=0)
+    report_on, on = _run(tmp_path, synth, "oracle", motion_filter=True)
+    report_off, off = _run(tmp_path, synth, "oracle", motion_filter=False)
+    assert report_on["frontend"]["filter_dropped"]["moving"] > 1000
+    assert on["se3"]["ate_rmse_m"] < 0.15  # measured 0.071 m over a 12 s walk
+    # The paper's claim as a margin: with the filter, at most a third of the error (measured 0.071 vs 0.472 m).
+    assert on["se3"]["ate_rmse_m"] < off["se3"]["ate_rmse_m"] / 3
 
 
 def test_static_street_walk_ate(tmp_path):
