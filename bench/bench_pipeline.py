@@ -3,7 +3,8 @@
 Prints the real-time factor (sequence duration / wall time), the per-stage budget (mean ms per frame and
 median / p95 where the stage ran) and the ATE. Not part of the test suite: a 60 s sequence takes minutes.
 
-    python bench/bench_pipeline.py [--duration 60] [--preset dynamic] [--classifier mdnet|oracle] [--out DIR]
+    python bench/bench_pipeline.py [--duration 60] [--preset dynamic] [--classifier mdnet|oracle|none]
+        [--descriptor mdnet|orb|freak] [--static-start 1] [--out DIR]
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--preset", default="dynamic")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--static-start", type=float, default=1.0, help="seconds standing still at the start")
     parser.add_argument("--classifier", default="mdnet", choices=("mdnet", "oracle", "none"))
     parser.add_argument("--descriptor", default="mdnet", choices=("mdnet", "orb", "freak", "none"))
     parser.add_argument("--out", default=None, help="keep outputs here (default: a temporary folder)")
@@ -66,7 +68,9 @@ def main() -> None:
         f"machine: {platform.processor() or platform.machine()}, {torch.get_num_threads()} torch threads, "
         f"python {platform.python_version()}, torch {torch.__version__}"
     )
-    synth = SynthConfig(args.preset, seed=args.seed, duration_s=args.duration, cityscapes_every=0)
+    synth = SynthConfig(
+        args.preset, seed=args.seed, duration_s=args.duration, static_start_s=args.static_start, cityscapes_every=0
+    )
     sequence = generate_sequence(synth, root / "synthetic", progress=True)
     _print(
         f"synthetic {args.preset} seed {args.seed}",
