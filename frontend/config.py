@@ -17,6 +17,8 @@ class FrontendConfig:
     min_distance_px: int = 12  # new corners keep this far from existing tracks, pixels
     border_px: int = 16  # no corner closer to the image border, pixels (half a HardNet window)
     redetect_ratio: float = 0.7  # detect new corners when live tracks < ratio * max_features
+    detect_interval_frames: int = 3  # ... but at most every this many frames (each detection runs MD-Net)
+    starved_ratio: float = 0.3  # ... unless live tracks < ratio * max_features: then detect at once
 
     # KLT tracking
     klt_win_px: int = 21  # window side, pixels

@@ -1,8 +1,9 @@
 """The per-frame frontend: KLT tracks -> two-view RANSAC -> (on some frames) classify, verify, detect.
 
 MD-Net cannot run on every frame in real time on 2 cores (paper size ~0.8 s per 752x480 frame), so it runs only
-on *classified frames*: frames where new corners are needed (live tracks below `redetect_ratio * max_features`)
-and every `classify_every_n`-th frame. On a classified frame the new FAST corners get class probabilities and
+on *classified frames*: frames where new corners are needed (live tracks below `redetect_ratio * max_features`,
+at most every `detect_interval_frames` frames unless the tracks are starving) and every `classify_every_n`-th
+frame. On a classified frame the new FAST corners get class probabilities and
 descriptors from the one network pass; existing tracks are re-classified (probabilities smoothed over time) and
 their descriptors verified against the previous check. Between classified frames tracks keep their
 probabilities and only KLT + RANSAC run.
@@ -132,6 +133,7 @@ class Frontend:
         self.next_id = 0
         self.frame_index = 0
         self.last_classified = -(10**9)
+        self.last_detected = -(10**9)
         self.prev_image: np.ndarray | None = None
         self.focal = 0.5 * (float(camera.fx) + float(camera.fy))
 
@@ -149,7 +151,7 @@ class Frontend:
         t_start = time.perf_counter()
         if self.prev_image is not None and len(self.tracks):
             self._track(image, R_Ccur_Cprev, stats, timer)
-        need_detect = len(self.tracks) < self.config.redetect_ratio * self.config.max_features
+        need_detect = self._needs_detection()
         every_n = self.config.classify_every_n
         due = every_n > 0 and self.frame_index - self.last_classified >= every_n
         if need_detect or (due and self.classifier is not None):
@@ -163,6 +165,18 @@ class Frontend:
         stats.times_ms["total"] = 1e3 * (time.perf_counter() - t_start)
         probs = None if self.tracks.probs is None else self.tracks.probs.copy()
         return FrameObservations(int(t_ns), self.tracks.ids.copy(), xy, probs), stats
+
+    def _needs_detection(self) -> bool:
+        """Few tracks left, and the last detection is a few frames back (or the tracks are starving).
+
+        In a busy street the motion filter keeps the live count below the re-detect mark for long stretches;
+        without the interval every frame would detect and so run MD-Net.
+        """
+        cfg, n = self.config, len(self.tracks)
+        if n < cfg.starved_ratio * cfg.max_features:
+            return True
+        waited = self.frame_index - self.last_detected >= cfg.detect_interval_frames
+        return n < cfg.redetect_ratio * cfg.max_features and waited
 
     def _undistort(self, uv: np.ndarray) -> np.ndarray:
         """`(N, 2)` pixels -> `(N, 2)` normalised, also for N = 0."""
@@ -246,6 +260,7 @@ class Frontend:
             with timer.stage("verify"):
                 self._recheck_tracks(image, analysis, desc_analysis, stats)
         if need_detect:
+            self.last_detected = self.frame_index
             with timer.stage("detect"):
                 self._detect(image, analysis, desc_analysis, stats)
 
