@@ -6,7 +6,6 @@ import argparse
 import json
 
 from frontend.train.config import CONFIGS, get_config
-from frontend.train.pipeline import override, run_training, torch_threads
 
 HELP = "Train MD-Net on synthetic (and Cityscapes-layout) data, distilling a HardNet teacher; evaluate it."
 DEFAULT_HPATCHES = "../shared/data/acceptance/hpatches_v_churchill"
@@ -34,6 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build the configuration from the flags and run the training pipeline."""
+    # torch loads only when training runs, so every other `vio` command starts fast
+    from frontend.train.pipeline import override, run_training, torch_threads
+
     torch_threads(args.threads)
     cfg = override(
         get_config(args.config),

@@ -5,10 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from frontend.mdnet import PRESETS
 from frontend.train.config import CONFIGS, get_config
-from frontend.train.pipeline import override, torch_threads
-from frontend.train.teacher_train import train_teacher
 
 HELP = "Train HardNet on synthetic 32x32 patch pairs (hardest-in-batch triplet loss), saved in the official layout."
 
@@ -28,6 +25,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Mine pairs, train, save the checkpoint and print the held-out retrieval accuracy."""
+    # torch loads only when training runs, so every other `vio` command starts fast
+    from frontend.mdnet import PRESETS
+    from frontend.train.pipeline import override, torch_threads
+    from frontend.train.teacher_train import train_teacher
+
     torch_threads(args.threads)
     base = get_config(args.config)
     cfg = override(
