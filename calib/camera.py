@@ -13,6 +13,7 @@ from typing import ClassVar
 import cv2
 import numpy as np
 
+from calib.yaml_fields import require_numbers, require_str
 from vio.errors import InputError
 
 NEWTON_MAX_ITERS = 50
@@ -307,3 +308,29 @@ def make_camera(
             f"field 'intrinsics' or 'resolution': focal lengths and size must be positive, got {intrinsics}"
         )
     return cls(int(resolution[0]), int(resolution[1]), *intrinsics, dist)
+
+
+def read_pinhole_camera(fields: dict, where: object, dist_key: str) -> CameraModel:
+    """The pinhole camera described by a YAML mapping (EuRoC `sensor.yaml` or a Kalibr camchain entry).
+
+    Both formats name `camera_model`, `distortion_model`, `intrinsics` and `resolution` alike and differ only in
+    the key of the coefficients (`dist_key`). Errors name `where` (the file, or file and camera) and the field.
+    """
+    camera_model = require_str(fields, "camera_model", where)
+    if camera_model != "pinhole":
+        raise InputError(f"{where}: field 'camera_model' is {camera_model!r}; only 'pinhole' is supported")
+    distortion_model = require_str(fields, "distortion_model", where)
+    try:
+        n_dist = camera_class(distortion_model).n_dist
+    except InputError as err:
+        raise InputError(f"{where}: field 'distortion_model': {err}") from None
+    resolution = require_numbers(fields, "resolution", where, count=2)
+    try:
+        return make_camera(
+            distortion_model,
+            tuple(require_numbers(fields, "intrinsics", where, count=4)),
+            require_numbers(fields, dist_key, where, count=n_dist),
+            tuple(resolution),
+        )
+    except InputError as err:
+        raise InputError(f"{where}: {err}") from None

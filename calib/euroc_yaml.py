@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.camera import camera_class, make_camera
+from calib.camera import read_pinhole_camera
 from calib.imu_noise import DEFAULT_GRAVITY, ImuNoise
 from calib.sensors import CameraSensor, ImuSensor
 from calib.transform import validate_T
@@ -20,8 +20,6 @@ from calib.yaml_fields import (
     load_yaml,
     require_float,
     require_matrix,
-    require_numbers,
-    require_str,
 )
 from vio.errors import InputError
 
@@ -41,24 +39,7 @@ def read_euroc_camera_yaml(path: str | Path, name: str | None = None) -> CameraS
     path = Path(path)
     doc = load_yaml(path)
     _check_sensor_type(doc, "camera", path)
-    camera_model = require_str(doc, "camera_model", path)
-    if camera_model != "pinhole":
-        raise InputError(f"{path}: field 'camera_model' is {camera_model!r}; only 'pinhole' is supported")
-    distortion_model = require_str(doc, "distortion_model", path)
-    try:
-        n_dist = camera_class(distortion_model).n_dist
-    except InputError as err:
-        raise InputError(f"{path}: field 'distortion_model': {err}") from None
-    resolution = require_numbers(doc, "resolution", path, count=2)
-    try:
-        camera = make_camera(
-            distortion_model,
-            tuple(require_numbers(doc, "intrinsics", path, count=4)),
-            require_numbers(doc, "distortion_coefficients", path, count=n_dist),
-            tuple(resolution),
-        )
-    except InputError as err:
-        raise InputError(f"{path}: {err}") from None
+    camera = read_pinhole_camera(doc, path, "distortion_coefficients")
     timeshift = require_float(doc, "timeshift_cam_imu", path) if "timeshift_cam_imu" in doc else 0.0
     return CameraSensor(
         camera=camera,

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.camera import camera_class, make_camera
+from calib.camera import read_pinhole_camera
 from calib.euroc_defaults import EUROC_CAM0_RATE_HZ
 from calib.imu_noise import DEFAULT_GRAVITY, ImuNoise
 from calib.sensors import CameraSensor, ImuSensor
@@ -23,8 +23,6 @@ from calib.yaml_fields import (
     require,
     require_float,
     require_matrix,
-    require_numbers,
-    require_str,
 )
 from vio.errors import InputError
 
@@ -32,24 +30,7 @@ from vio.errors import InputError
 def _read_kalibr_camera(entry: object, where: str, name: str, default_rate_hz: float) -> CameraSensor:
     if not isinstance(entry, dict):
         raise InputError(f"{where}: expected a mapping of camera fields")
-    camera_model = require_str(entry, "camera_model", where)
-    if camera_model != "pinhole":
-        raise InputError(f"{where}: field 'camera_model' is {camera_model!r}; only 'pinhole' is supported")
-    distortion_model = require_str(entry, "distortion_model", where)
-    try:
-        n_dist = camera_class(distortion_model).n_dist
-    except InputError as err:
-        raise InputError(f"{where}: field 'distortion_model': {err}") from None
-    resolution = require_numbers(entry, "resolution", where, count=2)
-    try:
-        camera = make_camera(
-            distortion_model,
-            tuple(require_numbers(entry, "intrinsics", where, count=4)),
-            require_numbers(entry, "distortion_coeffs", where, count=n_dist),
-            tuple(resolution),
-        )
-    except InputError as err:
-        raise InputError(f"{where}: {err}") from None
+    camera = read_pinhole_camera(entry, where, "distortion_coeffs")
     T_C_B = validate_T(require_matrix(entry, "T_cam_imu", where), f"{where}: field 'T_cam_imu'")
     timeshift = require_float(entry, "timeshift_cam_imu", where) if "timeshift_cam_imu" in entry else 0.0
     rate_hz = require_float(entry, "rate_hz", where, positive=True) if "rate_hz" in entry else default_rate_hz
