@@ -46,7 +46,15 @@ def test_interrupted_run_keeps_poses_and_report(synthetic_dynamic_3s, tmp_path, 
         str(tmp_path),
         *ORACLE,
     ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # As from a terminal: a runner that started us in the background may have set SIGINT to "ignore", which
+    # children inherit (and then Python installs no KeyboardInterrupt handler).
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     traj_path, deadline = tmp_path / "trajectory.txt", time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if traj_path.exists() and len(traj_path.read_text().splitlines()) > 5:  # header + 5 poses
