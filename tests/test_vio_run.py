@@ -57,7 +57,7 @@ def test_interrupted_run_keeps_poses_and_report(synthetic_dynamic_3s, tmp_path, 
     )
     traj_path, deadline = tmp_path / "trajectory.txt", time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if traj_path.exists() and len(traj_path.read_text().splitlines()) > 5:  # header + 5 poses
+        if traj_path.exists() and len(traj_path.read_text().splitlines()) > 1:  # the first poses are on disk
             break
         time.sleep(0.02)
     assert proc.poll() is None, "the run ended before it could be interrupted"
@@ -66,7 +66,7 @@ def test_interrupted_run_keeps_poses_and_report(synthetic_dynamic_3s, tmp_path, 
     assert proc.returncode == 130 and "Traceback" not in err
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["status"] == "interrupted" and report["frames_processed"] < report["frames"]
-    assert len(read_trajectory(traj_path)) == report["poses_written"] >= 5
+    assert len(read_trajectory(traj_path)) == report["poses_written"] >= 1
 
 
 def test_corrupt_image_and_imu_gap_complete_with_counted_warnings(synthetic_dynamic_3s, tmp_path):

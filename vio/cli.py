@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -35,10 +36,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _sigterm_as_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `vio` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if argv is None:  # the console script, not a call from Python: SIGTERM stops a command like Ctrl-C does
+        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
