@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.camera import read_pinhole_camera
-from calib.imu_noise import DEFAULT_GRAVITY, ImuNoise
+from calib.imu_noise import DEFAULT_GRAVITY, read_imu_noise
 from calib.sensors import CameraSensor, ImuSensor
 from calib.transform import validate_T
 from calib.yaml_fields import (
@@ -84,15 +84,7 @@ def read_euroc_imu_yaml(path: str | Path, name: str | None = None) -> ImuSensor:
     path = Path(path)
     doc = load_yaml(path)
     _check_sensor_type(doc, "imu", path)
-    gravity = require_float(doc, "gravity_magnitude", path, positive=True) if "gravity_magnitude" in doc else None
-    noise = ImuNoise(
-        gyro_noise_density=require_float(doc, "gyroscope_noise_density", path, positive=True),
-        gyro_random_walk=require_float(doc, "gyroscope_random_walk", path, positive=True),
-        accel_noise_density=require_float(doc, "accelerometer_noise_density", path, positive=True),
-        accel_random_walk=require_float(doc, "accelerometer_random_walk", path, positive=True),
-        rate_hz=require_float(doc, "rate_hz", path, positive=True),
-        gravity=gravity or DEFAULT_GRAVITY,
-    )
+    noise = read_imu_noise(doc, path, "rate_hz")
     return ImuSensor(noise=noise, T_B_I=_read_T_BS(doc, path), name=name or path.parent.name or "imu0")
 
 

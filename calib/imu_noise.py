@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from calib.yaml_fields import require_float
+
 DEFAULT_GRAVITY = 9.81  # m/s^2, used only when a calibration gives none
 
 
@@ -31,3 +33,24 @@ class ImuNoise:
             self.rate_hz,
             self.gravity,
         )
+
+
+def read_imu_noise(fields: dict, where: object, rate_key: str) -> ImuNoise:
+    """The noise model in a YAML mapping (EuRoC `imu0/sensor.yaml` or Kalibr `imu.yaml`).
+
+    Both formats share the density and random-walk keys (and the optional `gravity_magnitude`); only the rate's
+    key differs (`rate_key`). Errors name `where` and the field.
+    """
+
+    def density(key: str) -> float:
+        return require_float(fields, key, where, positive=True)
+
+    has_gravity = "gravity_magnitude" in fields
+    return ImuNoise(
+        gyro_noise_density=density("gyroscope_noise_density"),
+        gyro_random_walk=density("gyroscope_random_walk"),
+        accel_noise_density=density("accelerometer_noise_density"),
+        accel_random_walk=density("accelerometer_random_walk"),
+        rate_hz=density(rate_key),
+        gravity=density("gravity_magnitude") if has_gravity else DEFAULT_GRAVITY,
+    )

@@ -13,7 +13,7 @@ import numpy as np
 
 from calib.camera import read_pinhole_camera
 from calib.euroc_defaults import EUROC_CAM0_RATE_HZ
-from calib.imu_noise import DEFAULT_GRAVITY, ImuNoise
+from calib.imu_noise import DEFAULT_GRAVITY, read_imu_noise
 from calib.sensors import CameraSensor, ImuSensor
 from calib.transform import inv_T, validate_T
 from calib.yaml_fields import (
@@ -88,15 +88,7 @@ def read_kalibr_imu(path: str | Path) -> ImuSensor:
     T_B_I = np.eye(4)
     if "T_i_b" in doc:
         T_B_I = inv_T(validate_T(require_matrix(doc, "T_i_b", where), f"{where}: field 'T_i_b'"))
-    gravity = require_float(doc, "gravity_magnitude", where, positive=True) if "gravity_magnitude" in doc else None
-    noise = ImuNoise(
-        gyro_noise_density=require_float(doc, "gyroscope_noise_density", where, positive=True),
-        gyro_random_walk=require_float(doc, "gyroscope_random_walk", where, positive=True),
-        accel_noise_density=require_float(doc, "accelerometer_noise_density", where, positive=True),
-        accel_random_walk=require_float(doc, "accelerometer_random_walk", where, positive=True),
-        rate_hz=require_float(doc, "update_rate", where, positive=True),
-        gravity=gravity or DEFAULT_GRAVITY,
-    )
+    noise = read_imu_noise(doc, where, "update_rate")
     name = require(doc, "rostopic", where).strip("/").split("/")[0] if "rostopic" in doc else "imu0"
     return ImuSensor(noise=noise, T_B_I=T_B_I, name=name or "imu0")
 
