@@ -25,13 +25,20 @@ class BackendConfig:
     min_track_keyframes: int = 3  # a track becomes a factor once seen in this many keyframes
     min_parallax_px: float = 3.0  # ... and once its observations spread over this many px
     landmark_max_distance_m: float = 40.0  # triangulated points farther than this are degenerate, m
+    keep_leaving_tracks: bool = True  # a factor losing a keyframe to the window edge is kept, linearised
+    keep_min_parallax_px: float = 40.0  # ... if its rays spread over this many px (low-parallax factors are far
+    # from linear in the depth: kept all, an 8 s forward walk went unstable, 0.39 m instead of 0.09 m)
     max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
     # --- IMU
-    imu_noise_scale: float = 20.0  # inflate the datasheet densities (motor vibration, unmodelled effects)
+    imu_noise_scale: float = 5.0  # inflate the datasheet densities (motor vibration, unmodelled effects); 20 was
+    # needed while marginalisation dropped the visual information (eqvio 0.050 m); with it kept, 5 gives 0.022 m
     integration_sigma: float = 1e-3  # preintegration position noise density, m/sqrt(s): decorrelates p from v in
     # the preintegrated covariance; at 1e-4 the datasheet-tight synthetic IMU made Cholesky fail (resets)
     # --- priors
-    prior_pose_rot_sigma_rad: float = 1e-3  # first pose (gauge), rad
+    prior_yaw_sigma_rad: float = 1e-3  # first pose's yaw (gauge), rad
+    prior_tilt_sigma_rad: float = 1e-3  # first pose's roll/pitch after a static start (gravity from the accel), rad
+    init_tilt_sigma_rad: float = 0.05  # ... after a visual-inertial alignment, rad (its gravity is off by
+    # up to 3 deg on the synthetic hand-held start; a tight prior kept that tilt and biased the accel instead)
     prior_pose_pos_sigma_m: float = 1e-3  # first pose (gauge), m
     prior_velocity_sigma_mps: float = 0.05  # first velocity, m/s (moving starts use `init_velocity_sigma_mps`)
     init_velocity_sigma_mps: float = 0.3  # velocity prior after a visual-inertial alignment, m/s
@@ -43,8 +50,9 @@ class BackendConfig:
     zero_velocity_flow_px: float = 0.3  # median flow over the baseline below this -> zero-velocity prior, px
     zero_velocity_baseline_s: float = 0.5  # compare with the keyframe this long ago (motion grows, noise not), s
     zero_velocity_sigma_mps: float = 0.01  # m/s
-    zero_velocity_imu_sigmas: float = 2.5  # still only if every gyro/accel axis' std over the baseline is below
-    # this many (modelled, i.e. scaled) white-noise sigmas per sample: slow motion the flow misses shows here
+    zero_velocity_imu_sigmas: float = 10.0  # still only if every gyro/accel axis' std over the baseline is below
+    # this many (modelled, i.e. scaled) white-noise sigmas per sample: slow motion the flow misses shows here;
+    # 10 x (5 x datasheet) lets running motors' vibration (eqvio, EuRoC V1_01) count as still
     track_jitter_px: float = 0.0  # known frame-to-frame noise of a track position per axis, px (simulated tracks);
     # the still-flow threshold is raised by the median flow this noise alone gives (1.18 * sqrt(2) * jitter)
     static_window_s: float = 0.5  # IMU window a static start averages, s
@@ -52,6 +60,7 @@ class BackendConfig:
     static_accel_std_max: float = 0.6  # accel-norm std below this (motors vibrate), m/s^2
     # --- moving start
     init_window_s: float = 1.5  # frames the visual-inertial alignment uses, s
+    init_refine_iterations: int = 5  # smoother iterations over the aligned frames' tracks before they go out
     init_min_parallax_px: float = 10.0  # parallax between first and last alignment frame, px
     # --- health
     max_bias_gyro: float = 0.3  # |b_g| above this means divergence, rad/s

@@ -28,6 +28,16 @@ def _sigmas(rot: float, pos: float) -> gtsam.noiseModel.Base:
     return gtsam.noiseModel.Diagonal.Sigmas(np.r_[np.full(3, rot), np.full(3, pos)])
 
 
+def _first_pose_noise(R_W_B: np.ndarray, tilt_sigma: float, yaw_sigma: float, pos_sigma: float):
+    """Prior noise on the first pose: yaw and position are gauge (tight), roll/pitch only as good as the
+    gravity estimate (`tilt_sigma`). Pose3's rotation tangent is in the body frame, where world yaw is `R^T e_z`."""
+    u = R_W_B.T @ np.array([0.0, 0.0, 1.0])
+    cov = np.zeros((6, 6))
+    cov[:3, :3] = tilt_sigma**2 * np.eye(3) + (yaw_sigma**2 - tilt_sigma**2) * np.outer(u, u)
+    cov[3:, 3:] = pos_sigma**2 * np.eye(3)
+    return gtsam.noiseModel.Gaussian.Covariance(cov)
+
+
 def _bias(bias_gyro: np.ndarray, bias_accel: np.ndarray) -> gtsam.imuBias.ConstantBias:
     return gtsam.imuBias.ConstantBias(np.asarray(bias_accel, float), np.asarray(bias_gyro, float))
 
@@ -142,15 +152,16 @@ class VioEstimator:
         self._new_smoother()
         bias = _bias(init.bias_gyro, init.bias_accel)
         graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
-        v_sigma = cfg.prior_velocity_sigma_mps if init.mode == "static" else cfg.init_velocity_sigma_mps
+        first_kf = self.kf + 1
+        static = init.mode == "static"
+        v_sigma = cfg.prior_velocity_sigma_mps if static else cfg.init_velocity_sigma_mps
+        tilt_sigma = cfg.prior_tilt_sigma_rad if static else cfg.init_tilt_sigma_rad
         for i, (frame, T_W_B, v_W) in enumerate(zip(init.frames, init.T_W_B, init.v_W, strict=True)):
             k = self.kf + 1
             if i == 0:
-                graph.add(
-                    gtsam.PriorFactorPose3(
-                        X(k), gtsam.Pose3(T_W_B), _sigmas(cfg.prior_pose_rot_sigma_rad, cfg.prior_pose_pos_sigma_m)
-                    )
-                )
+                yaw_sigma, pos_sigma = cfg.prior_yaw_sigma_rad, cfg.prior_pose_pos_sigma_m
+                noise = _first_pose_noise(T_W_B[:3, :3], tilt_sigma, yaw_sigma, pos_sigma)
+                graph.add(gtsam.PriorFactorPose3(X(k), gtsam.Pose3(T_W_B), noise))
                 graph.add(gtsam.PriorFactorVector(V(k), v_W, gtsam.noiseModel.Isotropic.Sigma(3, v_sigma)))
                 bias_sigmas = np.r_[np.full(3, cfg.prior_bias_accel_sigma), np.full(3, cfg.prior_bias_gyro_sigma)]
                 graph.add(gtsam.PriorFactorConstantBias(B(k), bias, gtsam.noiseModel.Diagonal.Sigmas(bias_sigmas)))
@@ -165,15 +176,31 @@ class VioEstimator:
             self.book.add_observations(k, frame.track_ids, frame.xy)
             self.kf = k
             self.estimate.insert(X(k), gtsam.Pose3(T_W_B))
-        first_kf = self.kf - len(init.frames) + 1
         self.smoother.update(graph, values, stamps)  # priors only at this point: well posed
         self._refresh_estimate()
+        if not static:
+            self._refine_start(range(first_kf, self.kf + 1), init.frames[-1].t_ns)
         self.last_kf_obs = init.frames[-1]
         self.recent_kf_obs = list(init.frames)
         self._reset_pim(init.frames[-1].t_ns)
         return [
             self._keyframe_estimate(k, f.t_ns) for k, f in zip(range(first_kf, self.kf + 1), init.frames, strict=True)
         ]
+
+    def _refine_start(self, keyframes: range, t_ns: int) -> None:
+        """Bundle-adjust a moving start before its poses go out: the linear alignment's scale is poor at 1 px
+        track noise (half the truth on the synthetic hand-held start, and its poses were the worst of the run);
+        the window's tracks and IMU factors, iterated, fix most of it."""
+        poses = {k: self.estimate.atPose3(X(k)).matrix() for k in keyframes}
+        plan = self.book.plan(poses)
+        try:
+            self.smoother.update(plan.graph, gtsam.Values(), {}, [])
+            self.book.commit(plan, list(self.smoother.getISAM2Result().getNewFactorsIndices()))
+            for _ in range(self.cfg.init_refine_iterations):
+                self.smoother.update()
+        except RuntimeError as err:  # a poorly posed start: go on with the alignment's states
+            self.failures.record(self._rel_s(t_ns), "solver", f"start refinement: {err}"[:120], "skipped")
+        self._refresh_estimate()
 
     def _reset(self, obs: FrameObservations, nav: gtsam.NavState, kind: str, detail: str) -> StateEstimate:
         """Restart the smoother at keyframe `self.kf` from `nav` and the last good bias."""
@@ -254,12 +281,17 @@ class VioEstimator:
         k_oldest = min(window)
         for i in [i for i in self.kf_t_s if i < k_oldest]:
             del self.kf_t_s[i]
+        frozen, remove = gtsam.NonlinearFactorGraph(), []
+        if cfg.keep_leaving_tracks:
+            frozen, remove = self.book.freeze_leaving(k_oldest, self.estimate)
         self.book.drop_keyframes_before(k_oldest)
         self.book.add_observations(k, obs.track_ids, obs.xy)
         poses = {i: self.estimate.atPose3(X(i)).matrix() for i in window if self.estimate.exists(X(i))}
         poses[k] = predicted.pose().matrix()
         plan = self.book.plan(poses)
-        remove = list(plan.remove_indices)
+        remove += plan.remove_indices
+        for i in range(frozen.size()):
+            graph.add(frozen.at(i))
         prior_added = self._oldest_pose_prior(graph, k_oldest, remove)
         n_fixed = graph.size()
         for i in range(plan.graph.size()):

@@ -23,7 +23,15 @@ from vio.types import FrameObservations, StateEstimate
 
 # The simulation's noise is known exactly: 1 px per axis on every observation (also frame to frame, unlike a
 # KLT tracker's sub-pixel jitter) and the IMU datasheet densities (no motor vibration), so the backend is told so.
-SYNTHETIC_CONFIG = BackendConfig(pixel_sigma_px=1.0, imu_noise_scale=1.0, track_jitter_px=1.0)
+# Independent per-frame noise inflates a track's apparent parallax, so keeping only high-parallax tracks at the
+# window edge selects noise: at 40 px the 60 s static start came out 2.3 % too long (0.62 m); at 10 px 0.06 m.
+SYNTHETIC_CONFIG = BackendConfig(
+    pixel_sigma_px=1.0,
+    imu_noise_scale=1.0,
+    track_jitter_px=1.0,
+    zero_velocity_imu_sigmas=2.5,
+    keep_min_parallax_px=10.0,
+)
 DEFAULT_TRACKS = TrackSimConfig(max_tracks=50)
 
 

@@ -3,6 +3,11 @@
 Which track has a factor, which keyframes it covers, and its index in the smoother's graph. Every update, a
 factor whose observation set changed (a new keyframe saw the track, or a keyframe left the window) is removed by
 index (`factorsToRemove`) and rebuilt, so no smart factor ever references a marginalised pose (gtsam issue 1976).
+
+A factor about to lose a keyframe to marginalisation is not shortened, though: dropping the leaving keyframe's
+observations throws away what the track said about it, and the window then drifts (on noise-free synthetic
+data: 7 cm in 20 s with a 2.5 s lag, 5 mm without marginalisation). Such a factor is replaced by its
+linearisation, which the smoother marginalises together with the keyframe, and the track starts a new factor.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ class SmartFactorBook:
         self.params = self._smart_params(config)
         self.tracks: dict[int, TrackRecord] = {}
         self.n_outliers = 0
+        self.n_frozen = 0  # factors kept as linearisations when their oldest keyframe left the window
 
     @staticmethod
     def _smart_params(config: BackendConfig) -> gtsam.SmartProjectionParams:
@@ -79,6 +85,30 @@ class SmartFactorBook:
                 rec.dirty = True
             if not rec.obs and rec.factor_index is None:
                 del self.tracks[tid]
+
+    def freeze_leaving(self, keyframe: int, values: gtsam.Values) -> tuple[gtsam.NonlinearFactorGraph, list[int]]:
+        """Factors covering a keyframe older than `keyframe`, linearised at `values` (to add), and their indices
+        (to remove). Their tracks keep no observation so far: later ones form a new, independent factor."""
+        frozen, remove = gtsam.NonlinearFactorGraph(), []
+        for rec in self.tracks.values():
+            if rec.factor_index is None or rec.factor_keyframes[0] >= keyframe:
+                continue
+            if not self._well_conditioned(rec, values):
+                continue  # shortened as before: frozen, it would stay linear around a poorly known depth
+            linear = self._factor(rec, rec.factor_keyframes).linearize(values)
+            frozen.add(gtsam.LinearContainerFactor(linear, values))
+            remove.append(rec.factor_index)
+            rec.obs.clear()
+            rec.outliers.clear()
+            rec.factor_index, rec.factor_keyframes, rec.dirty = None, (), True
+        self.n_frozen += len(remove)
+        return frozen, remove
+
+    def _well_conditioned(self, rec: TrackRecord, values: gtsam.Values) -> bool:
+        """Enough parallax over the factor's keyframes that its linearisation holds as the poses move on."""
+        R_W_C = np.stack([values.atPose3(X(k)).rotation().matrix() @ self.T_B_C[:3, :3] for k in rec.factor_keyframes])
+        xy = np.stack([rec.obs[k] for k in rec.factor_keyframes])
+        return parallax_rad(R_W_C, xy) * self.config.focal_px >= self.config.keep_min_parallax_px
 
     def plan(self, T_W_B: dict[int, np.ndarray]) -> FactorPlan:
         """The factor changes that bring the graph in line with the current observations.

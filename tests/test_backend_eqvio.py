@@ -44,7 +44,7 @@ def test_eqvio_ate_against_v101_ground_truth(run):
     se3 = evaluate(gt, est, align="se3")
     sim3 = evaluate(gt, est, align="sim3")
     assert se3["pairs"] > 500
-    assert se3["ate"]["rmse"] < 0.10  # acceptance target; 0.042 m measured
+    assert se3["ate"]["rmse"] < 0.04  # the goal (target 0.10 m); 0.021 m measured (0.042 m before tracks were kept)
     assert sim3["scale"] == pytest.approx(1.0, abs=0.1)  # metric scale comes from the IMU
 
 

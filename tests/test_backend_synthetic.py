@@ -4,12 +4,14 @@ starts, outliers, blackout. 20 s sequences with absolute ATE bounds; the 60 s ac
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import gtsam
 import numpy as np
 import pytest
 
 from backend.imu_preintegration import integrate, make_pim, preintegration_params
-from backend.scenario import DEFAULT_TRACKS, run_synthetic
+from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_synthetic
 from calib.euroc_defaults import EUROC_IMU_NOISE
 from datasets.synthetic.imu_sim import simulate_imu
 from datasets.synthetic.motion import make_trajectory
@@ -57,6 +59,24 @@ def test_exact_measurements_give_an_exact_trajectory():
     assert run.result["ate"]["rmse"] < 0.015  # 0.005 m measured over 7.6 m (0.016 m before the midpoint fix)
 
 
+def test_tracks_leaving_the_window_keep_their_information():
+    # Near-exact data (0.01 px, exact IMU): shortening the factors of tracks whose oldest keyframe leaves the
+    # window threw their information away and the window drifted (0.023 m measured); kept as linearisations,
+    # the lagged smoother matches a full batch (0.0017 m measured, 0.0018 m with no marginalisation at all).
+    exact = TrackSimConfig(pixel_noise_px=0.01, max_tracks=50)
+    kept = run_synthetic(20.0, static_start_s=1.5, tracks=exact, noise_free=True)
+    dropped = run_synthetic(
+        20.0,
+        static_start_s=1.5,
+        tracks=exact,
+        noise_free=True,
+        config=replace(SYNTHETIC_CONFIG, keep_leaving_tracks=False),
+    )
+    assert kept.est.book.n_frozen > 50
+    assert kept.result["ate"]["rmse"] < 0.004
+    assert dropped.result["ate"]["rmse"] > 4 * kept.result["ate"]["rmse"]
+
+
 @pytest.fixture(scope="module")
 def static_run():
     return run_synthetic(20.0, static_start_s=1.5)
@@ -76,7 +96,8 @@ def test_static_start_with_noisy_tracks(static_run):
     assert len(static_run.states) == len(static_run.frames) - 10  # every frame after the 0.5 s init window
     assert rep["resets"] == 0
     assert static_run.sim3_scale == pytest.approx(1.0, abs=0.01)  # was 2 % off before the stillness fix
-    assert static_run.result["ate"]["rmse"] < 0.16  # 0.126 m measured over 24 m (issue asks 0.05 m: open)
+    # 0.051 m measured over 24 m (0.126 m while leaving tracks were shortened); the issue asks 0.05 m over 60 s
+    assert static_run.result["ate"]["rmse"] < 0.09
 
 
 def test_outlier_observations_are_rejected():
@@ -86,7 +107,7 @@ def test_outlier_observations_are_rejected():
     n_obs = sum(len(f.track_ids) for f in run.frames) / 2  # ~ every second frame is a keyframe
     assert rep["outlier_observations"] > 0.5 * 0.05 * n_obs  # most injected outliers are caught
     assert rep["resets"] == 0
-    assert run.result["ate"]["rmse"] < 0.15  # 0.114 m measured over 24 m
+    assert run.result["ate"]["rmse"] < 0.11  # 0.061 m measured over 24 m (0.114 m before tracks were kept)
 
 
 def test_moving_start_by_visual_inertial_alignment():
@@ -94,8 +115,9 @@ def test_moving_start_by_visual_inertial_alignment():
     rep = run.est.report()
     assert rep["init_mode"] == "moving" and rep["init_t_s"] < 4.0
     assert rep["resets"] == 0
-    # 0.50 m measured over 27 m: the alignment leaves a 3 deg tilt that the accel bias absorbs (open issue).
-    assert run.result["ate"]["rmse"] < 0.65
+    # 0.20 m measured over 27 m, most of it in the first 2 s: the linear alignment's scale is poor at 1 px noise
+    # (0.50 m before its frames were bundle-adjusted and its 3 deg tilt was let loose by the prior).
+    assert run.result["ate"]["rmse"] < 0.35
 
 
 def test_three_seconds_without_tracks_survive_on_imu():
@@ -104,4 +126,4 @@ def test_three_seconds_without_tracks_survive_on_imu():
     assert len(run.states) == len(run.frames) - 10  # poses straight through the blackout
     assert rep["resets"] == 0, rep["failures"]  # one IndeterminantLinearSystem reset before integration_sigma
     assert run.est.book.n_factors > 20  # tracks are back in the graph after the blackout
-    assert run.result["ate"]["rmse"] < 0.25  # 0.184 m measured over 24 m, 3 s of it IMU only
+    assert run.result["ate"]["rmse"] < 0.15  # 0.081 m measured over 24 m, 3 s of it IMU only (0.184 m before)
