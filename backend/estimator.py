@@ -281,17 +281,13 @@ class VioEstimator:
         k_oldest = min(window)
         for i in [i for i in self.kf_t_s if i < k_oldest]:
             del self.kf_t_s[i]
-        frozen, remove = gtsam.NonlinearFactorGraph(), []
-        if cfg.keep_leaving_tracks:
-            frozen, remove = self.book.freeze_leaving(k_oldest, self.estimate)
+        remove = self.book.freeze_leaving(k_oldest, self.estimate, graph)
         self.book.drop_keyframes_before(k_oldest)
         self.book.add_observations(k, obs.track_ids, obs.xy)
         poses = {i: self.estimate.atPose3(X(i)).matrix() for i in window if self.estimate.exists(X(i))}
         poses[k] = predicted.pose().matrix()
         plan = self.book.plan(poses)
         remove += plan.remove_indices
-        for i in range(frozen.size()):
-            graph.add(frozen.at(i))
         prior_added = self._oldest_pose_prior(graph, k_oldest, remove)
         n_fixed = graph.size()
         for i in range(plan.graph.size()):

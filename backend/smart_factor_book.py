@@ -86,23 +86,26 @@ class SmartFactorBook:
             if not rec.obs and rec.factor_index is None:
                 del self.tracks[tid]
 
-    def freeze_leaving(self, keyframe: int, values: gtsam.Values) -> tuple[gtsam.NonlinearFactorGraph, list[int]]:
-        """Factors covering a keyframe older than `keyframe`, linearised at `values` (to add), and their indices
-        (to remove). Their tracks keep no observation so far: later ones form a new, independent factor."""
-        frozen, remove = gtsam.NonlinearFactorGraph(), []
+    def freeze_leaving(self, keyframe: int, values: gtsam.Values, graph: gtsam.NonlinearFactorGraph) -> list[int]:
+        """Add to `graph` the factors covering a keyframe older than `keyframe`, linearised at `values`, and return
+        their indices (to remove). Their tracks keep no observation so far: later ones form a new, independent
+        factor. Nothing when `keep_leaving_tracks` is off (those factors are then shortened by `plan`)."""
+        remove: list[int] = []
+        if not self.config.keep_leaving_tracks:
+            return remove
         for rec in self.tracks.values():
             if rec.factor_index is None or rec.factor_keyframes[0] >= keyframe:
                 continue
             if not self._well_conditioned(rec, values):
                 continue  # shortened as before: frozen, it would stay linear around a poorly known depth
             linear = self._factor(rec, rec.factor_keyframes).linearize(values)
-            frozen.add(gtsam.LinearContainerFactor(linear, values))
+            graph.add(gtsam.LinearContainerFactor(linear, values))
             remove.append(rec.factor_index)
             rec.obs.clear()
             rec.outliers.clear()
             rec.factor_index, rec.factor_keyframes, rec.dirty = None, (), True
         self.n_frozen += len(remove)
-        return frozen, remove
+        return remove
 
     def _well_conditioned(self, rec: TrackRecord, values: gtsam.Values) -> bool:
         """Enough parallax over the factor's keyframes that its linearisation holds as the poses move on."""
