@@ -63,9 +63,10 @@ def test_interrupted_run_keeps_poses_and_report(synthetic_dynamic_3s, tmp_path, 
     assert proc.poll() is None, "the run ended before it could be interrupted"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "Traceback" not in err
+    assert proc.returncode == 130 and "Traceback" not in err, (proc.returncode, err[-3000:])
     report = json.loads((tmp_path / "report.json").read_text())
-    assert report["status"] == "interrupted" and report["frames_processed"] < report["frames"]
+    ended = {k: report.get(k) for k in ("status", "frames_processed", "frames", "poses_written")}
+    assert report["status"] == "interrupted" and report["frames_processed"] < report["frames"], ended
     assert len(read_trajectory(traj_path)) == report["poses_written"] >= 1
 
 
