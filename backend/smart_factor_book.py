@@ -90,14 +90,21 @@ class SmartFactorBook:
         """Add to `graph` the factors covering a keyframe older than `keyframe`, linearised at `values`, and return
         their indices (to remove). Their tracks keep no observation so far: later ones form a new, independent
         factor. Nothing when `keep_leaving_tracks` is off (those factors are then shortened by `plan`)."""
-        remove: list[int] = []
         if not self.config.keep_leaving_tracks:
-            return remove
-        for rec in self.tracks.values():
-            if rec.factor_index is None or rec.factor_keyframes[0] >= keyframe:
+            return []
+        leaving = [r for r in self.tracks.values() if r.factor_index is not None and r.factor_keyframes[0] < keyframe]
+        if not leaving:
+            return []
+        T_C_W = self._camera_poses(
+            {k: values.atPose3(X(k)).matrix() for k in {k for r in leaving for k in r.factor_keyframes}}
+        )
+        poses, xy, mask = self._padded([(r, r.factor_keyframes) for r in leaving], T_C_W)
+        # Low parallax stays shortened as before: frozen, it would stay linear around a poorly known depth.
+        parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, mask) * self.config.focal_px
+        remove: list[int] = []
+        for rec, well_conditioned in zip(leaving, parallax_px >= self.config.keep_min_parallax_px, strict=True):
+            if not well_conditioned:
                 continue
-            if not self._well_conditioned(rec, values):
-                continue  # shortened as before: frozen, it would stay linear around a poorly known depth
             linear = self._factor(rec, rec.factor_keyframes).linearize(values)
             graph.add(gtsam.LinearContainerFactor(linear, values))
             remove.append(rec.factor_index)
@@ -107,12 +114,6 @@ class SmartFactorBook:
         self.n_frozen += len(remove)
         return remove
 
-    def _well_conditioned(self, rec: TrackRecord, values: gtsam.Values) -> bool:
-        """Enough parallax over the factor's keyframes that its linearisation holds as the poses move on."""
-        R_W_C = np.stack([values.atPose3(X(k)).rotation().matrix() @ self.T_B_C[:3, :3] for k in rec.factor_keyframes])
-        xy = np.stack([rec.obs[k] for k in rec.factor_keyframes])
-        return parallax_rad(R_W_C, xy) * self.config.focal_px >= self.config.keep_min_parallax_px
-
     def plan(self, T_W_B: dict[int, np.ndarray]) -> FactorPlan:
         """The factor changes that bring the graph in line with the current observations.
 
@@ -120,12 +121,14 @@ class SmartFactorBook:
         """
         graph = gtsam.NonlinearFactorGraph()
         added, remove, removed_tracks = [], [], []
-        T_W_C = {k: T @ self.T_B_C for k, T in T_W_B.items()}
-        for tid, rec in self.tracks.items():
-            if not rec.dirty:
-                continue
+        dirty = [(tid, rec) for tid, rec in self.tracks.items() if rec.dirty]
+        candidates = {tid: self._candidate_keyframes(rec, T_W_B) for tid, rec in dirty}
+        wanted_of = self._usable_keyframes(
+            [(self.tracks[tid], ks) for tid, ks in candidates.items() if ks], self._camera_poses(T_W_B)
+        )
+        for tid, rec in dirty:
             rec.dirty = False
-            wanted = self._usable_keyframes(rec, T_W_C)
+            wanted = wanted_of.get(id(rec), ())
             if wanted == rec.factor_keyframes:
                 continue
             if rec.factor_index is not None:
@@ -165,28 +168,61 @@ class SmartFactorBook:
             factor.add(gtsam.Point2(*rec.obs[k]), X(k))
         return factor
 
-    def _usable_keyframes(self, rec: TrackRecord, T_W_C_k: dict[int, np.ndarray]) -> tuple[int, ...]:
-        """Keyframes of `rec` that a factor should use (outliers gated away), or () when not usable yet."""
+    def _camera_poses(self, T_W_B: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+        """Keyframe index -> `T_C_W` (4x4) for body poses `T_W_B`."""
+        return {k: np.linalg.inv(T @ self.T_B_C) for k, T in T_W_B.items()}
+
+    def _candidate_keyframes(self, rec: TrackRecord, T_W_B: dict[int, np.ndarray]) -> tuple[int, ...]:
+        """The newest inlier keyframes of `rec` in the window, or () when too few for a factor."""
         cfg = self.config
-        ks = sorted(k for k in rec.obs if k not in rec.outliers and k in T_W_C_k)[-cfg.max_track_keyframes :]
-        if len(ks) < cfg.min_track_keyframes:
-            return ()
-        T_W_C = np.stack([T_W_C_k[k] for k in ks])
-        xy = np.stack([rec.obs[k] for k in ks])
-        if parallax_rad(T_W_C[:, :3, :3], xy) * cfg.focal_px < cfg.min_parallax_px:
-            return ()
-        keep = np.ones(len(ks), dtype=bool)
+        ks = sorted(k for k in rec.obs if k not in rec.outliers and k in T_W_B)[-cfg.max_track_keyframes :]
+        return tuple(ks) if len(ks) >= cfg.min_track_keyframes else ()
+
+    @staticmethod
+    def _padded(
+        rec_ks: list[tuple[TrackRecord, tuple[int, ...]]], T_C_W: dict[int, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tracks' observations at keyframes `ks` as a padded batch: poses `(T, K, 4, 4)`, xy `(T, K, 2)`, mask."""
+        n, K = len(rec_ks), max(len(ks) for _, ks in rec_ks)
+        poses = np.tile(np.eye(4), (n, K, 1, 1))
+        xy = np.zeros((n, K, 2))
+        mask = np.zeros((n, K), dtype=bool)
+        for i, (rec, ks) in enumerate(rec_ks):
+            poses[i, : len(ks)] = [T_C_W[k] for k in ks]
+            xy[i, : len(ks)] = [rec.obs[k] for k in ks]
+            mask[i, : len(ks)] = True
+        return poses, xy, mask
+
+    def _usable_keyframes(
+        self, rec_ks: list[tuple[TrackRecord, tuple[int, ...]]], T_C_W: dict[int, np.ndarray]
+    ) -> dict[int, tuple[int, ...]]:
+        """`id(rec)` -> the keyframes its factor should use (outliers gated away and recorded); unusable: absent.
+
+        Per track, the observation with the largest reprojection error of the DLT point is dropped while it exceeds
+        the threshold (or the point is behind a camera) and enough observations remain.
+        """
+        if not rec_ks:
+            return {}
+        cfg = self.config
+        poses, xy, keep = self._padded(rec_ks, T_C_W)
+        parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, keep) * cfg.focal_px
+        active = np.flatnonzero(parallax_px >= cfg.min_parallax_px)
         threshold = cfg.outlier_threshold_px / cfg.focal_px
-        while keep.sum() >= cfg.min_track_keyframes:
-            p_W = triangulate_dlt(T_W_C[keep], xy[keep])
-            if p_W is None:
-                return ()
-            err, z = reprojection_errors(T_W_C, xy, p_W)
-            err = np.where(keep, err, -1.0)
-            worst = int(np.argmax(err))
-            if err[worst] <= threshold and np.all(z[keep] > 0):
-                return tuple(k for k, m in zip(ks, keep, strict=True) if m)
-            keep[worst] = False
-            rec.outliers.add(ks[worst])
-            self.n_outliers += 1
-        return ()
+        usable: dict[int, tuple[int, ...]] = {}
+        while len(active):
+            p_W, ok = triangulate_dlt(poses[active], xy[active], keep[active])
+            err, z = reprojection_errors(poses[active], xy[active], p_W)
+            err = np.where(keep[active], err, -1.0)
+            worst = np.argmax(err, axis=1)
+            good = (err[np.arange(len(active)), worst] <= threshold) & np.all((z > 0) | ~keep[active], axis=1)
+            for i in active[ok & good]:
+                rec, ks = rec_ks[i]
+                usable[id(rec)] = tuple(k for k, m in zip(ks, keep[i], strict=False) if m)
+            dropping = ok & ~good
+            for i, j in zip(active[dropping], worst[dropping], strict=True):
+                keep[i, j] = False
+                rec_ks[i][0].outliers.add(rec_ks[i][1][j])
+            self.n_outliers += int(dropping.sum())
+            active = active[dropping]
+            active = active[keep[active].sum(axis=1) >= cfg.min_track_keyframes]
+        return usable

@@ -1,49 +1,53 @@
-"""Small numpy geometry for track gating: DLT triangulation, reprojection errors, rotation-free parallax."""
+"""Small numpy geometry for track gating, batched over tracks: DLT triangulation, reprojection errors, parallax.
+
+Every function takes a batch of `T` tracks padded to `K` observations: camera poses `T_C_W (T, K, 4, 4)`,
+normalised image coordinates `xy (T, K, 2)` and `mask (T, K)` (which slots hold an observation). Gating every
+track of a keyframe in one call costs a few numpy calls instead of a few per track (this was most of the
+backend's time with ~150 live tracks).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 
-def triangulate_dlt(T_W_C: np.ndarray, xy: np.ndarray) -> np.ndarray | None:
-    """Linear (DLT) triangulation of one point seen in several cameras.
-
-    Args:
-        T_W_C: `(N, 4, 4)` camera poses in the world.
-        xy: `(N, 2)` normalised image coordinates.
+def triangulate_dlt(T_C_W: np.ndarray, xy: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear (DLT) triangulation of each track's point from its masked observations.
 
     Returns:
-        `(3,)` world point, or None when the system is degenerate.
+        `(T, 3)` world points and `(T,)` bool: False where the system is degenerate (point undefined).
     """
-    T_C_W = np.linalg.inv(T_W_C)
-    P = T_C_W[:, :3, :]  # (N, 3, 4)
-    A = np.concatenate([xy[:, :1] * P[:, 2] - P[:, 0], xy[:, 1:] * P[:, 2] - P[:, 1]], axis=0)
-    _, s, vt = np.linalg.svd(A)
-    X = vt[-1]
-    if abs(X[3]) < 1e-12 or s[-2] < 1e-9:
-        return None
-    return X[:3] / X[3]
+    # Origin at each track's first camera centre: world coordinates tens of metres away make A ill-conditioned.
+    R, t = T_C_W[..., :3, :3], T_C_W[..., :3, 3]
+    origin = -np.einsum("tji,tj->ti", R[:, 0], t[:, 0])
+    P = np.concatenate([R, (t + np.einsum("tkij,tj->tki", R, origin))[..., None]], axis=-1)  # (T, K, 3, 4)
+    rows_x = xy[..., :1] * P[..., 2, :] - P[..., 0, :]
+    rows_y = xy[..., 1:] * P[..., 2, :] - P[..., 1, :]
+    A = np.concatenate([rows_x, rows_y], axis=1) * np.concatenate([mask, mask], axis=1)[..., None]
+    _, s, vt = np.linalg.svd(A, full_matrices=False)
+    X = vt[:, -1]
+    ok = (np.abs(X[:, 3]) >= 1e-12) & (s[:, -2] >= 1e-9)
+    w = np.where(ok, X[:, 3], 1.0)
+    return X[:, :3] / w[:, None] + origin, ok
 
 
-def reprojection_errors(T_W_C: np.ndarray, xy: np.ndarray, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Reprojection errors `(N,)` in normalised units and depths `(N,)` of `p_W` in each camera."""
-    T_C_W = np.linalg.inv(T_W_C)
-    p_C = np.einsum("nij,j->ni", T_C_W[:, :3, :3], p_W) + T_C_W[:, :3, 3]
-    z = p_C[:, 2]
+def reprojection_errors(T_C_W: np.ndarray, xy: np.ndarray, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reprojection errors `(T, K)` in normalised units and depths `(T, K)` of the points `p_W (T, 3)`."""
+    p_C = np.einsum("tkij,tj->tki", T_C_W[..., :3, :3], p_W) + T_C_W[..., :3, 3]
+    z = p_C[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):
-        proj = p_C[:, :2] / z[:, None]
-    err = np.linalg.norm(proj - xy, axis=1)
+        err = np.linalg.norm(p_C[..., :2] / z[..., None] - xy, axis=-1)
     err[~np.isfinite(err)] = np.inf
     return err, z
 
 
-def parallax_rad(R_W_C: np.ndarray, xy: np.ndarray) -> float:
-    """Largest angle (rad) between the world-frame bearing of the first observation and the others.
+def parallax_rad(R_W_C: np.ndarray, xy: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Largest angle (rad) between the world-frame bearing of each track's first observation and its others.
 
-    Rotation is compensated, so pure rotation gives zero parallax. `R_W_C (N, 3, 3)`, `xy (N, 2)`.
+    Rotation is compensated, so pure rotation gives zero parallax. `R_W_C (T, K, 3, 3)`; slot 0 must be valid.
     """
-    f = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
-    f /= np.linalg.norm(f, axis=1, keepdims=True)
-    b = np.einsum("nij,nj->ni", R_W_C, f)
-    cos = np.clip(b[1:] @ b[0], -1.0, 1.0)
-    return float(np.arccos(cos).max()) if len(cos) else 0.0
+    f = np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], axis=-1)
+    f /= np.linalg.norm(f, axis=-1, keepdims=True)
+    b = np.einsum("tkij,tkj->tki", R_W_C, f)
+    cos = np.clip(np.einsum("tki,ti->tk", b, b[:, 0]), -1.0, 1.0)
+    return np.arccos(np.where(mask, cos, 1.0)).max(axis=1)
