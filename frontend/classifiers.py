@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import torch
 
-from frontend.mdnet import STRIDE, MDNet
+from frontend.mdnet import STRIDE, MDNet, fused_for_inference
 from frontend.sampling import sample_descriptors, sample_map
 from vio.errors import InputError
 
@@ -64,7 +64,7 @@ class MDNetAnalysis:
 
 
 class MDNetClassifier:
-    """MD-Net inference: weights loaded once, eval mode, `torch.inference_mode`, a fixed number of threads.
+    """MD-Net inference: weights loaded once, BatchNorm folded, `torch.inference_mode`, a fixed number of threads.
 
     The image is resized by the network's `input_scale` and scaled to [0, 1].
     """
@@ -73,7 +73,7 @@ class MDNetClassifier:
 
     def __init__(self, net: MDNet, num_threads: int | None = 2) -> None:
         # channels-last lets oneDNN's CPU convolutions skip layout reorders: ~40 -> ~25 ms at 376x240 on 2 cores
-        self.net = net.eval().to(memory_format=torch.channels_last)
+        self.net = fused_for_inference(net).to(memory_format=torch.channels_last)
         if num_threads:
             torch.set_num_threads(int(num_threads))
 

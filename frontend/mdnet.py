@@ -5,11 +5,13 @@ Class order of the motion head follows the project's class ids: 0 unstable, 1 mo
 
 from __future__ import annotations
 
+import copy
 from dataclasses import asdict, dataclass
 
 import torch
 import torch.nn.functional as F  # noqa: N812 (the PyTorch idiom)
 from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 NUM_CLASSES = 3
 DESCRIPTOR_DIM = 128  # fixed: the student must match the HardNet teacher's 128-d output
@@ -140,3 +142,17 @@ class MDNet(nn.Module):
 def config_to_dict(config: MDNetConfig) -> dict:
     """The config as plain floats, for a checkpoint."""
     return asdict(config)
+
+
+def fused_for_inference(net: MDNet) -> MDNet:
+    """An eval-mode copy of `net` with every BatchNorm folded into the convolution before it.
+
+    Same outputs up to float rounding (~1e-7); on 2 CPU cores the cpu preset's pass drops from ~45 to ~27 ms,
+    BatchNorm being a separate memory-bound sweep over every feature map. Not for training (no BN statistics).
+    """
+    fused = copy.deepcopy(net).eval()
+    for block in fused.modules():
+        if isinstance(block, nn.Sequential) and len(block) == 3 and isinstance(block[1], nn.BatchNorm2d):
+            block[0] = fuse_conv_bn_eval(block[0], block[1])
+            block[1] = nn.Identity()
+    return fused

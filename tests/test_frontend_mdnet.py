@@ -6,7 +6,7 @@ import pytest
 import torch
 from torch import nn
 
-from frontend.mdnet import PRESETS, MDNet, MDNetConfig
+from frontend.mdnet import PRESETS, MDNet, MDNetConfig, fused_for_inference
 from frontend.weights import default_weights_path, load_mdnet, save_mdnet
 from vio.errors import InputError, MdvioError
 
@@ -50,6 +50,23 @@ def test_width_multiplier_shrinks_the_network():
     n_half = sum(p.numel() for p in MDNet(MDNetConfig(width=0.5)).parameters())
     # conv weights scale with width^2, the 1x1 output layers with width: between 1/4 and 1/2
     assert 0.25 * n_paper < n_half < 0.4 * n_paper
+
+
+def test_batchnorm_folding_keeps_the_outputs():
+    torch.manual_seed(3)
+    net = MDNet(PRESETS["cpu"]).eval()
+    for bn in (m for m in net.modules() if isinstance(m, nn.BatchNorm2d)):  # statistics unlike the init's 0 / 1
+        bn.running_mean.uniform_(-1.0, 1.0)
+        bn.running_var.uniform_(0.3, 3.0)
+        bn.weight.data.uniform_(0.5, 1.5)
+        bn.bias.data.uniform_(-0.5, 0.5)
+    fused = fused_for_inference(net)
+    assert not any(isinstance(m, nn.BatchNorm2d) for m in fused.modules())
+    assert any(isinstance(m, nn.BatchNorm2d) for m in net.modules())  # the original is left alone
+    image = torch.rand(1, 1, 64, 96)
+    with torch.inference_mode():
+        (p0, d0), (p1, d1) = net(image), fused(image)
+    assert torch.allclose(p0, p1, atol=1e-5) and torch.allclose(d0, d1, atol=1e-5)
 
 
 def test_checkpoint_round_trip_keeps_config_and_outputs(tmp_path):
