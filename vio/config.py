@@ -29,6 +29,8 @@ class RunConfig:
     stereo: bool = False  # use cam1 to give new tracks depth (EuRoC stereo)
     max_frames: int | None = None  # stop after this many camera frames; None = whole sequence
     progress: bool = True  # show a progress bar on stderr
+    backend_process: bool = True  # backend in a child process, overlapping the frontend (same results as inline)
+    backend_lag_frames: int = 3  # the backend may run this many frames behind the frontend (evens out the stalls)
 
 
 @dataclass

@@ -1,7 +1,9 @@
 """`vio run` on an image sequence: EuRoC reader -> frontend (MD-Net, FAST, KLT, RANSAC) -> GTSAM backend -> files.
 
-Data flows one way. Poses are written as they come (`trajectory.txt`, TUM, `T_W_B` per camera frame after
-initialization) and `report.json` is refreshed every few seconds and on any stop (see `vio.run_output`).
+Data flows one way; images are decoded ahead (`vio.prefetch`) and the backend runs in a child process a few
+frames behind the frontend (`vio.backend_worker`). Poses are written as they come (`trajectory.txt`, TUM,
+`T_W_B` per camera frame after initialization) and `report.json` is refreshed every few seconds and on any stop
+(see `vio.run_output`).
 """
 
 from __future__ import annotations
@@ -9,17 +11,18 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from collections import Counter
+from collections import Counter, deque
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from backend.estimator import VioEstimator
 from datasets.euroc import EurocSequence, open_euroc
 from frontend.frontend import FrameStats, Frontend, build_frontend, summarize
+from vio.backend_worker import BackendResult, BackendWorker
 from vio.config import PipelineConfig
 from vio.gyro_prior import body_rotation, camera_rotation
+from vio.prefetch import Prefetcher
 from vio.run_output import RunOutput
 from vio.stage_times import StageTimes
 
@@ -48,24 +51,27 @@ def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
 class _Loop:
     """The per-frame state of one run: frontend, backend, timers and counters."""
 
-    def __init__(self, seq: EurocSequence, config: PipelineConfig, out: RunOutput) -> None:
-        self.seq, self.config, self.out = seq, config, out
+    def __init__(self, seq: EurocSequence, config: PipelineConfig, out: RunOutput, duration_s: float) -> None:
+        self.seq, self.config, self.out, self.duration_s = seq, config, out, duration_s
         self.T_B_C = seq.cam0.T_B_C
         self.shift_ns = round(seq.cam0.timeshift_cam_imu_s * 1e9)
-        self.frontend = _make_frontend(seq, config)
         backend_cfg = dataclasses.replace(config.backend, focal_px=float(seq.cam0.camera.fx))
-        self.estimator = VioEstimator(self.T_B_C, seq.imu_sensor.noise, backend_cfg)
-        self.estimator.add_imu(seq.imu)
+        self.backend = BackendWorker(  # before the frontend loads MD-Net: the child is forked from a lean process
+            self.T_B_C, seq.imu_sensor.noise, backend_cfg, seq.imu, separate_process=config.run.backend_process
+        )
+        self.frontend = _make_frontend(seq, config)
         self.times = StageTimes()
         self.frame_stats: list[FrameStats] = []
         self.counts: Counter = Counter()
         self.prev_t_ns: int | None = None
         self.bias_gyro = np.zeros(3)
+        self.bias_by_frame: deque[tuple[int, np.ndarray]] = deque()  # (submitted frame index, gyro bias after it)
+        self.n_submitted = self.n_collected = 0
+        self.last_save = time.perf_counter()
 
-    def step(self, frame) -> None:
-        """Decode, track, estimate and write one frame."""
-        with self.times.stage("decode"):
-            image = frame.load()
+    def step(self, frame, image: np.ndarray | None, decode_ms: float) -> None:
+        """Track one decoded frame, hand it to the backend, write the poses of the frames the backend finished."""
+        self.times.add("decode", decode_ms)
         if image is None:
             self.counts["undecodable_image"] += 1
             log.warning("frame %d: image %s does not decode; skipped", frame.t_ns, frame.path)
@@ -73,20 +79,47 @@ class _Loop:
         t_ns = frame.t_ns + self.shift_ns
         prior = None
         if self.prev_t_ns is not None:
-            R_B0_B1 = body_rotation(self.seq.imu, self.prev_t_ns, t_ns, self.bias_gyro)
+            R_B0_B1 = body_rotation(self.seq.imu, self.prev_t_ns, t_ns, self._bias_for_frontend())
             prior = camera_rotation(R_B0_B1, self.T_B_C)
         self.times.current = "frontend"
         obs, stats = self.frontend.process(t_ns, image, prior)
         for name, ms in stats.times_ms.items():
             self.times.add(_STAGE_NAMES.get(name, name), ms)
         self.frame_stats.append(stats)
-        with self.times.stage("backend"):
-            states = self.estimator.add_frame(obs)
-        for state in states:
-            self.out.write(state)
-            self.bias_gyro = state.bias_gyro
+        self.times.current = "backend"
+        self.backend.submit(obs)
+        self.n_submitted += 1
+        while self.backend.n_pending > self.config.run.backend_lag_frames:
+            self._write(self.backend.collect())
+        if time.perf_counter() - self.last_save > _REPORT_EVERY_S:
+            self.drain()  # the report needs an idle backend
+            self.out.report.update(self.summary(self.duration_s))
+            self.out.save()
+            self.last_save = time.perf_counter()
         self.prev_t_ns = t_ns
         self.counts["frames_processed"] += 1
+
+    def drain(self) -> None:
+        """Wait for every frame the backend still has (also on an interrupt) and write their poses."""
+        while self.backend.n_pending:
+            self._write(self.backend.collect())
+
+    def _bias_for_frontend(self) -> np.ndarray:
+        """The gyro bias after the newest frame at least `backend_lag_frames` back: always done by now, so what
+        the frontend sees never depends on how far the backend process happens to be."""
+        newest_allowed = self.n_submitted - 1 - self.config.run.backend_lag_frames
+        while self.bias_by_frame and self.bias_by_frame[0][0] <= newest_allowed:
+            self.bias_gyro = self.bias_by_frame.popleft()[1]
+        return self.bias_gyro
+
+    def _write(self, result: BackendResult) -> None:
+        states, ms = result
+        self.n_collected += 1
+        self.times.add("backend", ms)
+        for state in states:
+            self.out.write(state)
+        if states:
+            self.bias_by_frame.append((self.n_collected - 1, states[-1].bias_gyro))
 
     def summary(self, duration_s: float) -> dict:
         """The report's measured part (stages, corners, backend, real-time factor)."""
@@ -99,7 +132,7 @@ class _Loop:
             "realtime_factor": round(duration_s / wall, 3) if wall > 0 else None,
             "stages_ms": self.times.summary(),
             "frontend": frontend,
-            "backend": self.estimator.report(),
+            "backend": self.backend.report(),
         }
 
 
@@ -123,18 +156,20 @@ def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConf
         "reader_warnings": dict(seq.warnings),
     }
     with RunOutput(out_dir, base) as out:
-        loop = _Loop(seq, config, out)
-        last_save = time.perf_counter()
-        bar = tqdm(frames, desc="vio run", unit="frame", disable=not config.run.progress, leave=False)
+        loop = _Loop(seq, config, out, duration)
+        frames_ahead = Prefetcher(frames)
+        bar = tqdm(total=len(frames), desc="vio run", unit="frame", disable=not config.run.progress, leave=False)
         try:
-            for frame in bar:
-                loop.step(frame)
+            for frame, image, decode_ms in frames_ahead:
+                loop.step(frame, image, decode_ms)
+                bar.update()
                 bar.set_postfix_str(loop.times.current, refresh=False)
-                if time.perf_counter() - last_save > _REPORT_EVERY_S:
-                    out.report.update(loop.summary(duration))
-                    out.save()
-                    last_save = time.perf_counter()
         finally:
             bar.close()
-            out.report.update(loop.summary(duration))
+            frames_ahead.close()
+            try:
+                loop.drain()
+            finally:
+                out.report.update(loop.summary(duration))
+                loop.backend.close()
     return out.report

@@ -1,0 +1,143 @@
+"""The backend a few frames behind the frontend, in its own process: the frontend of frame i overlaps the
+backend of frames i-1, i-2, ...
+
+GTSAM's Python calls hold the GIL, so a backend thread only slowed the frontend down (measured: real-time factor
+1.00 threaded vs 1.11 inline); a child process gets the second core for itself. Inline, the same frames are
+estimated in the same order, so a run gives the same trajectory either way (the caller makes what the frontend
+sees of the backend independent of timing): the process changes the wall time, never the numbers.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import signal
+import time
+from collections import deque
+from multiprocessing.connection import Connection
+
+import numpy as np
+
+from backend.config import BackendConfig
+from backend.estimator import VioEstimator
+from calib.imu_noise import ImuNoise
+from vio.errors import MdvioError
+from vio.types import FrameObservations, ImuBatch, StateEstimate
+
+BackendResult = tuple[list[StateEstimate], float]  # the states one frame gave, and its backend time (ms)
+
+
+def _timed(estimator: VioEstimator, obs: FrameObservations) -> BackendResult:
+    tic = time.perf_counter()
+    states = estimator.add_frame(obs)
+    return states, 1e3 * (time.perf_counter() - tic)
+
+
+def _serve(conn: Connection, T_B_C: np.ndarray, noise: ImuNoise, config: BackendConfig, imu: ImuBatch) -> None:
+    """The child's loop: ("frame", obs) -> ("ok", result), ("report",) -> ("ok", dict), ("stop",) ends it."""
+    # Ctrl-C reaches the whole process group: the parent decides when to stop, after collecting the last frame.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, which raises KeyboardInterrupt
+    estimator = VioEstimator(T_B_C, noise, config)
+    estimator.add_imu(imu)
+    while True:
+        try:
+            message = conn.recv()
+        except EOFError:  # the parent is gone
+            return
+        if message[0] == "stop":
+            return
+        try:
+            reply = _timed(estimator, message[1]) if message[0] == "frame" else estimator.report()
+            conn.send(("ok", reply))
+        except Exception as exc:  # noqa: BLE001 (handed to the parent, which raises it)
+            conn.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+class BackendWorker:
+    """Runs `VioEstimator.add_frame` on submitted frames in order; `collect` returns the oldest one's states.
+
+    `separate_process=False` runs the estimator inline, at `collect` (same results, no overlap).
+    """
+
+    def __init__(
+        self,
+        T_B_C: np.ndarray,
+        noise: ImuNoise,
+        config: BackendConfig,
+        imu: ImuBatch,
+        separate_process: bool = True,
+    ) -> None:
+        self._pending: deque[FrameObservations | None] = deque()  # inline: the frames; process: placeholders
+        self._estimator: VioEstimator | None = None
+        self._conn: Connection | None = None
+        if separate_process:
+            # fork: spawn would re-import the caller's main module (scripts without a __main__ guard break). The
+            # child runs only GTSAM and numpy, never torch, whose thread pool is what makes forking unsafe.
+            methods = multiprocessing.get_all_start_methods()
+            ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+            self._conn, child = ctx.Pipe()
+            self._process = ctx.Process(target=_serve, args=(child, T_B_C, noise, config, imu), daemon=True)
+            self._process.start()
+            child.close()
+        else:
+            self._estimator = VioEstimator(T_B_C, noise, config)
+            self._estimator.add_imu(imu)
+
+    @property
+    def n_pending(self) -> int:
+        """Frames submitted and not collected yet."""
+        return len(self._pending)
+
+    def submit(self, obs: FrameObservations) -> None:
+        """Start (process) or queue (inline) the backend on `obs`."""
+        if self._conn is not None:
+            try:
+                self._conn.send(("frame", obs))
+            except OSError:
+                raise MdvioError(f"backend process ended (exit code {self._process.exitcode})") from None
+            self._pending.append(None)
+        else:
+            self._pending.append(obs)
+
+    def collect(self) -> BackendResult:
+        """The oldest submitted frame's states and time (waits for it); the backend's errors re-raised."""
+        if self._estimator is not None:
+            return _timed(self._estimator, self._pending.popleft())  # popped first: never re-run a cut-short frame
+        reply = self._receive()  # an interrupt while waiting leaves the frame pending, for the caller to collect
+        self._pending.popleft()
+        return self._payload(reply)
+
+    def report(self) -> dict:
+        """The estimator's report (collect every pending frame first); says so when the child is gone."""
+        if self._pending:
+            raise RuntimeError("BackendWorker.report: frames are still pending")
+        if self._estimator is not None:
+            return self._estimator.report()
+        try:
+            self._conn.send(("report",))
+            return self._payload(self._receive())
+        except (MdvioError, OSError) as exc:
+            return {"unavailable": str(exc)}
+
+    def close(self) -> None:
+        """Stop the child (collect the pending frames first, or their poses are lost)."""
+        if self._conn is None or self._conn.closed:
+            return
+        with contextlib.suppress(OSError):  # already gone
+            self._conn.send(("stop",))
+        self._process.join(timeout=10)
+        self._conn.close()
+
+    def _receive(self) -> tuple[str, object]:
+        try:
+            return self._conn.recv()
+        except (EOFError, OSError):
+            raise MdvioError(f"backend process ended unexpectedly (exit code {self._process.exitcode})") from None
+
+    @staticmethod
+    def _payload(reply: tuple[str, object]):
+        status, payload = reply
+        if status == "error":
+            raise MdvioError(f"backend failed: {payload}")
+        return payload

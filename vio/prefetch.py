@@ -1,0 +1,48 @@
+"""Images decoded a few frames ahead in a worker thread (OpenCV's decoders release the GIL)."""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import numpy as np
+
+from vio.types import Frame
+
+
+def _timed_load(frame: Frame) -> tuple[np.ndarray | None, float]:
+    tic = time.perf_counter()
+    image = frame.load()
+    return image, 1e3 * (time.perf_counter() - tic)
+
+
+class Prefetcher:
+    """Iterates `(frame, image or None, decode ms)` in order, keeping `depth` decodes in flight.
+
+    Only `depth` images are held at a time, so a long sequence does not fill memory.
+    """
+
+    def __init__(self, frames: Iterable[Frame], depth: int = 2) -> None:
+        self._frames = iter(frames)
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="decode")
+        self._queue: deque[tuple[Frame, Future]] = deque()
+        for _ in range(max(1, depth)):
+            self._submit_next()
+
+    def _submit_next(self) -> None:
+        frame = next(self._frames, None)
+        if frame is not None:
+            self._queue.append((frame, self._pool.submit(_timed_load, frame)))
+
+    def __iter__(self) -> Iterator[tuple[Frame, np.ndarray | None, float]]:
+        while self._queue:
+            frame, future = self._queue.popleft()
+            self._submit_next()
+            image, ms = future.result()
+            yield frame, image, ms
+
+    def close(self) -> None:
+        """Drop the decodes not started yet and stop the thread."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
