@@ -45,7 +45,14 @@ def _bias(bias_gyro: np.ndarray, bias_accel: np.ndarray) -> gtsam.imuBias.Consta
 class VioEstimator:
     """Feed IMU with `add_imu`, then frames in time order with `add_frame`; read `report()` at the end."""
 
-    def __init__(self, T_B_C: np.ndarray, imu_noise: ImuNoise, config: BackendConfig | None = None) -> None:
+    def __init__(
+        self,
+        T_B_C: np.ndarray,
+        imu_noise: ImuNoise,
+        config: BackendConfig | None = None,
+        T_B_C1: np.ndarray | None = None,
+    ) -> None:
+        """`T_B_C`: the (left) camera in the body frame; `T_B_C1`: the right camera for stereo, None in mono."""
         self.cfg = config or BackendConfig()
         self.T_B_C = np.asarray(T_B_C, dtype=float)
         self.gravity = imu_noise.gravity
@@ -57,7 +64,8 @@ class VioEstimator:
         self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, (self.gyro_sigma, self.accel_sigma))
         self.imu = ImuBatch(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
         self.policy = KeyframePolicy(self.cfg)
-        self.book = SmartFactorBook(self.T_B_C, self.cfg)
+        self.T_B_C1 = None if T_B_C1 is None else np.asarray(T_B_C1, dtype=float)
+        self.book = SmartFactorBook(self.T_B_C, self.cfg, self.T_B_C1)
         self.failures = FailureLog()
         self.init_mode: str | None = None
         self.anchor_T_W_B: np.ndarray | None = None  # last trusted pose; a re-initialization continues from it
@@ -173,7 +181,7 @@ class VioEstimator:
             values.insert(V(k), np.asarray(v_W, float))
             values.insert(B(k), bias)
             self._stamp(stamps, k, frame.t_ns)
-            self.book.add_observations(k, frame.track_ids, frame.xy)
+            self.book.add_observations(k, frame.track_ids, frame.xy, frame.xy_right)
             self.kf = k
             self.estimate.insert(X(k), gtsam.Pose3(T_W_B))
         self.smoother.update(graph, values, stamps)  # priors only at this point: well posed
@@ -238,7 +246,7 @@ class VioEstimator:
         self.failures.record(self._rel_s(obs.t_ns), "divergence", reason, "reinitialize")
         self.smoother = None
         self.kf_t_s.clear()
-        self.book = SmartFactorBook(self.T_B_C, self.cfg)
+        self.book = SmartFactorBook(self.T_B_C, self.cfg, self.T_B_C1)
         self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, (self.gyro_sigma, self.accel_sigma))
         self.good_bias = gtsam.imuBias.ConstantBias()
         return None
@@ -283,7 +291,7 @@ class VioEstimator:
             del self.kf_t_s[i]
         remove = self.book.freeze_leaving(k_oldest, self.estimate, graph)
         self.book.drop_keyframes_before(k_oldest)
-        self.book.add_observations(k, obs.track_ids, obs.xy)
+        self.book.add_observations(k, obs.track_ids, obs.xy, obs.xy_right)
         poses = {i: self.estimate.atPose3(X(i)).matrix() for i in window if self.estimate.exists(X(i))}
         poses[k] = predicted.pose().matrix()
         plan = self.book.plan(poses)

@@ -12,7 +12,7 @@ import numpy as np
 
 from backend.config import BackendConfig
 from backend.estimator import VioEstimator
-from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
+from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0, EUROC_T_B_C1
 from datasets.synthetic.imu_sim import simulate_imu
 from datasets.synthetic.motion import make_trajectory
 from datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
@@ -53,13 +53,17 @@ def run_synthetic(
     noise_free: bool = False,
     config: BackendConfig = SYNTHETIC_CONFIG,
     seed: int = 3,
+    stereo: bool = False,
 ) -> ScenarioResult:
-    """Run the backend on one simulated hand-held sequence of `duration_s` seconds and score it (se3 ATE)."""
+    """Run the backend on one simulated hand-held sequence of `duration_s` seconds and score it (se3 ATE).
+
+    `stereo`: tracks are also seen by EuRoC's right camera, and the backend is told about it."""
     traj = make_trajectory("handheld", duration_s, seed=seed, static_start_s=static_start_s)
     imu = simulate_imu(traj, EUROC_IMU_NOISE, seed=seed, noise_free=noise_free)
     points = make_world("static", seed=seed).sample_static_points(20000, seed=seed)
-    frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=seed, config=tracks)
-    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config)
+    T_B_C1 = EUROC_T_B_C1 if stereo else None
+    frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=seed, config=tracks, T_B_C1=T_B_C1)
+    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config, T_B_C1=T_B_C1)
     est.add_imu(imu.imu)
     states = [s for f in frames for s in est.add_frame(f)]
     t_s = np.array([s.t_ns for s in states]) * 1e-9

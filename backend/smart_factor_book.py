@@ -8,6 +8,9 @@ A factor about to lose a keyframe to marginalisation is not shortened, though: d
 observations throws away what the track said about it, and the window then drifts (on noise-free synthetic
 data: 7 cm in 20 s with a 2.5 s lag, 5 mm without marginalisation). Such a factor is replaced by its
 linearisation, which the smoother marginalises together with the keyframe, and the track starts a new factor.
+
+With a second camera (`T_B_C1`, stereo), an observation is a slot `(keyframe, camera)` and each factor is a
+`SmartProjectionRigFactor` over the two-camera rig: the right image gives a new track its depth at once.
 """
 
 from __future__ import annotations
@@ -21,16 +24,23 @@ from gtsam.symbol_shorthand import X
 from backend.config import BackendConfig
 from backend.triangulation import parallax_rad, reprojection_errors, triangulate_dlt
 
+Slot = tuple[int, int]  # (keyframe index, camera: 0 left / mono, 1 right)
+
 
 @dataclass
 class TrackRecord:
-    """One track: its keyframe observations, the ones rejected as outliers, and its factor in the graph."""
+    """One track: its keyframe observations per camera, the ones rejected as outliers, and its factor."""
 
-    obs: dict[int, np.ndarray] = field(default_factory=dict)  # keyframe index -> xy (2,)
-    outliers: set[int] = field(default_factory=set)
+    obs: dict[int, np.ndarray] = field(default_factory=dict)  # keyframe index -> xy (2,), camera 0
+    obs_right: dict[int, np.ndarray] = field(default_factory=dict)  # keyframe index -> xy (2,), camera 1
+    outliers: set[Slot] = field(default_factory=set)
     factor_index: int | None = None
-    factor_keyframes: tuple[int, ...] = ()
+    factor_slots: tuple[Slot, ...] = ()  # sorted: the first slot is the oldest keyframe's camera 0
     dirty: bool = True  # observations changed since the last plan
+
+    def xy(self, slot: Slot) -> np.ndarray:
+        """The observation of `slot`."""
+        return self.obs[slot[0]] if slot[1] == 0 else self.obs_right[slot[0]]
 
 
 @dataclass
@@ -46,11 +56,17 @@ class FactorPlan:
 class SmartFactorBook:
     """Keeps one smart factor per usable track, covering only keyframes still in the window."""
 
-    def __init__(self, T_B_C: np.ndarray, config: BackendConfig) -> None:
+    def __init__(self, T_B_C: np.ndarray, config: BackendConfig, T_B_C1: np.ndarray | None = None) -> None:
         self.config = config
         self.T_B_C = np.asarray(T_B_C, dtype=float)
+        self.T_B_Cs = [self.T_B_C] + ([] if T_B_C1 is None else [np.asarray(T_B_C1, dtype=float)])
         self.body_P_sensor = gtsam.Pose3(self.T_B_C)
         self.calibration = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)  # normalised coordinates
+        self.rig = None
+        if T_B_C1 is not None:
+            self.rig = gtsam.CameraSetPinholePoseCal3_S2()
+            for T in self.T_B_Cs:
+                self.rig.push_back(gtsam.PinholePoseCal3_S2(gtsam.Pose3(T), self.calibration))
         self.noise = gtsam.noiseModel.Isotropic.Sigma(2, config.pixel_sigma)
         self.params = self._smart_params(config)
         self.tracks: dict[int, TrackRecord] = {}
@@ -68,11 +84,18 @@ class SmartFactorBook:
         params.setDynamicOutlierRejectionThreshold(3.0 * config.outlier_threshold_px / config.focal_px)
         return params
 
-    def add_observations(self, keyframe: int, track_ids: np.ndarray, xy: np.ndarray) -> None:
-        """Record what keyframe `keyframe` saw: `track_ids (N,)`, normalised `xy (N, 2)`."""
-        for tid, p in zip(track_ids.tolist(), np.asarray(xy, dtype=float), strict=True):
+    def add_observations(
+        self, keyframe: int, track_ids: np.ndarray, xy: np.ndarray, xy_right: np.ndarray | None = None
+    ) -> None:
+        """Record what keyframe `keyframe` saw: `track_ids (N,)`, normalised `xy (N, 2)` and, with stereo, the
+        right camera's `xy_right (N, 2)` (NaN where a track was not matched)."""
+        xy = np.asarray(xy, dtype=float)
+        right = np.full_like(xy, np.nan) if xy_right is None or self.rig is None else np.asarray(xy_right, float)
+        for tid, p, q in zip(track_ids.tolist(), xy, right, strict=True):
             rec = self.tracks.setdefault(int(tid), TrackRecord())
             rec.obs[keyframe] = p
+            if np.isfinite(q).all():
+                rec.obs_right[keyframe] = q
             rec.dirty = True
 
     def drop_keyframes_before(self, keyframe: int) -> None:
@@ -81,8 +104,9 @@ class SmartFactorBook:
             rec = self.tracks[tid]
             for k in [k for k in rec.obs if k < keyframe]:
                 del rec.obs[k]
-                rec.outliers.discard(k)
+                rec.obs_right.pop(k, None)
                 rec.dirty = True
+            rec.outliers = {slot for slot in rec.outliers if slot[0] >= keyframe}
             if not rec.obs and rec.factor_index is None:
                 del self.tracks[tid]
 
@@ -92,25 +116,26 @@ class SmartFactorBook:
         factor. Nothing when `keep_leaving_tracks` is off (those factors are then shortened by `plan`)."""
         if not self.config.keep_leaving_tracks:
             return []
-        leaving = [r for r in self.tracks.values() if r.factor_index is not None and r.factor_keyframes[0] < keyframe]
+        leaving = [r for r in self.tracks.values() if r.factor_index is not None and r.factor_slots[0][0] < keyframe]
         if not leaving:
             return []
         T_C_W = self._camera_poses(
-            {k: values.atPose3(X(k)).matrix() for k in {k for r in leaving for k in r.factor_keyframes}}
+            {k: values.atPose3(X(k)).matrix() for k in {k for r in leaving for k, _ in r.factor_slots}}
         )
-        poses, xy, mask = self._padded([(r, r.factor_keyframes) for r in leaving], T_C_W)
+        poses, xy, mask = self._padded([(r, r.factor_slots) for r in leaving], T_C_W)
         # Low parallax stays shortened as before: frozen, it would stay linear around a poorly known depth.
         parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, mask) * self.config.focal_px
         remove: list[int] = []
         for rec, well_conditioned in zip(leaving, parallax_px >= self.config.keep_min_parallax_px, strict=True):
             if not well_conditioned:
                 continue
-            linear = self._factor(rec, rec.factor_keyframes).linearize(values)
+            linear = self._factor(rec, rec.factor_slots).linearize(values)
             graph.add(gtsam.LinearContainerFactor(linear, values))
             remove.append(rec.factor_index)
             rec.obs.clear()
+            rec.obs_right.clear()
             rec.outliers.clear()
-            rec.factor_index, rec.factor_keyframes, rec.dirty = None, (), True
+            rec.factor_index, rec.factor_slots, rec.dirty = None, (), True
         self.n_frozen += len(remove)
         return remove
 
@@ -122,14 +147,14 @@ class SmartFactorBook:
         graph = gtsam.NonlinearFactorGraph()
         added, remove, removed_tracks = [], [], []
         dirty = [(tid, rec) for tid, rec in self.tracks.items() if rec.dirty]
-        candidates = {tid: self._candidate_keyframes(rec, T_W_B) for tid, rec in dirty}
-        wanted_of = self._usable_keyframes(
+        candidates = {tid: self._candidate_slots(rec, T_W_B) for tid, rec in dirty}
+        wanted_of = self._usable_slots(
             [(self.tracks[tid], ks) for tid, ks in candidates.items() if ks], self._camera_poses(T_W_B)
         )
         for tid, rec in dirty:
             rec.dirty = False
             wanted = wanted_of.get(id(rec), ())
-            if wanted == rec.factor_keyframes:
+            if wanted == rec.factor_slots:
                 continue
             if rec.factor_index is not None:
                 remove.append(rec.factor_index)
@@ -137,7 +162,7 @@ class SmartFactorBook:
             if wanted:
                 graph.add(self._factor(rec, wanted))
                 added.append(tid)
-            rec.factor_keyframes = wanted
+            rec.factor_slots = wanted
         return FactorPlan(graph, added, remove, removed_tracks)
 
     def commit(self, plan: FactorPlan, new_indices: list[int]) -> None:
@@ -153,7 +178,7 @@ class SmartFactorBook:
         """After a smoother reset: no factor exists any more, observations before the restart are useless."""
         for rec in self.tracks.values():
             rec.factor_index = None
-            rec.factor_keyframes = ()
+            rec.factor_slots = ()
             rec.dirty = True
         self.drop_keyframes_before(keep_from_keyframe)
 
@@ -162,41 +187,50 @@ class SmartFactorBook:
         """How many smart factors are in the graph now."""
         return sum(r.factor_index is not None for r in self.tracks.values())
 
-    def _factor(self, rec: TrackRecord, keyframes: tuple[int, ...]):
-        factor = gtsam.SmartProjectionPoseFactorCal3_S2(self.noise, self.calibration, self.body_P_sensor, self.params)
-        for k in keyframes:
-            factor.add(gtsam.Point2(*rec.obs[k]), X(k))
+    def _factor(self, rec: TrackRecord, slots: tuple[Slot, ...]):
+        if self.rig is None:
+            factor = gtsam.SmartProjectionPoseFactorCal3_S2(
+                self.noise, self.calibration, self.body_P_sensor, self.params
+            )
+            for k, _ in slots:
+                factor.add(gtsam.Point2(*rec.obs[k]), X(k))
+            return factor
+        factor = gtsam.SmartProjectionRigFactorPinholePoseCal3_S2(self.noise, self.rig, self.params)
+        for slot in slots:
+            factor.add(gtsam.Point2(*rec.xy(slot)), X(slot[0]), slot[1])
         return factor
 
-    def _camera_poses(self, T_W_B: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
-        """Keyframe index -> `T_C_W` (4x4) for body poses `T_W_B`."""
-        return {k: np.linalg.inv(T @ self.T_B_C) for k, T in T_W_B.items()}
+    def _camera_poses(self, T_W_B: dict[int, np.ndarray]) -> dict[Slot, np.ndarray]:
+        """Slot -> `T_C_W` (4x4) of that keyframe's camera, for body poses `T_W_B`."""
+        return {(k, cam): np.linalg.inv(T @ T_B_C) for k, T in T_W_B.items() for cam, T_B_C in enumerate(self.T_B_Cs)}
 
-    def _candidate_keyframes(self, rec: TrackRecord, T_W_B: dict[int, np.ndarray]) -> tuple[int, ...]:
-        """The newest inlier keyframes of `rec` in the window, or () when too few for a factor."""
+    def _candidate_slots(self, rec: TrackRecord, T_W_B: dict[int, np.ndarray]) -> tuple[Slot, ...]:
+        """The inlier slots of the newest keyframes of `rec` in the window, or () when too few for a factor."""
         cfg = self.config
-        ks = sorted(k for k in rec.obs if k not in rec.outliers and k in T_W_B)[-cfg.max_track_keyframes :]
-        return tuple(ks) if len(ks) >= cfg.min_track_keyframes else ()
+        ks = sorted(k for k in rec.obs if (k, 0) not in rec.outliers and k in T_W_B)[-cfg.max_track_keyframes :]
+        right = [(k, 1) for k in ks if k in rec.obs_right and (k, 1) not in rec.outliers]
+        slots = sorted([(k, 0) for k in ks] + right)
+        return tuple(slots) if len(ks) >= 2 and len(slots) >= cfg.min_track_keyframes else ()
 
     @staticmethod
     def _padded(
-        rec_ks: list[tuple[TrackRecord, tuple[int, ...]]], T_C_W: dict[int, np.ndarray]
+        rec_slots: list[tuple[TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tracks' observations at keyframes `ks` as a padded batch: poses `(T, K, 4, 4)`, xy `(T, K, 2)`, mask."""
-        n, K = len(rec_ks), max(len(ks) for _, ks in rec_ks)
+        """Tracks' observations at `slots` as a padded batch: poses `(T, K, 4, 4)`, xy `(T, K, 2)`, mask."""
+        n, K = len(rec_slots), max(len(slots) for _, slots in rec_slots)
         poses = np.tile(np.eye(4), (n, K, 1, 1))
         xy = np.zeros((n, K, 2))
         mask = np.zeros((n, K), dtype=bool)
-        for i, (rec, ks) in enumerate(rec_ks):
-            poses[i, : len(ks)] = [T_C_W[k] for k in ks]
-            xy[i, : len(ks)] = [rec.obs[k] for k in ks]
-            mask[i, : len(ks)] = True
+        for i, (rec, slots) in enumerate(rec_slots):
+            poses[i, : len(slots)] = [T_C_W[slot] for slot in slots]
+            xy[i, : len(slots)] = [rec.xy(slot) for slot in slots]
+            mask[i, : len(slots)] = True
         return poses, xy, mask
 
-    def _usable_keyframes(
-        self, rec_ks: list[tuple[TrackRecord, tuple[int, ...]]], T_C_W: dict[int, np.ndarray]
-    ) -> dict[int, tuple[int, ...]]:
-        """`id(rec)` -> the keyframes its factor should use (outliers gated away and recorded); unusable: absent.
+    def _usable_slots(
+        self, rec_ks: list[tuple[TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray]
+    ) -> dict[int, tuple[Slot, ...]]:
+        """`id(rec)` -> the slots its factor should use (outliers gated away and recorded); unusable: absent.
 
         Per track, the observation with the largest reprojection error of the DLT point is dropped while it exceeds
         the threshold (or the point is behind a camera) and enough observations remain.
@@ -208,7 +242,7 @@ class SmartFactorBook:
         parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, keep) * cfg.focal_px
         active = np.flatnonzero(parallax_px >= cfg.min_parallax_px)
         threshold = cfg.outlier_threshold_px / cfg.focal_px
-        usable: dict[int, tuple[int, ...]] = {}
+        usable: dict[int, tuple[Slot, ...]] = {}
         while len(active):
             p_W, ok = triangulate_dlt(poses[active], xy[active], keep[active])
             err, z = reprojection_errors(poses[active], xy[active], p_W)
@@ -216,8 +250,8 @@ class SmartFactorBook:
             worst = np.argmax(err, axis=1)
             good = (err[np.arange(len(active)), worst] <= threshold) & np.all((z > 0) | ~keep[active], axis=1)
             for i in active[ok & good]:
-                rec, ks = rec_ks[i]
-                usable[id(rec)] = tuple(k for k, m in zip(ks, keep[i], strict=False) if m)
+                rec, slots = rec_ks[i]
+                usable[id(rec)] = tuple(slot for slot, m in zip(slots, keep[i], strict=False) if m)
             dropping = ok & ~good
             for i, j in zip(active[dropping], worst[dropping], strict=True):
                 keep[i, j] = False

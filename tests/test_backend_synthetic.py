@@ -107,7 +107,7 @@ def test_outlier_observations_are_rejected():
     n_obs = sum(len(f.track_ids) for f in run.frames) / 2  # ~ every second frame is a keyframe
     assert rep["outlier_observations"] > 0.5 * 0.05 * n_obs  # most injected outliers are caught
     assert rep["resets"] == 0
-    assert run.result["ate"]["rmse"] < 0.11  # 0.061 m measured over 24 m (0.114 m before tracks were kept)
+    assert run.result["ate"]["rmse"] < 0.11  # 0.046 m measured over 24 m (0.114 m before tracks were kept)
 
 
 def test_moving_start_by_visual_inertial_alignment():
@@ -120,10 +120,20 @@ def test_moving_start_by_visual_inertial_alignment():
     assert run.result["ate"]["rmse"] < 0.35
 
 
+def test_stereo_gives_a_moving_start_its_scale():
+    run = run_synthetic(20.0, tracks=DEFAULT_TRACKS, stereo=True)
+    rep = run.est.report()
+    assert rep["init_mode"] == "moving" and rep["resets"] == 0
+    assert sum(np.isfinite(f.xy_right).all(axis=1).sum() for f in run.frames) > 0.5 * len(run.frames) * 50
+    # 0.054 m measured (mono: 0.20 m): the right camera's rays fix each new track's depth, hence the scale
+    assert run.result["ate"]["rmse"] < 0.09
+    assert abs(run.sim3_scale - 1.0) < 0.01
+
+
 def test_three_seconds_without_tracks_survive_on_imu():
     run = run_synthetic(20.0, static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, blackouts_s=((5.0, 8.0),)))
     rep = run.est.report()
     assert len(run.states) == len(run.frames) - 10  # poses straight through the blackout
     assert rep["resets"] == 0, rep["failures"]  # one IndeterminantLinearSystem reset before integration_sigma
     assert run.est.book.n_factors > 20  # tracks are back in the graph after the blackout
-    assert run.result["ate"]["rmse"] < 0.15  # 0.081 m measured over 24 m, 3 s of it IMU only (0.184 m before)
+    assert run.result["ate"]["rmse"] < 0.15  # 0.053 m measured over 24 m, 3 s of it IMU only (0.184 m before)

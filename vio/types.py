@@ -47,13 +47,15 @@ class FrameObservations:
     """What the frontend hands the backend for one frame.
 
     `track_ids (N,)` int, `xy (N, 2)` undistorted normalised coordinates (x/z, y/z) in the camera frame,
-    `class_probs (N, 3)` P(unstable, moving, static) or None when no classifier ran.
+    `class_probs (N, 3)` P(unstable, moving, static) or None when no classifier ran. With stereo, `xy_right (N, 2)`
+    is the same tracks in the right camera (cam1), NaN where not matched; None in mono.
     """
 
     t_ns: int
     track_ids: np.ndarray
     xy: np.ndarray
     class_probs: np.ndarray | None = None
+    xy_right: np.ndarray | None = None
 
 
 @dataclass

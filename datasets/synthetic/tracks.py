@@ -2,8 +2,8 @@
 
 Each frame yields a `FrameObservations` in undistorted normalised coordinates, with pixel noise, a fraction of
 outlier observations (uniform anywhere in the image), finite track lifetimes (a point re-detected later gets a
-new track id) and optional stretches without any tracks (camera blinded), so the backend can be tested on
-exactly known geometry.
+new track id), optional stretches without any tracks (camera blinded) and, given a second camera, each track's
+observation in it (stereo), so the backend can be tested on exactly known geometry.
 """
 
 from __future__ import annotations
@@ -63,6 +63,7 @@ def simulate_tracks(
     seed: int,
     config: TrackSimConfig | None = None,
     t0_ns: int = 0,
+    T_B_C1: np.ndarray | None = None,
 ) -> list[FrameObservations]:
     """Feature tracks of `points_W (M, 3)` seen by camera `T_W_C = T_W_B(t) @ T_B_C` over `[0, duration_s]`.
 
@@ -74,6 +75,8 @@ def simulate_tracks(
         seed: seeds noise, outliers, lifetimes and which points get tracked.
         config: the simulated frontend's behaviour.
         t0_ns: stamp of trajectory time 0 (match the IMU's `t0_ns`).
+        T_B_C1: a right camera (4x4 in the body frame): every track also gets `xy_right`, NaN where that camera
+            does not see its point; noise and outliers as on the left, drawn independently.
     """
     cfg = config or TrackSimConfig()
     rng = np.random.default_rng(seed)
@@ -97,11 +100,24 @@ def simulate_tracks(
             next_id += 1
         rows = {p: k for k, p in enumerate(idx.tolist())}
         pts = sorted(active)
-        obs = xy[[rows[p] for p in pts]].reshape(-1, 2) if pts else np.zeros((0, 2))
-        obs = obs + rng.standard_normal(obs.shape) * cfg.pixel_noise_px / np.array([fx, fy])
-        outlier = rng.random(len(pts)) < cfg.outlier_fraction
-        random_uv = rng.uniform([0.0, 0.0], [w - 1.0, h - 1.0], size=(int(outlier.sum()), 2))
-        obs[outlier] = (random_uv - [cx, cy]) / [fx, fy]
+        obs = _corrupt(xy[[rows[p] for p in pts]].reshape(-1, 2) if pts else np.zeros((0, 2)), rng, cfg)
         ids = np.array([active[p][0] for p in pts], dtype=np.int64)
-        frames.append(FrameObservations(int(t_ns), ids, obs))
+        right = None
+        if T_B_C1 is not None:
+            idx1, xy1 = _visible(points_W, T_W_B(t_s) @ T_B_C1, cfg)
+            exact = np.full((len(points_W), 2), np.nan)
+            exact[idx1] = xy1
+            right = _corrupt(exact[pts].reshape(-1, 2), rng, cfg)
+        frames.append(FrameObservations(int(t_ns), ids, obs, xy_right=right))
     return frames
+
+
+def _corrupt(xy: np.ndarray, rng: np.random.Generator, cfg: TrackSimConfig) -> np.ndarray:
+    """Exact normalised `xy (n, 2)` with pixel noise and a share replaced by random image points (NaN stays)."""
+    fx, fy, cx, cy = cfg.intrinsics
+    w, h = cfg.resolution
+    obs = xy + rng.standard_normal(xy.shape) * cfg.pixel_noise_px / np.array([fx, fy])
+    outlier = (rng.random(len(xy)) < cfg.outlier_fraction) & np.isfinite(xy).all(axis=1)
+    random_uv = rng.uniform([0.0, 0.0], [w - 1.0, h - 1.0], size=(int(outlier.sum()), 2))
+    obs[outlier] = (random_uv - [cx, cy]) / [fx, fy]
+    return obs
