@@ -25,6 +25,10 @@ class FrontendConfig:
     klt_levels: int = 3  # pyramid levels above the base image
     fb_max_px: float = 0.5  # forward-backward tolerance, pixels
 
+    # stereo (only when the caller gives a right image)
+    stereo_win_px: int = 15  # KLT window left -> right, pixels
+    stereo_max_epipolar_px: float = 1.5  # Sampson distance bound of a left/right pair, pixels
+
     # two-view RANSAC
     ransac_threshold_px: float = 1.0  # Sampson distance bound, pixels (divided by the focal length)
     ransac_confidence: float = 0.999  # success probability of the 5-point RANSAC

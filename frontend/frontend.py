@@ -26,6 +26,7 @@ from frontend.fast import detect_fast
 from frontend.mdnet import PRESETS, MDNet
 from frontend.motion_filter import FilterCounts, apply_motion_filter
 from frontend.ransac import ransac_essential
+from frontend.stereo import StereoRig, match_stereo
 from frontend.tracker import track_klt
 from frontend.undistort import PointUndistorter
 from frontend.weights import load_mdnet
@@ -48,6 +49,7 @@ class FrameStats:
     filter: FilterCounts = field(default_factory=FilterCounts)  # new corners and re-checked tracks
     desc_rejected: int = 0  # tracks dropped by descriptor verification
     n_tracks: int = 0  # tracks output for this frame
+    stereo_matched: int = 0  # of them, found in the right image (stereo only)
     times_ms: dict[str, float] = field(default_factory=dict)
 
 
@@ -111,6 +113,7 @@ class Frontend:
         descriptor: extractor for track verification, or None. MD-Net descriptors need an MD-Net analysis:
             from `classifier` when it is MD-Net, else from `descriptor_net`.
         descriptor_net: an MD-Net classifier that only provides descriptors (e.g. with the oracle).
+        stereo: the right camera and the rig; `process` then also matches live tracks into the right image.
     """
 
     def __init__(
@@ -120,8 +123,10 @@ class Frontend:
         classifier: Classifier | None = None,
         descriptor: DescriptorExtractor | None = None,
         descriptor_net: MDNetClassifier | None = None,
+        stereo: StereoRig | None = None,
     ) -> None:
         self.camera = camera
+        self.stereo = stereo
         self.config = config or FrontendConfig()
         self.classifier = classifier
         self.descriptor = descriptor
@@ -138,11 +143,16 @@ class Frontend:
         self.focal = 0.5 * (float(camera.fx) + float(camera.fy))
 
     def process(
-        self, t_ns: int, image: np.ndarray, R_Ccur_Cprev: np.ndarray | None = None
+        self,
+        t_ns: int,
+        image: np.ndarray,
+        R_Ccur_Cprev: np.ndarray | None = None,
+        right_image: np.ndarray | None = None,
     ) -> tuple[FrameObservations, FrameStats]:
         """One frame: `(H, W)` uint8 image -> observations of the live tracks and the frame's stats.
 
-        `R_Ccur_Cprev` is the optional rotation from the previous camera frame to this one (from the gyro).
+        `R_Ccur_Cprev` is the optional rotation from the previous camera frame to this one (from the gyro);
+        `right_image`, with a stereo rig, gives the observations' `xy_right`.
         """
         if image is None or image.ndim != 2 or image.dtype != np.uint8:
             raise InputError(f"frame {t_ns}: frontend needs a (H, W) uint8 grayscale image")
@@ -158,13 +168,27 @@ class Frontend:
             self._classified_frame(t_ns, image, need_detect, stats, timer)
         with timer.stage("undistort"):
             xy = self._undistort(self.tracks.uv)
+        xy_right = None
+        if self.stereo is not None and right_image is not None:
+            with timer.stage("stereo"):
+                cfg = self.config
+                xy_right = match_stereo(
+                    image,
+                    right_image,
+                    self.tracks.uv,
+                    xy,
+                    self.stereo,
+                    cfg.stereo_win_px,
+                    max_epipolar_px=cfg.stereo_max_epipolar_px,
+                )
+            stats.stereo_matched = int(np.isfinite(xy_right).all(axis=1).sum())
         self.tracks.age += 1
         self.prev_image = image
         self.frame_index += 1
         stats.n_tracks = len(self.tracks)
         stats.times_ms["total"] = 1e3 * (time.perf_counter() - t_start)
         probs = None if self.tracks.probs is None else self.tracks.probs.copy()
-        return FrameObservations(int(t_ns), self.tracks.ids.copy(), xy, probs), stats
+        return FrameObservations(int(t_ns), self.tracks.ids.copy(), xy, probs, xy_right), stats
 
     def _needs_detection(self) -> bool:
         """Few tracks left, and the last detection is a few frames back (or the tracks are starving).
@@ -382,5 +406,6 @@ def summarize(stats: list[FrameStats]) -> dict:
         "desc_rejected": int(sum(s.desc_rejected for s in stats)),
         "ransac_inlier_ratio_mean": float(np.mean(ratios)) if ratios else None,
         "tracks_per_frame_mean": float(np.mean([s.n_tracks for s in stats])) if stats else 0.0,
+        "stereo_matched_per_frame_mean": float(np.mean([s.stereo_matched for s in stats])) if stats else 0.0,
         "times_ms": times,
     }

@@ -88,10 +88,11 @@ def test_corrupt_image_and_imu_gap_complete_with_counted_warnings(synthetic_dyna
     assert report["eval"]["se3"]["ate_rmse_m"] < 1.0
 
 
-def test_real_excerpt_does_not_drift_while_stationary(tmp_path):
+@pytest.mark.parametrize("stereo", [False, True], ids=["mono", "stereo"])
+def test_real_excerpt_does_not_drift_while_stationary(tmp_path, stereo):
     excerpt = shared_path("euroc_v101_micro")
     argv = ["run", "--sequence", str(excerpt), "--out", str(tmp_path), "--classifier", "none", "--descriptor", "orb"]
-    assert main([*argv, "--quiet"]) == 0
+    assert main([*argv, "--quiet"] + (["--stereo"] if stereo else [])) == 0
     report = json.loads((tmp_path / "report.json").read_text())
     traj = read_trajectory(tmp_path / "trajectory.txt")
     assert report["backend"]["init_mode"] == "static" and report["backend"]["resets"] == 0
@@ -99,6 +100,14 @@ def test_real_excerpt_does_not_drift_while_stationary(tmp_path):
     # The MAV stands still with its motors on (ground truth moves 1.7 cm): no false motion from vibration.
     assert np.linalg.norm(traj.p - traj.p[0], axis=1).max() < 0.03
     assert report["eval"]["se3"]["ate_rmse_m"] < 0.02
+    if stereo:  # about half the live tracks are found in cam1 (4 of its images are missing: those frames mono)
+        assert report["frontend"]["stereo_matched_per_frame_mean"] > 0.3 * report["frontend"]["tracks_per_frame_mean"]
+
+
+def test_stereo_without_a_right_camera_is_a_user_error(synthetic_dynamic_3s, tmp_path, capsys):
+    argv = ["run", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), "--stereo", "--quiet"]
+    assert main(argv) == 2
+    assert "--stereo needs a second camera" in capsys.readouterr().err
 
 
 def test_missing_sequence_is_a_user_error(tmp_path, capsys):

@@ -33,12 +33,19 @@ def _timed(estimator: VioEstimator, obs: FrameObservations) -> BackendResult:
     return states, 1e3 * (time.perf_counter() - tic)
 
 
-def _serve(conn: Connection, T_B_C: np.ndarray, noise: ImuNoise, config: BackendConfig, imu: ImuBatch) -> None:
+def _serve(
+    conn: Connection,
+    T_B_C: np.ndarray,
+    noise: ImuNoise,
+    config: BackendConfig,
+    imu: ImuBatch,
+    T_B_C1: np.ndarray | None,
+) -> None:
     """The child's loop: ("frame", obs) -> ("ok", result), ("report",) -> ("ok", dict), ("stop",) ends it."""
     # Ctrl-C reaches the whole process group: the parent decides when to stop, after collecting the last frame.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, which raises KeyboardInterrupt
-    estimator = VioEstimator(T_B_C, noise, config)
+    estimator = VioEstimator(T_B_C, noise, config, T_B_C1)
     estimator.add_imu(imu)
     while True:
         try:
@@ -57,7 +64,8 @@ def _serve(conn: Connection, T_B_C: np.ndarray, noise: ImuNoise, config: Backend
 class BackendWorker:
     """Runs `VioEstimator.add_frame` on submitted frames in order; `collect` returns the oldest one's states.
 
-    `separate_process=False` runs the estimator inline, at `collect` (same results, no overlap).
+    `separate_process=False` runs the estimator inline, at `collect` (same results, no overlap). `T_B_C1`: the
+    right camera, for stereo observations.
     """
 
     def __init__(
@@ -67,6 +75,7 @@ class BackendWorker:
         config: BackendConfig,
         imu: ImuBatch,
         separate_process: bool = True,
+        T_B_C1: np.ndarray | None = None,
     ) -> None:
         self._pending: deque[FrameObservations | None] = deque()  # inline: the frames; process: placeholders
         self._estimator: VioEstimator | None = None
@@ -77,11 +86,12 @@ class BackendWorker:
             methods = multiprocessing.get_all_start_methods()
             ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
             self._conn, child = ctx.Pipe()
-            self._process = ctx.Process(target=_serve, args=(child, T_B_C, noise, config, imu), daemon=True)
+            args = (child, T_B_C, noise, config, imu, T_B_C1)
+            self._process = ctx.Process(target=_serve, args=args, daemon=True)
             self._process.start()
             child.close()
         else:
-            self._estimator = VioEstimator(T_B_C, noise, config)
+            self._estimator = VioEstimator(T_B_C, noise, config, T_B_C1)
             self._estimator.add_imu(imu)
 
     @property

@@ -26,7 +26,7 @@ class RunConfig:
     classifier: str = "mdnet"  # mdnet | oracle (synthetic label images) | none
     weights: str | None = None  # MD-Net weights file; None = the packaged default
     preset: str = "cpu"  # MD-Net size preset of the packaged default weights: cpu | paper
-    stereo: bool = False  # use cam1 to give new tracks depth (EuRoC stereo)
+    stereo: bool = False  # also track into cam1 (EuRoC stereo): the right rays give tracks their depth
     max_frames: int | None = None  # stop after this many camera frames; None = whole sequence
     progress: bool = True  # show a progress bar on stderr
     backend_process: bool = True  # backend in a child process, overlapping the frontend (same results as inline)

@@ -19,8 +19,10 @@ from tqdm import tqdm
 
 from datasets.euroc import EurocSequence, open_euroc
 from frontend.frontend import FrameStats, Frontend, build_frontend, summarize
+from frontend.stereo import StereoRig
 from vio.backend_worker import BackendResult, BackendWorker
 from vio.config import PipelineConfig
+from vio.errors import InputError
 from vio.gyro_prior import body_rotation, camera_rotation
 from vio.prefetch import Prefetcher
 from vio.run_output import RunOutput
@@ -45,7 +47,21 @@ _REPORT_EVERY_S = 2.0
 def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
     run = config.run
     labels = seq.mav0 / "cam0" / "labels" if run.classifier == "oracle" else None
-    return build_frontend(seq.cam0.camera, config.frontend, run.classifier, run.weights, run.preset, labels)
+    frontend = build_frontend(seq.cam0.camera, config.frontend, run.classifier, run.weights, run.preset, labels)
+    if run.stereo:
+        frontend.stereo = StereoRig(seq.cam1.camera, np.linalg.inv(seq.cam1.T_B_C) @ seq.cam0.T_B_C)
+    return frontend
+
+
+def _frames(seq: EurocSequence, config: PipelineConfig) -> list:
+    """cam0's frames, or with stereo `(cam0 frame, cam1 frame of the same stamp or None)` pairs."""
+    left = seq.frames(0)[: config.run.max_frames]
+    if not config.run.stereo:
+        return left
+    if seq.cam1 is None:
+        raise InputError(f"{seq.mav0}: --stereo needs a second camera (mav0/cam1), and there is none")
+    right = {f.t_ns: f for f in seq.frames(1)}
+    return [(f, right.get(f.t_ns)) for f in left]
 
 
 class _Loop:
@@ -57,7 +73,12 @@ class _Loop:
         self.shift_ns = round(seq.cam0.timeshift_cam_imu_s * 1e9)
         backend_cfg = dataclasses.replace(config.backend, focal_px=float(seq.cam0.camera.fx))
         self.backend = BackendWorker(  # before the frontend loads MD-Net: the child is forked from a lean process
-            self.T_B_C, seq.imu_sensor.noise, backend_cfg, seq.imu, separate_process=config.run.backend_process
+            self.T_B_C,
+            seq.imu_sensor.noise,
+            backend_cfg,
+            seq.imu,
+            separate_process=config.run.backend_process,
+            T_B_C1=seq.cam1.T_B_C if config.run.stereo else None,
         )
         self.frontend = _make_frontend(seq, config)
         self.times = StageTimes()
@@ -69,8 +90,9 @@ class _Loop:
         self.n_submitted = self.n_collected = 0
         self.last_save = time.perf_counter()
 
-    def step(self, frame, image: np.ndarray | None, decode_ms: float) -> None:
-        """Track one decoded frame, hand it to the backend, write the poses of the frames the backend finished."""
+    def step(self, frame, image: np.ndarray | None, decode_ms: float, right: np.ndarray | None = None) -> None:
+        """Track one decoded frame (and its right image, stereo), hand it to the backend, write the poses of the
+        frames the backend finished."""
         self.times.add("decode", decode_ms)
         if image is None:
             self.counts["undecodable_image"] += 1
@@ -82,7 +104,7 @@ class _Loop:
             R_B0_B1 = body_rotation(self.seq.imu, self.prev_t_ns, t_ns, self._bias_for_frontend())
             prior = camera_rotation(R_B0_B1, self.T_B_C)
         self.times.current = "frontend"
-        obs, stats = self.frontend.process(t_ns, image, prior)
+        obs, stats = self.frontend.process(t_ns, image, prior, right)
         for name, ms in stats.times_ms.items():
             self.times.add(_STAGE_NAMES.get(name, name), ms)
         self.frame_stats.append(stats)
@@ -144,7 +166,8 @@ def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConf
     """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`."""
     config = config or PipelineConfig()
     seq = open_euroc(sequence)
-    frames = seq.frames(0)[: config.run.max_frames]
+    items = _frames(seq, config)
+    frames = [item[0] for item in items] if config.run.stereo else items
     duration = _sequence_duration_s(frames)
     base = {
         "sequence": str(sequence),
@@ -153,15 +176,19 @@ def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConf
         "classifier": config.run.classifier,
         "motion_filter": config.frontend.motion_filter,
         "descriptor": config.frontend.descriptor,
+        "stereo": config.run.stereo,
         "reader_warnings": dict(seq.warnings),
     }
     with RunOutput(out_dir, base) as out:
         loop = _Loop(seq, config, out, duration)
-        frames_ahead = Prefetcher(frames)
+        frames_ahead = Prefetcher(items, stereo=config.run.stereo)
         bar = tqdm(total=len(frames), desc="vio run", unit="frame", disable=not config.run.progress, leave=False)
         try:
-            for frame, image, decode_ms in frames_ahead:
-                loop.step(frame, image, decode_ms)
+            for item, images, decode_ms in frames_ahead:
+                if config.run.stereo:
+                    loop.step(item[0], images[0], decode_ms, images[1])
+                else:
+                    loop.step(item, images, decode_ms)
                 bar.update()
                 bar.set_postfix_str(loop.times.current, refresh=False)
         finally:

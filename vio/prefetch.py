@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
@@ -12,31 +12,38 @@ import numpy as np
 from vio.types import Frame
 
 
-def _timed_load(frame: Frame) -> tuple[np.ndarray | None, float]:
+def _load_pair(frames: tuple[Frame, Frame | None]) -> tuple[np.ndarray | None, np.ndarray | None]:
+    left, right = frames
+    return left.load(), None if right is None else right.load()
+
+
+def _timed(load: Callable, item: object) -> tuple[object, float]:
     tic = time.perf_counter()
-    image = frame.load()
-    return image, 1e3 * (time.perf_counter() - tic)
+    result = load(item)
+    return result, 1e3 * (time.perf_counter() - tic)
 
 
 class Prefetcher:
     """Iterates `(frame, image or None, decode ms)` in order, keeping `depth` decodes in flight.
 
-    Only `depth` images are held at a time, so a long sequence does not fill memory.
+    Only `depth` images are held at a time, so a long sequence does not fill memory. With `stereo=True` the items
+    are `(left frame, right frame or None)` pairs and the images `(left, right)` pairs.
     """
 
-    def __init__(self, frames: Iterable[Frame], depth: int = 2) -> None:
+    def __init__(self, frames: Iterable, depth: int = 2, stereo: bool = False) -> None:
         self._frames = iter(frames)
+        self._load = _load_pair if stereo else Frame.load
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="decode")
-        self._queue: deque[tuple[Frame, Future]] = deque()
+        self._queue: deque[tuple[object, Future]] = deque()
         for _ in range(max(1, depth)):
             self._submit_next()
 
     def _submit_next(self) -> None:
         frame = next(self._frames, None)
         if frame is not None:
-            self._queue.append((frame, self._pool.submit(_timed_load, frame)))
+            self._queue.append((frame, self._pool.submit(_timed, self._load, frame)))
 
-    def __iter__(self) -> Iterator[tuple[Frame, np.ndarray | None, float]]:
+    def __iter__(self) -> Iterator[tuple[object, object, float]]:
         while self._queue:
             frame, future = self._queue.popleft()
             self._submit_next()

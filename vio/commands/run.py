@@ -34,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--weights", default=None, help="MD-Net weights file (default: the packaged one)")
     parser.add_argument("--max-frames", type=int, default=None, help="stop after this many camera frames")
+    parser.add_argument(
+        "--stereo", action="store_true", help="also use the right camera (EuRoC cam1): stereo matches give depth"
+    )
     parser.add_argument("--plot", action="store_true", help="write DIR/trajectory.png (with ground truth if any)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -49,6 +52,7 @@ def _config(args: argparse.Namespace):
     for key in ("classifier", "weights", "max_frames"):
         if getattr(args, key) is not None:
             setattr(config.run, key, getattr(args, key))
+    config.run.stereo = config.run.stereo or args.stereo
     config.run.progress = not args.quiet
     return config
 
