@@ -48,13 +48,15 @@ def bench_eqvio() -> dict:
 
 
 def bench_synthetic(duration_s: float) -> list[dict]:
-    """Static/moving starts with and without 5 % outliers, and a 3 s blackout."""
+    """Static/moving starts with and without 5 % outliers, a 3 s blackout, and both starts with stereo tracks."""
     cases = {
         "static_clean": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50)),
         "static_outliers5": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, outlier_fraction=0.05)),
         "moving_clean": dict(tracks=TrackSimConfig(max_tracks=50)),
         "moving_outliers5": dict(tracks=TrackSimConfig(max_tracks=50, outlier_fraction=0.05)),
         "blackout_3s": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, blackouts_s=((10.0, 13.0),))),
+        "static_clean_stereo": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50), stereo=True),
+        "moving_outliers5_stereo": dict(tracks=TrackSimConfig(max_tracks=50, outlier_fraction=0.05), stereo=True),
     }
     rows = []
     for name, kw in cases.items():
