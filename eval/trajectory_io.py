@@ -213,10 +213,16 @@ class TumWriter:
         self.count += 1
 
     def close(self) -> None:
-        """Close the file (poses already written stay on disk)."""
+        """Close the file (poses already written stay on disk) and count its poses again.
+
+        An interrupt (Ctrl-C, SIGTERM) can land between a line's write and `count += 1`; recounting the closed
+        file keeps `count` (the report's `poses_written`) equal to what is on disk.
+        """
         if self._file is not None:
             self._file.close()
             self._file = None
+            with self.path.open() as f:
+                self.count = sum(1 for line in f if line.strip() and not line.startswith("#"))
 
     def __exit__(self, *exc: object) -> None:
         self.close()

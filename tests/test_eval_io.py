@@ -119,3 +119,12 @@ def test_bad_files_raise_one_clear_error(tmp_path, content, match):
 def test_missing_file(tmp_path):
     with pytest.raises(TrajectoryFileError, match="no such file"):
         read_trajectory(tmp_path / "absent.txt")
+
+
+def test_tum_writer_counts_what_is_on_disk_after_close(tmp_path):
+    writer = TumWriter(tmp_path / "traj.txt")
+    with writer:
+        for i in range(3):
+            writer.write(0.1 * i, np.eye(4))
+        writer.count -= 1  # what an interrupt between a line's write and its count leaves
+    assert writer.count == 3 == len(read_trajectory(tmp_path / "traj.txt"))
