@@ -45,3 +45,19 @@ def test_backend_errors_reach_the_caller_and_the_child_serves_on(synthetic_dynam
     finally:
         worker.close()
     assert not worker._process.is_alive()
+
+
+def test_a_killed_backend_is_an_error_not_a_hang(synthetic_dynamic_3s):
+    seq = open_euroc(synthetic_dynamic_3s)
+    worker = BackendWorker(seq.cam0.T_B_C, seq.imu_sensor.noise, BackendConfig(), seq.imu)
+    try:
+        worker._process.kill()
+        worker._process.join(timeout=10)
+        worker._pending.append(None)  # as if a frame had been sent just before the child died
+        with pytest.raises(MdvioError, match="backend process ended"):
+            worker.collect()
+        assert worker.n_pending == 0 and "unavailable" in worker.report()
+        with pytest.raises(MdvioError, match="backend process ended"):
+            worker.submit(FrameObservations(seq.frames(0)[0].t_ns, np.arange(3), np.zeros((3, 2))))
+    finally:
+        worker.close()

@@ -24,6 +24,7 @@ from calib.imu_noise import ImuNoise
 from vio.errors import MdvioError
 from vio.types import FrameObservations, ImuBatch, StateEstimate
 
+_ALIVE_CHECK_S = 1.0  # while waiting for the child, check this often that it still lives, s
 BackendResult = tuple[list[StateEstimate], float]  # the states one frame gave, and its backend time (ms)
 
 
@@ -114,7 +115,11 @@ class BackendWorker:
         """The oldest submitted frame's states and time (waits for it); the backend's errors re-raised."""
         if self._estimator is not None:
             return _timed(self._estimator, self._pending.popleft())  # popped first: never re-run a cut-short frame
-        reply = self._receive()  # an interrupt while waiting leaves the frame pending, for the caller to collect
+        try:
+            reply = self._receive()  # an interrupt while waiting leaves the frame pending, for the caller to collect
+        except MdvioError:
+            self._pending.clear()  # the child is gone: nothing pending will come back
+            raise
         self._pending.popleft()
         return self._payload(reply)
 
@@ -141,6 +146,10 @@ class BackendWorker:
 
     def _receive(self) -> tuple[str, object]:
         try:
+            # A child that dies before it took its end of the pipe (spawn) leaves no EOF to wait for: poll.
+            while not self._conn.poll(_ALIVE_CHECK_S):
+                if not self._process.is_alive():
+                    raise EOFError
             return self._conn.recv()
         except (EOFError, OSError):
             raise MdvioError(f"backend process ended unexpectedly (exit code {self._process.exitcode})") from None
