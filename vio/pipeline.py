@@ -23,6 +23,7 @@ from frontend.stereo import StereoRig
 from vio.backend_worker import BackendResult, BackendWorker
 from vio.config import PipelineConfig
 from vio.errors import InputError
+from vio.filter_watch import FilterWatch
 from vio.gyro_prior import body_rotation, camera_rotation
 from vio.prefetch import Prefetcher
 from vio.run_output import RunOutput
@@ -83,6 +84,7 @@ class _Loop:
         self.frontend = _make_frontend(seq, config)
         self.times = StageTimes()
         self.frame_stats: list[FrameStats] = []
+        self.filter_watch = FilterWatch()
         self.counts: Counter = Counter()
         self.prev_t_ns: int | None = None
         self.bias_gyro = np.zeros(3)
@@ -108,6 +110,9 @@ class _Loop:
         for name, ms in stats.times_ms.items():
             self.times.add(_STAGE_NAMES.get(name, name), ms)
         self.frame_stats.append(stats)
+        warning = self.filter_watch.check(stats.filter)
+        if warning:
+            log.warning(warning)
         self.times.current = "backend"
         self.backend.submit(obs)
         self.n_submitted += 1
@@ -148,6 +153,7 @@ class _Loop:
         wall = self.out.elapsed_s()
         frontend = summarize(self.frame_stats) if self.frame_stats else {}
         frontend.pop("times_ms", None)
+        frontend["filter_dropped_share"] = round(self.filter_watch.dropped_share, 4)
         return {
             "frames_processed": self.counts["frames_processed"],
             "undecodable_images": self.counts["undecodable_image"],

@@ -1,0 +1,38 @@
+"""The warning for a motion filter that drops nearly every corner (a classifier out of its domain)."""
+
+import logging
+
+from frontend.motion_filter import FilterCounts
+from tests.conftest import shared_path
+from vio.config import PipelineConfig
+from vio.filter_watch import FilterWatch
+from vio.pipeline import run_sequence
+
+
+def _counts(seen: int, moving: int) -> FilterCounts:
+    counts = FilterCounts(seen=seen)
+    counts.dropped["moving"] = moving
+    return counts
+
+
+def test_warns_once_when_most_corners_are_dropped():
+    watch = FilterWatch(max_share=0.75, min_seen=1000)
+    assert watch.check(_counts(500, 490)) is None  # too few corners yet to judge
+    message = watch.check(_counts(600, 500))
+    assert message is not None and "dropped 90 % of 1100 corners" in message and "'moving'" in message
+    assert watch.check(_counts(100, 100)) is None  # once is enough
+    assert abs(watch.dropped_share - 1090 / 1200) < 1e-12
+
+
+def test_a_busy_but_plausible_street_does_not_warn():
+    watch = FilterWatch()
+    assert all(watch.check(_counts(1000, 300)) is None for _ in range(5))  # 30 %: the dynamic preset drops 27 %
+
+
+def test_shipped_mdnet_on_the_real_room_warns(tmp_path, caplog):
+    config = PipelineConfig()
+    config.run.progress = False
+    with caplog.at_level(logging.WARNING, logger="vio.pipeline"):
+        report = run_sequence(shared_path("euroc_v101_micro"), tmp_path, config)
+    assert report["frontend"]["filter_dropped_share"] > 0.75  # 0.90 measured: synthetic-only training
+    assert sum("the motion filter dropped" in r.message for r in caplog.records) == 1
