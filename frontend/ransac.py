@@ -16,6 +16,17 @@ import numpy as np
 MIN_POINTS_5PT = 5
 ROTATION_ONLY_FACTOR = 2.0  # rotation-only residual bound, in units of the RANSAC threshold
 ROTATION_ONLY_SHARE = 0.9  # rotation-only model wins if it explains this share of the epipolar inliers
+_CHUNK = 16  # 2-point hypotheses scored per numpy pass
+
+
+def _iterations_needed(inlier_share: float, confidence: float) -> float:
+    """RANSAC's sample count for a 2-point model: `log(1 - confidence) / log(1 - w^2)`."""
+    good = min(max(inlier_share, 0.0), 1.0) ** 2
+    if good >= 1.0:
+        return 1.0
+    if good <= 0.0 or confidence >= 1.0:
+        return float("inf")
+    return float(np.log(1.0 - confidence) / np.log(1.0 - good))
 
 
 @dataclass
@@ -81,7 +92,7 @@ def ransac_essential(
     n = len(xy0)
     x0, x1 = _homogeneous(xy0), _homogeneous(xy1)
     if R_1_0 is not None:
-        return _ransac_known_rotation(x0, x1, np.asarray(R_1_0, float), threshold, max_iters, seed)
+        return _ransac_known_rotation(x0, x1, np.asarray(R_1_0, float), threshold, max_iters, seed, confidence)
     if n < MIN_POINTS_5PT:
         return RansacResult(np.ones(n, bool), None, 1.0 if n else 0.0)
     cv2.setRNGSeed(seed)
@@ -113,9 +124,19 @@ def essential_from_inliers(x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
 
 
 def _ransac_known_rotation(
-    x0: np.ndarray, x1: np.ndarray, R_1_0: np.ndarray, threshold: float, max_iters: int, seed: int
+    x0: np.ndarray,
+    x1: np.ndarray,
+    R_1_0: np.ndarray,
+    threshold: float,
+    max_iters: int,
+    seed: int,
+    confidence: float = 0.999,
 ) -> RansacResult:
-    """2-point RANSAC for the translation direction: each match gives `t . ((R x0) x x1) = 0`."""
+    """2-point RANSAC for the translation direction: each match gives `t . ((R x0) x x1) = 0`.
+
+    Hypotheses are scored in chunks and the loop stops once `confidence` is reached for the best inlier share so
+    far (at 98 % inliers one chunk is plenty; scoring all `max_iters` was most of the frontend's RANSAC time).
+    """
     n = len(x0)
     if n < 2:
         return RansacResult(np.ones(n, bool), None, 1.0 if n else 0.0)
@@ -127,10 +148,14 @@ def _ransac_known_rotation(
     norm = np.linalg.norm(t, axis=1, keepdims=True)
     # a zero norm means both samples have no parallax (pure rotation): any t fits, try the best-fit one below
     t = np.where(norm > 1e-12, t / np.maximum(norm, 1e-12), np.array([0.0, 0.0, 1.0]))
-    errors = sampson_distance(skew(t) @ R_1_0, x0, x1)
-    counts = (errors <= threshold).sum(axis=1)
-    best = int(np.argmax(counts))
-    inliers = errors[best] <= threshold
+    best, best_count = 0, -1
+    for start in range(0, max_iters, _CHUNK):
+        counts = (sampson_distance(skew(t[start : start + _CHUNK]) @ R_1_0, x0, x1) <= threshold).sum(axis=1)
+        if counts.max() > best_count:
+            best, best_count = start + int(np.argmax(counts)), int(counts.max())
+        if start + _CHUNK >= _iterations_needed(best_count / n, confidence):
+            break
+    inliers = sampson_distance(skew(t[best]) @ R_1_0, x0, x1) <= threshold
     if inliers.sum() >= 2:
         # refine: t is the null vector of the inliers' constraint normals
         t_ref = np.linalg.svd(a[inliers], full_matrices=False)[2][-1]

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
-from frontend.ransac import ransac_essential, sampson_distance, skew
+from frontend.ransac import _iterations_needed, ransac_essential, sampson_distance, skew
 
 
 def _two_views(rng, n=200, outlier_share=0.3, translation=(0.3, 0.05, 0.1), noise=0.5 / 460):
@@ -51,6 +52,19 @@ def test_rotation_prior_two_point_ransac_matches(rng):
     E_true = skew(t) @ R_1_0
     cos = abs(np.sum(result.E * E_true)) / (np.linalg.norm(result.E) * np.linalg.norm(E_true))
     assert cos > 0.99
+
+
+@pytest.mark.parametrize("outlier_share", [0.02, 0.6])
+def test_two_point_ransac_stops_early_without_losing_inliers(rng, outlier_share):
+    xy0, xy1, R_1_0, _ = _two_views(rng, outlier_share=outlier_share)
+    early = ransac_essential(xy0, xy1, threshold=THRESHOLD, R_1_0=R_1_0)
+    exhaustive = ransac_essential(xy0, xy1, threshold=THRESHOLD, R_1_0=R_1_0, confidence=1.0)  # all 200
+    true_error = _true_epipolar_error(xy0, xy1, R_1_0)
+    assert np.mean(early.inliers[true_error < 0.5 * THRESHOLD]) > 0.95
+    assert np.mean(early.inliers[true_error > 2 * THRESHOLD]) < 0.05
+    assert abs(early.inlier_ratio - exhaustive.inlier_ratio) <= 0.01
+    # 2-point samples needed for 99.9 %: 2.1 at 98 % inliers, 39.6 at 40 %
+    assert _iterations_needed(0.98, 0.999) < 3 and 39 < _iterations_needed(0.4, 0.999) < 40
 
 
 def test_pure_rotation_with_prior_keeps_all_good_points(rng):
