@@ -61,3 +61,12 @@ def test_a_killed_backend_is_an_error_not_a_hang(synthetic_dynamic_3s):
             worker.submit(FrameObservations(seq.frames(0)[0].t_ns, np.arange(3), np.zeros((3, 2))))
     finally:
         worker.close()
+
+
+def test_report_with_frames_in_flight_says_so(synthetic_dynamic_3s):
+    seq = open_euroc(synthetic_dynamic_3s)
+    worker = BackendWorker(seq.cam0.T_B_C, seq.imu_sensor.noise, BackendConfig(), seq.imu, separate_process=False)
+    worker.submit(FrameObservations(seq.frames(0)[0].t_ns, np.arange(3), np.zeros((3, 2))))
+    assert worker.report() == {"unavailable": "1 frames still pending"}  # a failed run's report is still written
+    worker.collect()
+    assert worker.report()["keyframes"] == 0

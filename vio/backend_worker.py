@@ -124,9 +124,10 @@ class BackendWorker:
         return self._payload(reply)
 
     def report(self) -> dict:
-        """The estimator's report (collect every pending frame first); says so when the child is gone."""
-        if self._pending:
-            raise RuntimeError("BackendWorker.report: frames are still pending")
+        """The estimator's report (collect every pending frame first); says so when the child is gone or frames
+        are still pending."""
+        if self._pending:  # a run that failed while frames were in flight: its report must still be written
+            return {"unavailable": f"{len(self._pending)} frames still pending"}
         if self._estimator is not None:
             return self._estimator.report()
         try:
