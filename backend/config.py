@@ -28,6 +28,10 @@ class BackendConfig:
     keep_leaving_tracks: bool = True  # a factor losing a keyframe to the window edge is kept, linearised
     keep_min_parallax_px: float = 40.0  # ... if its rays spread over this many px (low-parallax factors are far
     # from linear in the depth: kept all, an 8 s forward walk went unstable, 0.39 m instead of 0.09 m)
+    keep_max_chi2_per_obs: float = 0.3  # ... and if it is settled: whitened squared error per observation below
+    # this where it is linearised (~1.1 px RMS at 2 px sigma). Frozen unsettled factors dragged the window: 0.5-0.9 m
+    # jumps in busy streets; with the check, dynamic seed 1 20 s / 60 s 0.24 / 0.175 -> 0.042 / 0.093 m, seed 2 20 s
+    # 0.060 -> 0.041, eqvio 0.021 -> 0.018, loop drift 0.42 -> 0.29 %; static seed 3 20 s 0.040 -> 0.047 m
     max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
     # --- IMU
     imu_noise_scale: float = 5.0  # inflate the datasheet densities (motor vibration, unmodelled effects); 20 was

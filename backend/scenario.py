@@ -31,6 +31,7 @@ SYNTHETIC_CONFIG = BackendConfig(
     track_jitter_px=1.0,
     zero_velocity_imu_sigmas=2.5,
     keep_min_parallax_px=10.0,
+    keep_max_chi2_per_obs=float("inf"),  # its observations carry the modelled noise (chi2 ~ 2 each): no settling test
 )
 DEFAULT_TRACKS = TrackSimConfig(max_tracks=50)
 

@@ -8,6 +8,8 @@ A factor about to lose a keyframe to marginalisation is not shortened, though: d
 observations throws away what the track said about it, and the window then drifts (on noise-free synthetic
 data: 7 cm in 20 s with a 2.5 s lag, 5 mm without marginalisation). Such a factor is replaced by its
 linearisation, which the smoother marginalises together with the keyframe, and the track starts a new factor.
+Only a well-conditioned (enough parallax) and settled (small error where it is linearised) factor is frozen; the
+others are shortened as before.
 
 With a second camera (`T_B_C1`, stereo), an observation is a slot `(keyframe, camera)` and each factor is a
 `SmartProjectionRigFactor` over the two-camera rig: the right image gives a new track its depth at once.
@@ -129,7 +131,10 @@ class SmartFactorBook:
         for rec, well_conditioned in zip(leaving, parallax_px >= self.config.keep_min_parallax_px, strict=True):
             if not well_conditioned:
                 continue
-            linear = self._factor(rec, rec.factor_slots).linearize(values)
+            factor = self._factor(rec, rec.factor_slots)
+            if factor.error(values) > self.config.keep_max_chi2_per_obs * 0.5 * len(rec.factor_slots):
+                continue  # not settled where it is linearised: frozen, its error would drag the window's poses
+            linear = factor.linearize(values)
             graph.add(gtsam.LinearContainerFactor(linear, values))
             remove.append(rec.factor_index)
             rec.obs.clear()
