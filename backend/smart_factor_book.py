@@ -249,11 +249,12 @@ class SmartFactorBook:
         threshold = cfg.outlier_threshold_px / cfg.focal_px
         usable: dict[int, tuple[Slot, ...]] = {}
         while len(active):
-            p_W, ok = triangulate_dlt(poses[active], xy[active], keep[active])
-            err, z = reprojection_errors(poses[active], xy[active], p_W)
-            err = np.where(keep[active], err, -1.0)
+            poses_a, xy_a, keep_a = poses[active], xy[active], keep[active]
+            p_W, ok = triangulate_dlt(poses_a, xy_a, keep_a)
+            err, z = reprojection_errors(poses_a, xy_a, p_W)
+            err = np.where(keep_a, err, -1.0)
             worst = np.argmax(err, axis=1)
-            good = (err[np.arange(len(active)), worst] <= threshold) & np.all((z > 0) | ~keep[active], axis=1)
+            good = (err[np.arange(len(active)), worst] <= threshold) & np.all((z > 0) | ~keep_a, axis=1)
             for i in active[ok & good]:
                 rec, slots = rec_ks[i]
                 usable[id(rec)] = tuple(slot for slot, m in zip(slots, keep[i], strict=False) if m)

@@ -25,7 +25,7 @@ from vio.config import PipelineConfig
 from vio.errors import InputError
 from vio.filter_watch import FilterWatch
 from vio.gyro_prior import body_rotation, camera_rotation
-from vio.prefetch import Prefetcher
+from vio.prefetch import Prefetcher, load_pair
 from vio.run_output import RunOutput
 from vio.stage_times import StageTimes
 
@@ -54,11 +54,11 @@ def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
     return frontend
 
 
-def _frames(seq: EurocSequence, config: PipelineConfig) -> list:
-    """cam0's frames, or with stereo `(cam0 frame, cam1 frame of the same stamp or None)` pairs."""
+def _frame_pairs(seq: EurocSequence, config: PipelineConfig) -> list:
+    """`(cam0 frame, cam1 frame of the same stamp, or None in mono)` pairs."""
     left = seq.frames(0)[: config.run.max_frames]
     if not config.run.stereo:
-        return left
+        return [(f, None) for f in left]
     if seq.cam1 is None:
         raise InputError(f"{seq.mav0}: --stereo needs a second camera (mav0/cam1), and there is none")
     right = {f.t_ns: f for f in seq.frames(1)}
@@ -172,8 +172,8 @@ def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConf
     """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`."""
     config = config or PipelineConfig()
     seq = open_euroc(sequence)
-    items = _frames(seq, config)
-    frames = [item[0] for item in items] if config.run.stereo else items
+    pairs = _frame_pairs(seq, config)
+    frames = [left for left, _ in pairs]
     duration = _sequence_duration_s(frames)
     base = {
         "sequence": str(sequence),
@@ -187,14 +187,11 @@ def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConf
     }
     with RunOutput(out_dir, base) as out:
         loop = _Loop(seq, config, out, duration)
-        frames_ahead = Prefetcher(items, stereo=config.run.stereo)
+        frames_ahead = Prefetcher(pairs, load=load_pair)
         bar = tqdm(total=len(frames), desc="vio run", unit="frame", disable=not config.run.progress, leave=False)
         try:
-            for item, images, decode_ms in frames_ahead:
-                if config.run.stereo:
-                    loop.step(item[0], images[0], decode_ms, images[1])
-                else:
-                    loop.step(item, images, decode_ms)
+            for (frame, _), (image, right), decode_ms in frames_ahead:
+                loop.step(frame, image, decode_ms, right)
                 bar.update()
                 bar.set_postfix_str(loop.times.current, refresh=False)
         finally:

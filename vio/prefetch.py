@@ -12,7 +12,8 @@ import numpy as np
 from vio.types import Frame
 
 
-def _load_pair(frames: tuple[Frame, Frame | None]) -> tuple[np.ndarray | None, np.ndarray | None]:
+def load_pair(frames: tuple[Frame, Frame | None]) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Decode a `(left, right or None)` pair of frames."""
     left, right = frames
     return left.load(), None if right is None else right.load()
 
@@ -26,13 +27,13 @@ def _timed(load: Callable, item: object) -> tuple[object, float]:
 class Prefetcher:
     """Iterates `(frame, image or None, decode ms)` in order, keeping `depth` decodes in flight.
 
-    Only `depth` images are held at a time, so a long sequence does not fill memory. With `stereo=True` the items
-    are `(left frame, right frame or None)` pairs and the images `(left, right)` pairs.
+    Only `depth` images are held at a time, so a long sequence does not fill memory. `load` decodes one item
+    (`Frame.load`; `load_pair` for `(left, right or None)` frame pairs).
     """
 
-    def __init__(self, frames: Iterable, depth: int = 2, stereo: bool = False) -> None:
+    def __init__(self, frames: Iterable, depth: int = 2, load: Callable = Frame.load) -> None:
         self._frames = iter(frames)
-        self._load = _load_pair if stereo else Frame.load
+        self._load = load
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="decode")
         self._queue: deque[tuple[object, Future]] = deque()
         for _ in range(max(1, depth)):

@@ -104,10 +104,10 @@ def simulate_tracks(
         ids = np.array([active[p][0] for p in pts], dtype=np.int64)
         right = None
         if T_B_C1 is not None:
-            idx1, xy1 = _visible(points_W, T_W_B(t_s) @ T_B_C1, cfg)
-            exact = np.full((len(points_W), 2), np.nan)
-            exact[idx1] = xy1
-            right = _corrupt(exact[pts].reshape(-1, 2), rng, cfg)
+            seen, xy1 = _visible(points_W[pts].reshape(-1, 3), T_W_B(t_s) @ T_B_C1, cfg)  # only the tracked points
+            exact = np.full((len(pts), 2), np.nan)
+            exact[seen] = xy1
+            right = _corrupt(exact, rng, cfg)
         frames.append(FrameObservations(int(t_ns), ids, obs, xy_right=right))
     return frames
 
