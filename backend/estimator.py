@@ -153,8 +153,6 @@ class VioEstimator:
     def _start(self, init: InitResult) -> list[StateEstimate]:
         """Insert the initial keyframe(s) with priors, IMU factors between them and their tracks."""
         cfg = self.cfg
-        if self.init_mode is None:
-            self.init_mode, self.init_t_ns = init.mode, init.frames[-1].t_ns
         if self.anchor_T_W_B is not None:
             init = anchored(init, self.anchor_T_W_B)
         self._new_smoother()
@@ -184,8 +182,15 @@ class VioEstimator:
             self.book.add_observations(k, frame.track_ids, frame.xy, frame.xy_right)
             self.kf = k
             self.estimate.insert(X(k), gtsam.Pose3(T_W_B))
-        self.smoother.update(graph, values, stamps)  # priors only at this point: well posed
-        self._refresh_estimate()
+        try:  # priors and IMU only: well posed, yet a loose velocity prior can leave Cholesky short of rank
+            self.smoother.update(graph, values, stamps)
+            self._refresh_estimate()
+        except RuntimeError as err:
+            detail = f"start: {type(err).__name__}: {' '.join(str(err).split())[:100]}"
+            self._reinitialize(init.frames[-1], detail, kind="solver")
+            return []
+        if self.init_mode is None:
+            self.init_mode, self.init_t_ns = init.mode, init.frames[-1].t_ns
         if not static:
             self._refine_start(range(first_kf, self.kf + 1), init.frames[-1].t_ns)
         self.last_kf_obs = init.frames[-1]
@@ -239,11 +244,11 @@ class VioEstimator:
         self._reset_pim(obs.t_ns)
         return self._keyframe_estimate(k, obs.t_ns)
 
-    def _reinitialize(self, obs: FrameObservations, reason: str) -> None:
+    def _reinitialize(self, obs: FrameObservations, reason: str, kind: str = "divergence") -> None:
         """A diverged state cannot seed its own recovery (restarting from it diverges again and again):
         drop the smoother and its factors, and initialise anew from the next frames, continuing from the last
         trusted pose (`anchor_T_W_B`). Frames until then get no pose."""
-        self.failures.record(self._rel_s(obs.t_ns), "divergence", reason, "reinitialize")
+        self.failures.record(self._rel_s(obs.t_ns), kind, reason, "reinitialize")
         self.smoother = None
         self.kf_t_s.clear()
         self.book = SmartFactorBook(self.T_B_C, self.cfg, self.T_B_C1)

@@ -1,5 +1,7 @@
 """Recovery from a diverged state: detect it once, re-initialise, and carry on from the last trusted pose."""
 
+from dataclasses import replace
+
 import numpy as np
 
 from backend.estimator import VioEstimator
@@ -35,3 +37,22 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
     after = err[t_state > 8.0]
     # The offset the knock caused is kept (the anchor is the last pose before detection), but it stops growing.
     assert after.max() - after.min() < 2.0
+
+
+def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
+    # A 3 m/s velocity prior next to the datasheet-tight IMU leaves GTSAM's Cholesky short of rank in the very
+    # first update (priors and IMU factors only); that update used to raise out of `add_frame`.
+    duration = 4.0
+    traj = make_trajectory("handheld", duration, seed=3)
+    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=3)
+    points = make_world("static", seed=3).sample_static_points(20000, seed=3)
+    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
+    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, replace(SYNTHETIC_CONFIG, init_velocity_sigma_mps=3.0))
+    est.add_imu(sim.imu)
+    for f in frames:
+        est.add_frame(f)
+
+    failures = est.report()["failures"]
+    assert failures and all(f["kind"] == "solver" and f["action"] == "reinitialize" for f in failures)
+    assert failures[0]["detail"].startswith("start: ")
+    assert not est.initialized and est.report()["init_mode"] is None  # no start was made, so none is reported
