@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import torch
 
-from frontend.mdnet import STRIDE, MDNet, fused_for_inference
+from frontend.mdnet import STRIDE, MDNet, cell_offset_px, fused_for_inference
 from frontend.sampling import sample_descriptors, sample_map
 from vio.errors import InputError
 
@@ -47,7 +47,7 @@ class Classifier(Protocol):
 
 @dataclass
 class MDNetAnalysis:
-    """MD-Net's two maps for one image, `(1, 3, h, w)` probabilities and `(1, 128, h, w)` descriptors."""
+    """MD-Net's two maps for one image, `(1, 3, h, w)` probabilities and `(1, 128, u h, u w)` descriptors."""
 
     probs: torch.Tensor
     desc: torch.Tensor
@@ -55,12 +55,13 @@ class MDNetAnalysis:
 
     def class_probs_at(self, uv: np.ndarray) -> np.ndarray:
         """Bilinear probabilities at `(N, 2)` pixels, renormalised to sum to 1: `(N, 3)`."""
-        p = sample_map(self.probs, uv, STRIDE, (STRIDE - 1) / 2, self.input_scale).numpy().astype(np.float64)
+        p = sample_map(self.probs, uv, STRIDE, cell_offset_px(STRIDE), self.input_scale).numpy().astype(np.float64)
         return p / np.maximum(p.sum(axis=1, keepdims=True), 1e-12)
 
     def descriptors_at(self, uv: np.ndarray) -> np.ndarray:
         """Bilinear unit descriptors at `(N, 2)` pixels: `(N, 128)` float32."""
-        return sample_descriptors(self.desc, uv, STRIDE, (STRIDE - 1) / 2, self.input_scale).numpy()
+        stride = STRIDE * self.probs.shape[-1] // self.desc.shape[-1]  # the descriptor map may be finer
+        return sample_descriptors(self.desc, uv, stride, cell_offset_px(stride), self.input_scale).numpy()
 
 
 class MDNetClassifier:

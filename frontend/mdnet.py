@@ -24,10 +24,18 @@ class MDNetConfig:
 
     `width` multiplies every hidden channel count (64, 128, 256); `input_scale` resizes the image before the
     network (1.0 = full resolution). The descriptor stays 128-d and the motion head 3 classes at any width.
+    `desc_upsample` sub-divides each descriptor cell (pixel shuffle): the descriptor map's stride is
+    `STRIDE / desc_upsample` network pixels.
     """
 
     width: float = 1.0
     input_scale: float = 1.0
+    desc_upsample: int = 1
+
+    @property
+    def desc_stride(self) -> int:
+        """Network pixels between descriptor cells."""
+        return STRIDE // self.desc_upsample
 
     def channels(self, base: int) -> int:
         """`base` channels scaled by the width multiplier, at least 8."""
@@ -35,9 +43,13 @@ class MDNetConfig:
 
 
 # The paper's network, and the CPU default: half the channels on a half-resolution image (~16x fewer FLOPs).
+# `cpu-fine` splits each descriptor cell in four, so its descriptor grid is the paper's 8 full-resolution pixels
+# again (the cpu net's is 16): on that coarse grid even the teacher's own map falls from 71 to 54 % HPatches
+# accuracy at 3 px, and to 0.80 cosine at corners, the bound the cpu student (0.75) was close to.
 PRESETS: dict[str, MDNetConfig] = {
     "paper": MDNetConfig(width=1.0, input_scale=1.0),
     "cpu": MDNetConfig(width=0.5, input_scale=0.5),
+    "cpu-fine": MDNetConfig(width=0.5, input_scale=0.5, desc_upsample=2),
 }
 
 
@@ -93,32 +105,35 @@ class MotionHead(nn.Module):
 
 
 class DescriptorHead(nn.Module):
-    """N_D: conv3x3 256 + BN + ReLU, conv1x1 128, L2-normalised over channels; `(B, C, h, w) -> (B, 128, h, w)`."""
+    """N_D: conv3x3 256 + BN + ReLU, conv1x1 128 u^2, pixel shuffle by u (`desc_upsample`), L2-normalised over
+    channels; `(B, C, h, w) -> (B, 128, u h, u w)`."""
 
     def __init__(self, c_in: int, config: MDNetConfig) -> None:
         super().__init__()
-        c256 = config.channels(256)
-        self.layers = nn.Sequential(conv_bn_relu(c_in, c256), nn.Conv2d(c256, DESCRIPTOR_DIM, 1))
+        c256, u = config.channels(256), config.desc_upsample
+        self.layers = nn.Sequential(conv_bn_relu(c_in, c256), nn.Conv2d(c256, DESCRIPTOR_DIM * u * u, 1))
+        self.shuffle = nn.PixelShuffle(u)
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
-        """`(B, C, h, w) -> (B, 128, h, w)`, unit norm along dim 1."""
-        return F.normalize(self.layers(features), p=2, dim=1)
+        """`(B, C, h, w) -> (B, 128, u h, u w)`, unit norm along dim 1."""
+        return F.normalize(self.shuffle(self.layers(features)), p=2, dim=1)
 
 
 class MDNet(nn.Module):
     """Motion attribute + descriptor network.
 
-    Shape: `(B, 1, H, W) -> (B, 3, H/8, W/8), (B, 128, H/8, W/8)` for an image already at network resolution;
+    Shape: `(B, 1, H, W) -> (B, 3, H/8, W/8), (B, 128, H/s, W/s)` for an image already at network resolution,
+    `s = config.desc_stride` (8, or 4 for the cpu-fine preset);
     `forward` returns softmax probabilities (order: unstable, moving, static) and unit descriptors,
     `forward_logits` the raw motion logits (for the cross-entropy loss) and the descriptors.
     `input_scale` is applied by the caller (`frontend.classifiers.MDNetClassifier`), not here, so training sees
     the same tensor sizes it feeds in.
 
     Example:
-        >>> net = MDNet(PRESETS["cpu"]).eval()
+        >>> net = MDNet(PRESETS["cpu-fine"]).eval()
         >>> probs, desc = net(torch.rand(1, 1, 240, 376))
         >>> probs.shape, desc.shape
-        (torch.Size([1, 3, 30, 47]), torch.Size([1, 128, 30, 47]))
+        (torch.Size([1, 3, 30, 47]), torch.Size([1, 128, 60, 94]))
     """
 
     def __init__(self, config: MDNetConfig | None = None) -> None:
@@ -129,14 +144,19 @@ class MDNet(nn.Module):
         self.descriptor = DescriptorHead(self.backbone.out_channels, self.config)
 
     def forward_logits(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """`(B, 1, H, W) -> (B, 3, H/8, W/8)` logits, `(B, 128, H/8, W/8)` unit descriptors."""
+        """`(B, 1, H, W) -> (B, 3, H/8, W/8)` logits, `(B, 128, H/s, W/s)` unit descriptors."""
         features = self.backbone(image)
         return self.motion(features), self.descriptor(features)
 
     def forward(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """`(B, 1, H, W) -> (B, 3, H/8, W/8)` class probabilities, `(B, 128, H/8, W/8)` unit descriptors."""
+        """`(B, 1, H, W) -> (B, 3, H/8, W/8)` class probabilities, `(B, 128, H/s, W/s)` unit descriptors."""
         logits, desc = self.forward_logits(image)
         return torch.softmax(logits, dim=1), desc
+
+
+def cell_offset_px(stride: int) -> float:
+    """Pixel coordinate of the centre of cell 0 of a map with `stride` (cell i spans pixels `stride i ..`)."""
+    return (stride - 1) / 2
 
 
 def config_to_dict(config: MDNetConfig) -> dict:

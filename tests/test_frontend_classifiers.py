@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from frontend.classifiers import LabelOracle, MDNetClassifier
+from frontend.classifiers import LabelOracle, MDNetAnalysis, MDNetClassifier
 from frontend.mdnet import PRESETS, MDNet
 from tests.conftest import shared_path
 from vio.errors import InputError
@@ -35,6 +35,19 @@ def test_oracle_reads_class_shares_around_each_corner(tmp_path):
     np.testing.assert_allclose(probs[4], [0, 0.4, 0.6])  # on the silhouette: 2 of 5 columns are moving
     assert analysis.descriptors_at(uv) is None
     assert analysis.class_probs_at(np.zeros((0, 2))).shape == (0, 3)  # a frame with no corners left
+
+
+@pytest.mark.parametrize("u", [1, 2])  # 2: the cpu preset's descriptor cells, split in four
+def test_mdnet_descriptors_are_read_on_their_own_grid(u):
+    torch.manual_seed(0)
+    probs = torch.softmax(torch.rand(1, 3, 6, 10), dim=1)
+    desc = torch.nn.functional.normalize(torch.rand(1, 128, 6 * u, 10 * u), dim=1)
+    analysis = MDNetAnalysis(probs, desc, input_scale=0.5)
+    stride = 8 // u
+    i, j = 3, 5  # a descriptor cell; its centre in camera pixels (centre-aligned resize to half resolution)
+    centre = np.array([stride * j, stride * i]) + (stride - 1) / 2
+    uv = ((centre + 0.5) / 0.5 - 0.5)[None]
+    np.testing.assert_allclose(analysis.descriptors_at(uv)[0], desc[0, :, i, j].numpy(), atol=1e-6)
 
 
 def test_oracle_errors_name_the_file(tmp_path):

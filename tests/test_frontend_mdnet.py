@@ -39,10 +39,12 @@ def test_outputs_have_stride_8_softmax_and_unit_descriptors(preset):
     net = MDNet(PRESETS[preset]).eval()
     with torch.inference_mode():
         probs, desc = net(torch.rand(2, 1, 48, 80))
-    assert probs.shape == (2, 3, 6, 10) and desc.shape == (2, 128, 6, 10)
+    u = {"paper": 1, "cpu": 1, "cpu-fine": 2}[preset]  # cpu-fine splits its descriptor cells in four
+    assert net.config.desc_stride == 8 // u
+    assert probs.shape == (2, 3, 6, 10) and desc.shape == (2, 128, 6 * u, 10 * u)
     torch.testing.assert_close(probs.sum(dim=1), torch.ones(2, 6, 10))
     assert probs.min() >= 0
-    torch.testing.assert_close(desc.norm(dim=1), torch.ones(2, 6, 10))
+    torch.testing.assert_close(desc.norm(dim=1), torch.ones(2, 6 * u, 10 * u))
 
 
 def test_width_multiplier_shrinks_the_network():
@@ -104,3 +106,5 @@ def test_default_weights_are_looked_up_by_preset():
         assert "mdnet_cpu.pt" in str(err)  # none packaged yet: the message says where they go
     else:
         assert load_mdnet(None, "cpu").config == PRESETS["cpu"] and path.name == "mdnet_cpu.pt"
+    fine = default_weights_path("cpu-fine")  # the 8-px descriptor grid variant ships beside it
+    assert load_mdnet(None, "cpu-fine").config == PRESETS["cpu-fine"] and fine.name == "mdnet_cpu-fine.pt"

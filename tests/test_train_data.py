@@ -31,18 +31,20 @@ def test_mined_pairs_show_the_same_surface(rng):
     assert true > 0.5 and true > shuffled + 0.3, (true, shuffled)
 
 
-def test_crops_are_cell_aligned_and_targets_follow(rng):
+@pytest.mark.parametrize("stride", [8, 4])  # 4: the cpu preset's finer descriptor grid
+def test_crops_are_cell_aligned_and_targets_follow(rng, stride):
     torch.manual_seed(0)
     gray = rng.integers(0, 255, (64, 96)).astype(np.uint8)
     labels = rng.integers(0, 3, (64, 96)).astype(np.uint8)
     teacher = HardNetDense().eval()
-    data = prepare([(gray, labels)], teacher)
+    data = prepare([(gray, labels)], teacher, stride)
     for _ in range(5):
         r, c = random_cell_crop(rng, (64, 96), (32, 48))
         assert r % 8 == 0 and c % 8 == 0 and r + 32 <= 64 and c + 48 <= 96
     images, lab, tgt = sample_batch(data, np.random.default_rng(1), 3, (32, 48), photo=None)
-    assert images.shape == (3, 1, 32, 48) and lab.shape == (3, 32, 48) and tgt.shape == (3, 128, 4, 6)
-    full = torch.from_numpy(teacher_targets(teacher, gray).astype(np.float32))
+    h, w = 32 // stride, 48 // stride
+    assert images.shape == (3, 1, 32, 48) and lab.shape == (3, 32, 48) and tgt.shape == (3, 128, h, w)
+    full = torch.from_numpy(teacher_targets(teacher, gray, stride).astype(np.float32))
     for k in range(3):  # find where each crop came from: its image and its targets come from the same place
         hits = [
             (r, c)
@@ -52,7 +54,8 @@ def test_crops_are_cell_aligned_and_targets_follow(rng):
         ]
         assert len(hits) == 1
         r, c = hits[0]
-        torch.testing.assert_close(tgt[k], full[:, r // 8 : r // 8 + 4, c // 8 : c // 8 + 6], atol=2e-3, rtol=0)
+        rc, cc = r // stride, c // stride
+        torch.testing.assert_close(tgt[k], full[:, rc : rc + h, cc : cc + w], atol=2e-3, rtol=0)
         assert np.array_equal(lab[k].numpy(), labels[r : r + 32, c : c + 48])
 
 

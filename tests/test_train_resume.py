@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from frontend.hardnet import HardNetDense
+from frontend.mdnet import PRESETS
 from frontend.train.config import get_config
 from frontend.train.data import prepare, synthetic_frames
 from frontend.train.trainer import train_student
@@ -17,7 +18,7 @@ def _tiny_set():
     cfg = get_config("quick")
     frames = synthetic_frames(list(cfg.sequences[:1]), 2, (0.5,))
     torch.manual_seed(3)
-    return prepare(frames, HardNetDense())
+    return prepare(frames, HardNetDense(), PRESETS[cfg.preset].desc_stride)
 
 
 def test_resume_matches_uninterrupted_run(tmp_path):

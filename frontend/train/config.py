@@ -1,12 +1,13 @@
 """The named training configurations: `quick` (the test suite, < 2 min), `default` (the shipped CPU weights,
-<= 60 min on 2 cores) and `paper` (the paper's network and schedule, for a GPU).
+<= 60 min on 2 cores), `fine` (the cpu-fine network, same budget) and `paper` (the paper's network and schedule,
+for a GPU).
 
 Every value can be overridden from `vio train` flags through `dataclasses.replace`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from frontend.train.synthetic_source import SequenceSpec
 from vio.errors import MdvioError
@@ -148,11 +149,17 @@ def _paper() -> TrainConfig:
     )
 
 
-CONFIGS = {"quick": _quick, "default": _default, "paper": _paper}
+def _fine() -> TrainConfig:
+    """`default` on the cpu-fine network (8 px descriptor grid), trained longer: 60 epochs took 8.3 of the 20
+    student minutes on two free cores, the loss flat as the learning rate decayed."""
+    return replace(_default(), name="fine", preset="cpu-fine", epochs=140)
+
+
+CONFIGS = {"quick": _quick, "default": _default, "fine": _fine, "paper": _paper}
 
 
 def get_config(name: str) -> TrainConfig:
-    """The configuration called `name` (quick, default, paper)."""
+    """The configuration called `name` (quick, default, fine, paper)."""
     if name not in CONFIGS:
         raise MdvioError(f"--config {name!r}: not one of {', '.join(CONFIGS)}")
     return CONFIGS[name]()

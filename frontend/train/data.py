@@ -17,13 +17,13 @@ import torch
 
 from datasets.cityscapes import CityscapesMotion
 from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
-from frontend.mdnet import DESCRIPTOR_DIM, NUM_CLASSES, STRIDE
+from frontend.mdnet import DESCRIPTOR_DIM, NUM_CLASSES, STRIDE, cell_offset_px
 from frontend.sampling import sample_descriptors
 from frontend.train.augment import PhotometricConfig, photometric, random_cell_crop
 from frontend.train.synthetic_source import SequenceSpec, render_labelled, resize_pair
 from vio.errors import InputError
 
-CELL_OFFSET_PX = (STRIDE - 1) / 2  # MD-Net cell (i, j) is centred on pixel (8j + 3.5, 8i + 3.5)
+CELL_OFFSET_PX = cell_offset_px(STRIDE)  # MD-Net cell (i, j) is centred on pixel (8j + 3.5, 8i + 3.5)
 
 DEFAULT_PHOTOMETRIC = PhotometricConfig()
 
@@ -83,18 +83,19 @@ def to_tensor(gray: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(gray, dtype=np.float32) / 255.0)[None, None]
 
 
-def cell_centres(h_cells: int, w_cells: int) -> np.ndarray:
-    """Pixel centres `(h*w, 2)` (u, v) of MD-Net's cells, row-major."""
+def cell_centres(h_cells: int, w_cells: int, stride: int = STRIDE) -> np.ndarray:
+    """Pixel centres `(h*w, 2)` (u, v) of the cells of a map with `stride`, row-major."""
     v, u = np.meshgrid(np.arange(h_cells), np.arange(w_cells), indexing="ij")
-    return np.column_stack([u.ravel(), v.ravel()]).astype(np.float32) * STRIDE + CELL_OFFSET_PX
+    return np.column_stack([u.ravel(), v.ravel()]).astype(np.float32) * stride + cell_offset_px(stride)
 
 
 @torch.no_grad()
-def teacher_targets(teacher: HardNetDense, gray: np.ndarray) -> np.ndarray:
-    """The teacher's unit descriptors at the cell centres of `gray (H, W)`: `(128, H/8, W/8)` float16."""
+def teacher_targets(teacher: HardNetDense, gray: np.ndarray, stride: int = STRIDE) -> np.ndarray:
+    """The teacher's unit descriptors at the centres of the descriptor cells (`stride`) of `gray (H, W)`:
+    `(128, H/stride, W/stride)` float16."""
     dense = teacher(to_tensor(gray))
-    h, w = gray.shape[0] // STRIDE, gray.shape[1] // STRIDE
-    desc = sample_descriptors(dense, cell_centres(h, w), DENSE_STRIDE, DENSE_OFFSET_PX)
+    h, w = gray.shape[0] // stride, gray.shape[1] // stride
+    desc = sample_descriptors(dense, cell_centres(h, w, stride), DENSE_STRIDE, DENSE_OFFSET_PX)
     return desc.T.reshape(DESCRIPTOR_DIM, h, w).numpy().astype(np.float16)
 
 
@@ -124,10 +125,11 @@ class PreparedSet:
         return PreparedSet(d["images"], d["labels"], d["targets"])
 
 
-def prepare(frames: list[Frame], teacher: HardNetDense) -> PreparedSet:
-    """Run the teacher on every frame and keep frames, labels and targets together."""
+def prepare(frames: list[Frame], teacher: HardNetDense, desc_stride: int = STRIDE) -> PreparedSet:
+    """Run the teacher on every frame and keep frames, labels and targets (on the student's descriptor grid,
+    `desc_stride`) together."""
     teacher.eval()
-    targets = [teacher_targets(teacher, gray) for gray, _ in frames]
+    targets = [teacher_targets(teacher, gray, desc_stride) for gray, _ in frames]
     return PreparedSet([f[0] for f in frames], [f[1] for f in frames], targets)
 
 
@@ -139,7 +141,7 @@ def sample_batch(
     photo: PhotometricConfig | None = DEFAULT_PHOTOMETRIC,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """A random batch of cell-aligned crops: images `(B, 1, h, w)` in [0, 1] (photometrically augmented),
-    labels `(B, h, w)` int64, teacher targets `(B, 128, h/8, w/8)` float32."""
+    labels `(B, h, w)` int64, teacher targets `(B, 128, h/s, w/s)` float32 (s: the targets' stride)."""
     images, labels, targets = [], [], []
     for index in rng.integers(0, len(data), batch_size):
         gray, lab, tgt = data.images[index], data.labels[index], data.targets[index]
@@ -147,8 +149,9 @@ def sample_batch(
         crop = gray[r : r + crop_hw[0], c : c + crop_hw[1]]
         images.append(photometric(rng, crop, photo) if photo is not None else crop.astype(np.float32))
         labels.append(lab[r : r + crop_hw[0], c : c + crop_hw[1]])
-        rc, cc = r // STRIDE, c // STRIDE
-        targets.append(tgt[:, rc : rc + crop_hw[0] // STRIDE, cc : cc + crop_hw[1] // STRIDE])
+        s = gray.shape[0] // tgt.shape[1]  # crops start on the stride-8 grid, so on any finer one
+        rc, cc = r // s, c // s
+        targets.append(tgt[:, rc : rc + crop_hw[0] // s, cc : cc + crop_hw[1] // s])
     return (
         torch.from_numpy(np.stack(images)[:, None] / 255.0).float(),
         torch.from_numpy(np.stack(labels).astype(np.int64)),

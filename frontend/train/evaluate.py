@@ -8,9 +8,9 @@ import torch
 
 from datasets.motion_labels import MOTION_CLASS_NAMES
 from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
-from frontend.mdnet import NUM_CLASSES, STRIDE, MDNet
+from frontend.mdnet import NUM_CLASSES, MDNet, cell_offset_px
 from frontend.sampling import sample_descriptors
-from frontend.train.data import CELL_OFFSET_PX, Frame, to_tensor
+from frontend.train.data import Frame, to_tensor
 from frontend.train.losses import upsample_logits
 from frontend.train.patches import strongest_corners
 
@@ -63,7 +63,8 @@ def corner_cosine(net: MDNet, teacher: HardNetDense, frames: list[Frame]) -> flo
         if len(uv) == 0:
             continue
         x = to_tensor(gray)
-        student = sample_descriptors(net.forward_logits(x)[1], uv, STRIDE, CELL_OFFSET_PX)
+        stride = net.config.desc_stride
+        student = sample_descriptors(net.forward_logits(x)[1], uv, stride, cell_offset_px(stride))
         target = sample_descriptors(teacher(x), uv, DENSE_STRIDE, DENSE_OFFSET_PX)
         cosines.append((student * target).sum(dim=1).numpy())
     return float(np.concatenate(cosines).mean()) if cosines else float("nan")

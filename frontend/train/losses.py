@@ -60,6 +60,8 @@ def descriptor_loss(student: torch.Tensor, teacher: torch.Tensor) -> torch.Tenso
 
     Shape: `(B, K, h, w)`, `(B, K, h, w)` -> scalar.
     """
+    if student.shape != teacher.shape:  # mse_loss would broadcast, silently
+        raise ValueError(f"descriptor_loss: student {tuple(student.shape)} vs teacher {tuple(teacher.shape)}")
     return F.mse_loss(student, teacher.to(student.dtype))
 
 

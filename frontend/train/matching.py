@@ -16,9 +16,9 @@ import torch
 
 from frontend.fast import detect_fast
 from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
-from frontend.mdnet import STRIDE, MDNet
+from frontend.mdnet import STRIDE, MDNet, cell_offset_px
 from frontend.sampling import sample_descriptors
-from frontend.train.data import CELL_OFFSET_PX, to_tensor
+from frontend.train.data import to_tensor
 from vio.errors import InputError
 
 THRESHOLDS_PX = (1, 3, 5)
@@ -64,7 +64,8 @@ def describe(method: str, gray: np.ndarray, uv: np.ndarray, net: MDNet | None, t
     if method in ("mdnet", "teacher"):
         x, s = _network_input(gray, net.config.input_scale)
         if method == "mdnet":
-            desc = sample_descriptors(net.eval().forward_logits(x)[1], uv, STRIDE, CELL_OFFSET_PX, s)
+            stride = net.config.desc_stride
+            desc = sample_descriptors(net.eval().forward_logits(x)[1], uv, stride, cell_offset_px(stride), s)
         else:
             desc = sample_descriptors(teacher.eval()(x), uv, DENSE_STRIDE, DENSE_OFFSET_PX, s)
         return uv, desc.numpy()

@@ -56,8 +56,12 @@ def get_teacher(cfg: TrainConfig, out_dir: Path, teacher_path: str | None, devic
 def get_data(cfg: TrainConfig, out_dir: Path, teacher: HardNetDense, log) -> tuple[PreparedSet, PreparedSet]:
     """Training and held-out sets (rendered and run through the teacher once, then cached in `out_dir`)."""
     paths = out_dir / "trainset.pt", out_dir / "heldout.pt"
+    stride = PRESETS[cfg.preset].desc_stride
     if all(p.is_file() for p in paths):
-        return PreparedSet.load(paths[0]), PreparedSet.load(paths[1])
+        cached = PreparedSet.load(paths[0]), PreparedSet.load(paths[1])
+        if all(d.images[0].shape[0] // d.targets[0].shape[1] == stride for d in cached):
+            return cached
+        log(f"cached targets are not on the {stride}-px descriptor grid of preset {cfg.preset}: preparing anew")
     s = input_scale(cfg)
     log(f"rendering {len(cfg.sequences)} x {cfg.frames_per_sequence} training frames at scales {cfg.scales}")
     frames = synthetic_frames(list(cfg.sequences), cfg.frames_per_sequence, tuple(s * k for k in cfg.scales))
@@ -65,7 +69,7 @@ def get_data(cfg: TrainConfig, out_dir: Path, teacher: HardNetDense, log) -> tup
         frames += folder_frames(folder, s)
     heldout_frames = synthetic_frames(list(cfg.heldout_sequences), cfg.heldout_frames_per_sequence, (s,))
     log(f"teacher targets for {len(frames)} training and {len(heldout_frames)} held-out frames")
-    train, heldout = prepare(frames, teacher), prepare(heldout_frames, teacher)
+    train, heldout = prepare(frames, teacher, stride), prepare(heldout_frames, teacher, stride)
     train.save(paths[0])
     heldout.save(paths[1])
     return train, heldout
