@@ -1,0 +1,65 @@
+"""Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.06-0.29 m).
+
+Runs `backend.scenario.run_synthetic` (50 tracks, 1 px) for static and moving starts over seeds, optionally with
+backend settings changed, and prints one JSON line per run and a summary line.
+
+Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--duration 60] [--set lag_s=4.0 ...]`
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import fields, replace
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from backend.config import BackendConfig  # noqa: E402
+from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_synthetic  # noqa: E402
+
+STARTS = {"static": 1.5, "moving": 0.0}  # seconds standing still before the motion
+
+
+def parse_overrides(items: list[str]) -> dict[str, float | int | bool]:
+    """`["lag_s=4.0", "keep_leaving_tracks=false"]` -> typed `BackendConfig` overrides; unknown names are errors."""
+    known = {f.name: f.type for f in fields(BackendConfig)}
+    out: dict[str, float | int | bool] = {}
+    for item in items:
+        name, _, value = item.partition("=")
+        if name not in known or not value:
+            raise SystemExit(f"--set {item!r}: expected NAME=VALUE with NAME one of BackendConfig's fields")
+        kind = str(known[name])  # annotations are strings here (postponed evaluation)
+        if kind == "bool":
+            out[name] = value.lower() in ("1", "true", "yes")
+        else:
+            out[name] = int(value) if kind == "int" else float(value)
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE", help="BackendConfig overrides")
+    args = parser.parse_args()
+    config = replace(SYNTHETIC_CONFIG, **parse_overrides(args.set))
+    ate = {start: [] for start in STARTS}
+    for start, still_s in STARTS.items():
+        for seed in args.seeds:
+            run = run_synthetic(args.duration, still_s, DEFAULT_TRACKS, config=config, seed=seed)
+            rep = run.est.report()
+            ate[start].append(run.result["ate"]["rmse"])
+            row = {"start": start, "seed": seed, "ate_se3_m": round(ate[start][-1], 4), "sim3_scale": run.sim3_scale}
+            print(json.dumps(row | {k: rep[k] for k in ("resets", "backend_ms_median", "init_t_s")}), flush=True)
+    every = ate["static"] + ate["moving"]
+    summary = {k: round(float(np.mean(v)), 4) for k, v in ate.items()} | {"all": round(float(np.mean(every)), 4)}
+    print(json.dumps({"mean_ate_se3_m": summary, "overrides": args.set}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
