@@ -23,8 +23,6 @@ from frontend.train.augment import PhotometricConfig, photometric, random_cell_c
 from frontend.train.synthetic_source import SequenceSpec, render_labelled, resize_pair
 from vio.errors import InputError
 
-CELL_OFFSET_PX = cell_offset_px(STRIDE)  # MD-Net cell (i, j) is centred on pixel (8j + 3.5, 8i + 3.5)
-
 DEFAULT_PHOTOMETRIC = PhotometricConfig()
 
 Frame = tuple[np.ndarray, np.ndarray]  # gray (H, W) uint8, motion labels (H, W) uint8
