@@ -245,9 +245,9 @@ class VioEstimator:
         return self._keyframe_estimate(k, obs.t_ns)
 
     def _reinitialize(self, obs: FrameObservations, reason: str, kind: str = "divergence") -> None:
-        """A diverged state cannot seed its own recovery (restarting from it diverges again and again):
-        drop the smoother and its factors, and initialise anew from the next frames, continuing from the last
-        trusted pose (`anchor_T_W_B`). Frames until then get no pose."""
+        """A diverged state (or a start the solver rejected) cannot seed its own recovery (restarting from it
+        diverges again and again): drop the smoother and its factors, and initialise anew from the next frames,
+        continuing from the last trusted pose (`anchor_T_W_B`). Frames until then get no pose."""
         self.failures.record(self._rel_s(obs.t_ns), kind, reason, "reinitialize")
         self.smoother = None
         self.kf_t_s.clear()

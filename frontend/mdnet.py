@@ -32,6 +32,10 @@ class MDNetConfig:
     input_scale: float = 1.0
     desc_upsample: int = 1
 
+    def __post_init__(self) -> None:
+        if self.desc_upsample < 1 or STRIDE % self.desc_upsample:
+            raise ValueError(f"desc_upsample {self.desc_upsample}: must divide the stride {STRIDE} (1, 2, 4 or 8)")
+
     @property
     def desc_stride(self) -> int:
         """Network pixels between descriptor cells."""

@@ -69,7 +69,11 @@ def load_mdnet(path: str | Path | None = None, preset: str = "cpu") -> MDNet:
         raise InputError(f"{path}: cannot read MD-Net weights ({err})") from err
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT or "state_dict" not in ckpt:
         raise InputError(f"{path}: not an mdvio MD-Net checkpoint (expected format {CHECKPOINT_FORMAT!r})")
-    net = MDNet(MDNetConfig(**ckpt.get("config", {})))
+    try:
+        config = MDNetConfig(**ckpt.get("config", {}))
+    except (TypeError, ValueError) as err:  # unknown keys, or values no MD-Net can have
+        raise InputError(f"{path}: not a valid MD-Net config {ckpt.get('config')} ({err})") from err
+    net = MDNet(config)
     try:
         net.load_state_dict(ckpt["state_dict"])
     except RuntimeError as err:

@@ -95,6 +95,18 @@ def test_bad_checkpoints_raise_input_errors(tmp_path):
     torch.save({"state_dict": {}}, tmp_path / "foreign.pt")
     with pytest.raises(InputError, match="not an mdvio MD-Net checkpoint"):
         load_mdnet(tmp_path / "foreign.pt")
+    path = save_mdnet(tmp_path / "odd.pt", MDNet(PRESETS["cpu"]))
+    ckpt = torch.load(path, weights_only=True)
+    ckpt["config"]["desc_upsample"] = 3  # 8 px cells cannot be split in three
+    torch.save(ckpt, path)
+    with pytest.raises(InputError, match="not a valid MD-Net config"):
+        load_mdnet(path)
+
+
+def test_descriptor_cells_split_only_by_a_divisor_of_the_stride():
+    assert MDNetConfig(desc_upsample=4).desc_stride == 2
+    with pytest.raises(ValueError, match="must divide"):
+        MDNetConfig(desc_upsample=3)
 
 
 def test_default_weights_are_looked_up_by_preset():
