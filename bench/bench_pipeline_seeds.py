@@ -1,0 +1,78 @@
+"""`vio run` accuracy over several synthetic streets: one street is not a score (the 60 s dynamic seed 1 ATE moves
+between 0.09 and 0.72 m with which tracks verification drops).
+
+Generates the dynamic street of each seed once (kept under `--cache`, reused by later runs), runs the pipeline on
+each with the given weights, and prints one JSON line per seed and a summary line (mean and median se3 ATE).
+
+Run: `python bench/bench_pipeline_seeds.py [--seeds 1 2 3 4 5] [--duration 60] [--weights FILE] [--cache DIR]
+[--motion-filter on|off] [--descriptor mdnet|orb|freak|none]`
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from datasets.euroc import open_euroc  # noqa: E402
+from datasets.synthetic.sequence import SynthConfig, generate_sequence  # noqa: E402
+from vio.config import PipelineConfig  # noqa: E402
+from vio.pipeline import run_sequence  # noqa: E402
+from vio.run_scoring import score_run  # noqa: E402
+
+
+def street(cache: Path, seed: int, duration_s: float) -> Path:
+    """The EuRoC-layout folder of the dynamic street `seed` (generated on first use, as `bench_pipeline.py`)."""
+    folder = cache / f"dynamic_s{seed}_{duration_s:g}s" / "synthetic"
+    if not (folder / "mav0").is_dir():
+        synth = SynthConfig("dynamic", seed=seed, duration_s=duration_s, static_start_s=1.0, cityscapes_every=0)
+        generate_sequence(synth, folder, progress=False)
+    return folder
+
+
+def run_one(sequence: Path, out: Path, args: argparse.Namespace) -> dict:
+    """One `vio run` with the bench's settings; its se3/posyaw scores and the frontend's counts."""
+    config = PipelineConfig()
+    config.run.weights, config.run.progress = args.weights, False
+    config.frontend.descriptor = args.descriptor
+    config.frontend.motion_filter = args.motion_filter == "on"
+    report = run_sequence(sequence, out, config)
+    score = score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)
+    return {
+        "ate_se3_m": round(score["se3"]["ate_rmse_m"], 4),
+        "ate_posyaw_m": round(score["posyaw"]["ate_rmse_m"], 4),
+        "desc_rejected": report["frontend"].get("desc_rejected"),
+        "resets": report["backend"]["resets"],
+        "realtime_factor": report["realtime_factor"],
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--weights", default=None, help="MD-Net weights (default: the packaged ones)")
+    parser.add_argument("--descriptor", default="mdnet", choices=("mdnet", "orb", "freak", "none"))
+    parser.add_argument("--motion-filter", default="on", choices=("on", "off"))
+    parser.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "mdvio_streets"), help="sequences here")
+    args = parser.parse_args()
+    cache = Path(args.cache)
+    ate = []
+    with tempfile.TemporaryDirectory(prefix="mdvio_seeds_") as runs:
+        for seed in args.seeds:
+            row = run_one(street(cache, seed, args.duration), Path(runs) / f"s{seed}", args)
+            ate.append(row["ate_se3_m"])
+            print(json.dumps({"seed": seed} | row), flush=True)
+    summary = {"mean_ate_se3_m": round(float(np.mean(ate)), 4), "median_ate_se3_m": round(float(np.median(ate)), 4)}
+    print(json.dumps(summary | {"weights": args.weights or "default", "seeds": args.seeds}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
