@@ -9,7 +9,7 @@ import torch
 from frontend.hardnet import HardNetDense
 from frontend.train.augment import photometric, random_cell_crop
 from frontend.train.data import folder_frames, prepare, sample_batch, teacher_targets
-from frontend.train.patches import mine_sequence
+from frontend.train.patches import cut_patches, mine_sequence
 from frontend.train.synthetic_source import SequenceSpec
 from tests.conftest import shared_path
 from vio.errors import InputError
@@ -73,3 +73,14 @@ def test_extra_data_folders_read_cityscapes_layout_and_reject_others(tmp_path):
     assert set(np.unique(labels)) <= {0, 1, 2, 255}
     with pytest.raises(InputError, match="neither a Cityscapes layout"):
         folder_frames(tmp_path, 0.5)
+
+
+def test_warped_patches_rotate_and_scale_about_the_centre_pixel(rng):
+    img = rng.uniform(0, 255, (90, 110)).astype(np.float32)
+    uv = np.array([[50.3, 40.7], [60.0, 45.0]])
+    plain = cut_patches(img, uv)
+    np.testing.assert_allclose(cut_patches(img, uv, np.zeros(2), np.ones(2)), plain, atol=1e-3)
+    turned = cut_patches(img, uv, np.full(2, 180.0), np.ones(2))  # pixel 16 + d shows 16 - d
+    np.testing.assert_allclose(turned[:, 1:, 1:], plain[:, 1:, 1:][:, ::-1, ::-1], atol=1e-2)
+    zoomed = cut_patches(img, uv[1:], np.zeros(1), np.full(1, 2.0))  # integer centre: pixel 16 + d shows 16 + d/2
+    np.testing.assert_allclose(zoomed[0, 16::2, 16::2], plain[1, 16:24, 16:24], atol=1e-2)

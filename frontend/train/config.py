@@ -38,6 +38,8 @@ class TeacherConfig:
     margin: float = 1.0  # HardNet's triplet margin
     max_rot_deg: float = 12.0  # second view: random rotation up to this
     max_trans_m: float = 0.6  # and translation up to this (scaled per axis, forward x2)
+    warp_rot_deg: float = 0.0  # second patch also cut rotated by up to this about its centre, deg
+    warp_log2_scale: float = 0.0  # ... and scaled by 2^(+-this)
     seed: int = 0
     max_minutes: float | None = None  # wall-clock cap on the optimisation; the lr decay follows time then
 
@@ -151,8 +153,13 @@ def _paper() -> TrainConfig:
 
 def _fine() -> TrainConfig:
     """`default` on the cpu-fine network (8 px descriptor grid), trained longer: 60 epochs took 8.3 of the 20
-    student minutes on two free cores, the loss flat as the learning rate decayed."""
-    return replace(_default(), name="fine", preset="cpu-fine", epochs=140)
+    student minutes on two free cores, the loss flat as the learning rate decayed. Its teacher trains 3x longer
+    and on second patches also rotated (+-20 deg) and scaled (2^+-0.3); teacher alone at the cpu input scale,
+    HPatches 3 px over all pairs (bench/teacher runs): 400 steps 54.3 %, 1200 steps 56.9 %, 1200 + warp 59.0 %
+    (ORB 55.2 %)."""
+    base = _default()
+    teacher = replace(base.teacher, steps=1200, max_minutes=12.0, warp_rot_deg=20.0, warp_log2_scale=0.3)
+    return replace(base, name="fine", preset="cpu-fine", epochs=140, teacher=teacher)
 
 
 CONFIGS = {"quick": _quick, "default": _default, "fine": _fine, "paper": _paper}

@@ -77,8 +77,9 @@ def train_teacher(
     """Mine pairs at network resolution `scale`, train HardNet for `cfg.steps` steps, save (official layout)."""
     t0 = time.perf_counter()
     mine = (cfg.views_per_sequence, cfg.pairs_per_view, cfg.seed, scale, cfg.max_rot_deg, cfg.max_trans_m)
-    train = mine_pairs(cfg.sequences, *mine)
-    heldout = mine_pairs(cfg.heldout_sequences, *mine)
+    warp = (cfg.warp_rot_deg, cfg.warp_log2_scale)
+    train = mine_pairs(cfg.sequences, *mine, warp)
+    heldout = mine_pairs(cfg.heldout_sequences, *mine, warp)
     torch.manual_seed(cfg.seed)
     net = HardNetPatch().to(device)
     acc0 = pair_accuracy(net, heldout)
