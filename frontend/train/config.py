@@ -155,8 +155,8 @@ def _fine() -> TrainConfig:
     """`default` on the cpu-fine network (8 px descriptor grid), trained longer: 60 epochs took 8.3 of the 20
     student minutes on two free cores, the loss flat as the learning rate decayed. Its teacher trains 3x longer
     and on second patches also rotated (+-20 deg) and scaled (2^+-0.3); teacher alone at the cpu input scale,
-    HPatches 3 px over all pairs (bench/teacher runs): 400 steps 54.3 %, 1200 steps 56.9 %, 1200 + warp 59.0 %
-    (ORB 55.2 %)."""
+    HPatches 3 px over all pairs (one run each, seed 0; MODEL_CARD.md): 400 steps 54.3 %, 1200 steps 56.9 %,
+    1200 + warp 59.0 % (ORB 55.2 %)."""
     base = _default()
     teacher = replace(base.teacher, steps=1200, max_minutes=12.0, warp_rot_deg=20.0, warp_log2_scale=0.3)
     return replace(base, name="fine", preset="cpu-fine", epochs=140, teacher=teacher)
