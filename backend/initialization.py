@@ -111,6 +111,8 @@ def static_init(imu: ImuBatch, frame: FrameObservations) -> InitResult:
 
 # ---------------------------------------------------------------- moving start: up-to-scale structure
 
+MIN_SHARED_TRACKS = 15  # tracks the first and last alignment frame must share (essential matrix + triangulation)
+
 
 def _common(a: FrameObservations, b: FrameObservations) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ids, ia, ib = np.intersect1d(a.track_ids, b.track_ids, return_indices=True)
@@ -123,7 +125,7 @@ def up_to_scale_structure(frames: list[FrameObservations], cfg: BackendConfig) -
     Returns None when the first and last frame share too few tracks or too little parallax.
     """
     ids, x0, xl = _common(frames[0], frames[-1])
-    if len(ids) < 15:
+    if len(ids) < MIN_SHARED_TRACKS:
         return None
     thr = 1.5 / cfg.focal_px
     E, mask = cv2.findEssentialMat(x0, xl, focal=1.0, pp=(0.0, 0.0), method=cv2.RANSAC, prob=0.999, threshold=thr)
@@ -291,6 +293,9 @@ def moving_init(
     return InitResult("moving", list(frames), T_W_B, v_W, bias_gyro)
 
 
+WARN_EVERY_ATTEMPTS = 100  # a moving start still failing after this many tries (5 s at 20 Hz) is said, and again
+
+
 class Initializer:
     """Buffers the first frames and decides static vs moving start automatically."""
 
@@ -316,8 +321,23 @@ class Initializer:
         self.attempts += 1
         result = moving_init(self._subsample(), imu, self.T_B_C, self.gravity, cfg)
         if result is None:
+            if self.attempts % WARN_EVERY_ATTEMPTS == 0:
+                self._warn_no_start()
             self.frames.pop(0)  # slide the window and retry on the next frame
         return result
+
+    def _warn_no_start(self) -> None:
+        """Say why there are no poses yet: settings that can never start would otherwise leave a silent run."""
+        shared = len(np.intersect1d(self.frames[0].track_ids, self.frames[-1].track_ids))
+        log.warning(
+            "no start yet after %d moving-start tries: the first and last frame of the %.1f s window share %d tracks "
+            "(%d needed, and %.0f px parallax); move with more translation, or shorten init_window_s",
+            self.attempts,
+            self.cfg.init_window_s,
+            shared,
+            MIN_SHARED_TRACKS,
+            self.cfg.init_min_parallax_px,
+        )
 
     def _subsample(self) -> list[FrameObservations]:
         """Frames about one keyframe interval apart (always the first and the last)."""

@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 
 from backend.estimator import VioEstimator
+from backend.initialization import WARN_EVERY_ATTEMPTS
 from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG
 from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from datasets.synthetic.imu_sim import simulate_imu
@@ -56,3 +57,21 @@ def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
     assert failures and all(f["kind"] == "solver" and f["action"] == "reinitialize" for f in failures)
     assert failures[0]["detail"].startswith("start: ")
     assert not est.initialized and est.report()["init_mode"] is None  # no start was made, so none is reported
+
+
+def test_a_start_that_cannot_succeed_is_said_not_silent(caplog):
+    # A 3 s alignment window: tracks do not live that long on this walk, so no moving start can ever succeed
+    # (one try per frame from 3 s on: 120 tries in 9 s).
+    duration = 9.0
+    traj = make_trajectory("handheld", duration, seed=3)
+    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=3)
+    points = make_world("static", seed=3).sample_static_points(20000, seed=3)
+    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
+    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, replace(SYNTHETIC_CONFIG, init_window_s=3.0))
+    est.add_imu(sim.imu)
+    with caplog.at_level("WARNING", logger="backend.initialization"):
+        states = [s for f in frames for s in est.add_frame(f)]
+    assert states == [] and est.report()["init_attempts_moving"] >= WARN_EVERY_ATTEMPTS
+    said = [r.getMessage() for r in caplog.records if "no start yet" in r.getMessage()]
+    assert len(said) == est.report()["init_attempts_moving"] // WARN_EVERY_ATTEMPTS
+    assert "3.0 s window share" in said[0]
