@@ -328,7 +328,7 @@ class Initializer:
 
     def _warn_no_start(self) -> None:
         """Say why there are no poses yet: settings that can never start would otherwise leave a silent run."""
-        shared = len(np.intersect1d(self.frames[0].track_ids, self.frames[-1].track_ids))
+        shared = len(_common(self.frames[0], self.frames[-1])[0])
         log.warning(
             "no start yet after %d moving-start tries: the first and last frame of the %.1f s window share %d tracks "
             "(%d needed, and %.0f px parallax); move with more translation, or shorten init_window_s",

@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from backend.config import BackendConfig
 from backend.estimator import VioEstimator
 from backend.initialization import WARN_EVERY_ATTEMPTS
 from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG
@@ -12,6 +13,17 @@ from datasets.synthetic.imu_sim import simulate_imu
 from datasets.synthetic.motion import make_trajectory
 from datasets.synthetic.tracks import simulate_tracks
 from datasets.synthetic.world import make_world
+
+
+def _moving_walk(duration: float, config: BackendConfig) -> tuple[VioEstimator, list]:
+    """An estimator with `config` fed the IMU of a hand-held walk that starts moving, and the walk's tracks."""
+    traj = make_trajectory("handheld", duration, seed=3)
+    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=3)
+    points = make_world("static", seed=3).sample_static_points(20000, seed=3)
+    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
+    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config)
+    est.add_imu(sim.imu)
+    return est, frames
 
 
 def test_accelerometer_knock_reinitialises_once_and_recovers():
@@ -43,13 +55,7 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
 def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
     # A 3 m/s velocity prior next to the datasheet-tight IMU leaves GTSAM's Cholesky short of rank in the very
     # first update (priors and IMU factors only); that update used to raise out of `add_frame`.
-    duration = 4.0
-    traj = make_trajectory("handheld", duration, seed=3)
-    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=3)
-    points = make_world("static", seed=3).sample_static_points(20000, seed=3)
-    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
-    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, replace(SYNTHETIC_CONFIG, init_velocity_sigma_mps=3.0))
-    est.add_imu(sim.imu)
+    est, frames = _moving_walk(4.0, replace(SYNTHETIC_CONFIG, init_velocity_sigma_mps=3.0))
     for f in frames:
         est.add_frame(f)
 
@@ -62,13 +68,7 @@ def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
 def test_a_start_that_cannot_succeed_is_said_not_silent(caplog):
     # A 3 s alignment window: tracks do not live that long on this walk, so no moving start can ever succeed
     # (one try per frame from 3 s on: 120 tries in 9 s).
-    duration = 9.0
-    traj = make_trajectory("handheld", duration, seed=3)
-    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=3)
-    points = make_world("static", seed=3).sample_static_points(20000, seed=3)
-    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
-    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, replace(SYNTHETIC_CONFIG, init_window_s=3.0))
-    est.add_imu(sim.imu)
+    est, frames = _moving_walk(9.0, replace(SYNTHETIC_CONFIG, init_window_s=3.0))
     with caplog.at_level("WARNING", logger="backend.initialization"):
         states = [s for f in frames for s in est.add_frame(f)]
     assert states == [] and est.report()["init_attempts_moving"] >= WARN_EVERY_ATTEMPTS
