@@ -74,6 +74,13 @@ class BackendConfig:
     reset_pose_sigma_m: float = 0.01  # m
     reset_velocity_sigma_mps: float = 0.2  # m/s
 
+    def __post_init__(self) -> None:
+        if self.init_window_s >= self.lag_s:
+            raise ValueError(
+                f"init_window_s ({self.init_window_s} s) must be shorter than lag_s ({self.lag_s} s): a moving "
+                "start's keyframes all enter the sliding window at once"
+            )
+
     @property
     def pixel_sigma(self) -> float:
         """Observation noise in normalised units."""

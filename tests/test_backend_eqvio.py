@@ -55,3 +55,28 @@ def test_eqvio_gyro_bias_matches_the_still_start(run):
     bg = np.stack([s.bias_gyro for s in states])
     np.testing.assert_allclose(bg[-1], still.gyro.mean(axis=0), atol=0.01)
     assert np.abs(np.stack([s.bias_accel for s in states])).max() < 0.5  # m/s^2
+
+
+@pytest.mark.parametrize("skip_s", [9.0, 12.0])
+def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
+    # The file from `skip_s` on: the MAV is flying, with EuRoC's real gyro bias (0.077 rad/s about z, 15 times the
+    # 5 mrad/s prior). A moving start whose bundle adjustment held the camera to the gyro at zero bias passed the
+    # synthetic tests (its IMU's biases are 5 mrad/s) and diverged here (45 m, 53 m): this is the real check.
+    # Measured: 0.061 m / 0.021 m, init 1.65 s / 1.75 s after the cut, no reset.
+    path = bundled_eqvio_path()
+    if not path.exists():
+        pytest.skip(f"gtsam wheel has no {path}")
+    tracks = read_track_file(path)
+    t0 = tracks.frames[0].t_ns + int(skip_s * 1e9)
+    keep = tracks.imu.t_ns >= t0 - int(0.05e9)
+    est = VioEstimator(tracks.T_B_C, EUROC_IMU_NOISE)
+    est.add_imu(type(tracks.imu)(tracks.imu.t_ns[keep], tracks.imu.gyro[keep], tracks.imu.accel[keep]))
+    states = [s for f in tracks.frames if f.t_ns >= t0 for s in est.add_frame(f)]
+    rep = est.report()
+    assert rep["init_mode"] == "moving" and rep["init_t_s"] < 3.0 and rep["resets"] == 0, rep["failures"]
+    gt = read_trajectory(shared_path("acceptance", "euroc_v101_gt.txt"))
+    traj = Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))
+    se3 = evaluate(gt, traj, align="se3")
+    assert se3["path_length_m"] > 5.0
+    assert se3["ate"]["rmse"] < 0.10  # the target for the whole file
+    assert evaluate(gt, traj, align="sim3")["scale"] == pytest.approx(1.0, abs=0.05)

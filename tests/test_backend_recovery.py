@@ -3,6 +3,7 @@
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from backend.config import BackendConfig
 from backend.estimator import VioEstimator
@@ -11,16 +12,18 @@ from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG
 from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from datasets.synthetic.imu_sim import simulate_imu
 from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.tracks import simulate_tracks
+from datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
 from datasets.synthetic.world import make_world
 
 
-def _moving_walk(duration: float, config: BackendConfig) -> tuple[VioEstimator, list]:
+def _moving_walk(
+    duration: float, config: BackendConfig, tracks: TrackSimConfig = DEFAULT_TRACKS
+) -> tuple[VioEstimator, list]:
     """An estimator with `config` fed the IMU of a hand-held walk that starts moving, and the walk's tracks."""
     traj = make_trajectory("handheld", duration, seed=3)
     sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=3)
     points = make_world("static", seed=3).sample_static_points(20000, seed=3)
-    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
+    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=tracks)
     est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config)
     est.add_imu(sim.imu)
     return est, frames
@@ -66,12 +69,19 @@ def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
 
 
 def test_a_start_that_cannot_succeed_is_said_not_silent(caplog):
-    # A 3 s alignment window: tracks do not live that long on this walk, so no moving start can ever succeed
-    # (one try per frame from 3 s on: 120 tries in 9 s).
-    est, frames = _moving_walk(9.0, replace(SYNTHETIC_CONFIG, init_window_s=3.0))
+    # A frontend that delivers 10 tracks per frame: the alignment's two-view structure needs 15 shared ones, so
+    # no moving start can ever succeed (one try per frame from 1.5 s on: 150 tries in 9 s).
+    est, frames = _moving_walk(9.0, SYNTHETIC_CONFIG, TrackSimConfig(max_tracks=10))
     with caplog.at_level("WARNING", logger="backend.initialization"):
         states = [s for f in frames for s in est.add_frame(f)]
     assert states == [] and est.report()["init_attempts_moving"] >= WARN_EVERY_ATTEMPTS
     said = [r.getMessage() for r in caplog.records if "no start yet" in r.getMessage()]
     assert len(said) == est.report()["init_attempts_moving"] // WARN_EVERY_ATTEMPTS
-    assert "3.0 s window share" in said[0]
+    assert "1.5 s window share" in said[0] and "(15 needed" in said[0]
+
+
+def test_an_alignment_window_longer_than_the_sliding_window_is_refused():
+    # Its keyframes would leave the smoother in the very update that starts it (a KeyError on x0 when tried).
+    with pytest.raises(ValueError, match=r"init_window_s \(3.0 s\) must be shorter than lag_s \(2.5 s\)"):
+        replace(SYNTHETIC_CONFIG, init_window_s=3.0)
+    assert replace(SYNTHETIC_CONFIG, init_window_s=3.0, lag_s=4.0).init_window_s == 3.0
