@@ -65,7 +65,14 @@ class BackendConfig:
     # --- moving start
     init_window_s: float = 1.5  # frames the visual-inertial alignment uses, s
     init_refine_iterations: int = 5  # smoother iterations over the aligned frames' tracks before they go out
-    init_min_parallax_px: float = 10.0  # parallax between first and last alignment frame, px
+    init_min_parallax_px: float = 10.0  # parallax between the first alignment frame and its two-view partner, px
+    init_max_rotation_gap_deg: float = 20.0  # the two-view rotation may differ this much from the gyro's at zero
+    # bias, deg (bias up to 0.1 rad/s over 1.5 s: 9 deg, bas-relief: up to 6 deg); a 15-track essential matrix
+    # that decomposed into nonsense (a 1969 px "parallax") was 77 deg off
+    init_bias_gyro_sigma: float = 0.1  # gyro bias prior of the start's bundle adjustment, rad/s (EuRoC: 0.077)
+    init_max_bias_gyro_sigma: float = 0.004  # a start whose window leaves the gyro bias less certain waits, rad/s:
+    # the eqvio file cut at 9 s started at 0.006 and diverged (57 m); good synthetic starts 0.0013-0.0025, the
+    # real ones that then worked 0.0037-0.0040 (an overconfident bound: one synthetic start at 0.0021 was 30 mrad/s off)
     # --- health
     max_bias_gyro: float = 0.3  # |b_g| above this means divergence, rad/s
     max_bias_accel: float = 1.5  # |b_a| above this means divergence, m/s^2

@@ -201,9 +201,9 @@ class VioEstimator:
         ]
 
     def _refine_start(self, keyframes: range, t_ns: int) -> None:
-        """Bundle-adjust a moving start before its poses go out: the linear alignment's scale is poor at 1 px
-        track noise (half the truth on the synthetic hand-held start, and its poses were the worst of the run);
-        the window's tracks and IMU factors, iterated, fix most of it."""
+        """Bundle-adjust a moving start before its poses go out: the alignment's scale is a few % off at 1 px
+        track noise (it was half the truth before the alignment was tied to the first frame); the window's
+        tracks and IMU factors, iterated, fix most of it."""
         poses = {k: self.estimate.atPose3(X(k)).matrix() for k in keyframes}
         plan = self.book.plan(poses)
         try:

@@ -1,8 +1,9 @@
 """Initialization: static start (gravity + gyro bias from still IMU) or moving start (visual-inertial alignment).
 
-The moving start follows VINS-Mono's linear alignment (Qin et al., T-RO 2018, Sec. V): up-to-scale structure
-from the first frames (essential matrix, triangulation, PnP), gyro bias from the rotation mismatch, then one
-linear least-squares problem for scale, gravity and per-frame velocities, refined on the gravity sphere.
+The moving start: up-to-scale structure from the first frames (`backend.init_structure`: incremental structure
+from motion, then a bundle adjustment that also holds the poses to the gyro's rotations and estimates the gyro
+bias), then scale, gravity and velocities by linear least squares (`backend.init_alignment`: VINS-Mono's
+alignment, Qin et al., T-RO 2018, Sec. V, with every frame tied to the first), refined on the gravity sphere.
 """
 
 from __future__ import annotations
@@ -10,12 +11,17 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
-from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 from backend.config import BackendConfig
+from backend.init_alignment import (
+    gyro_rotations,
+    held_samples,
+    preintegrate,
+    solve_scale_gravity_velocity,
+)
+from backend.init_structure import MIN_SHARED_TRACKS, bundle_adjust, shared_tracks, up_to_scale_structure
 from backend.keyframes import median_flow_px
 from vio.types import FrameObservations, ImuBatch
 
@@ -109,172 +115,36 @@ def static_init(imu: ImuBatch, frame: FrameObservations) -> InitResult:
     return InitResult("static", [frame], [T_W_B], [np.zeros(3)], imu.gyro.mean(axis=0))
 
 
-# ---------------------------------------------------------------- moving start: up-to-scale structure
-
-MIN_SHARED_TRACKS = 15  # tracks the first and last alignment frame must share (essential matrix + triangulation)
-
-
-def _common(a: FrameObservations, b: FrameObservations) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    ids, ia, ib = np.intersect1d(a.track_ids, b.track_ids, return_indices=True)
-    return ids, a.xy[ia], b.xy[ib]
-
-
-def up_to_scale_structure(frames: list[FrameObservations], cfg: BackendConfig) -> list[np.ndarray] | None:
-    """Camera poses `T_C0_Ci` (unit-less translation) of every frame, from frame 0, the last frame and PnP.
-
-    Returns None when the first and last frame share too few tracks or too little parallax.
-    """
-    ids, x0, xl = _common(frames[0], frames[-1])
-    if len(ids) < MIN_SHARED_TRACKS:
-        return None
-    thr = 1.5 / cfg.focal_px
-    E, mask = cv2.findEssentialMat(x0, xl, focal=1.0, pp=(0.0, 0.0), method=cv2.RANSAC, prob=0.999, threshold=thr)
-    if E is None or E.shape != (3, 3):
-        return None
-    _, R_l0, t_l0, mask = cv2.recoverPose(E, x0, xl, focal=1.0, pp=(0.0, 0.0), mask=mask)
-    inl = mask.ravel() > 0
-    # Rotation-compensated parallax: only translation makes structure observable.
-    x0h = np.c_[x0, np.ones(len(x0))] @ R_l0.T
-    parallax = np.median(np.linalg.norm(x0h[:, :2] / x0h[:, 2:] - xl, axis=1)[inl]) * cfg.focal_px
-    if inl.sum() < 12 or parallax < cfg.init_min_parallax_px:
-        return None
-    P0 = np.hstack([np.eye(3), np.zeros((3, 1))])
-    Pl = np.hstack([R_l0, t_l0])
-    X = cv2.triangulatePoints(P0, Pl, x0[inl].T, xl[inl].T)
-    p_C0 = (X[:3] / X[3]).T
-    ok = (p_C0[:, 2] > 0) & ((R_l0 @ p_C0.T + t_l0)[2] > 0)
-    points = dict(zip(ids[inl][ok].tolist(), p_C0[ok], strict=True))
-    poses = []
-    for frame in frames:
-        sel = [i for i, tid in enumerate(frame.track_ids.tolist()) if tid in points]
-        if len(sel) < 8:
-            return None
-        obj = np.array([points[int(frame.track_ids[i])] for i in sel])
-        ok, rvec, tvec, _ = cv2.solvePnPRansac(
-            obj, frame.xy[sel].astype(float), np.eye(3), None, reprojectionError=2.0 * thr, iterationsCount=100
-        )
-        if not ok:
-            return None
-        T_Ci_C0 = np.eye(4)
-        T_Ci_C0[:3, :3] = cv2.Rodrigues(rvec)[0]
-        T_Ci_C0[:3, 3] = tvec.ravel()
-        poses.append(np.linalg.inv(T_Ci_C0))
-    return poses
-
-
-# ---------------------------------------------------------------- moving start: IMU side
-
-
-@dataclass
-class _Delta:
-    """Preintegrated IMU between two frames at a given gyro bias (bias_accel = 0)."""
-
-    dt: float
-    dR: np.ndarray
-    dv: np.ndarray
-    dp: np.ndarray
-
-
-def _preintegrate(imu: ImuBatch, t0_ns: int, t1_ns: int, bias_gyro: np.ndarray) -> _Delta:
-    """Euler preintegration of rotation, velocity and position over `[t0_ns, t1_ns)` (zero-order hold)."""
-    i0 = max(int(np.searchsorted(imu.t_ns, t0_ns, side="right")) - 1, 0)
-    i1 = int(np.searchsorted(imu.t_ns, t1_ns, side="left"))
-    dR, dv, dp, total = np.eye(3), np.zeros(3), np.zeros(3), 0.0
-    for i in range(i0, max(i1, i0 + 1)):
-        start = max(int(imu.t_ns[i]), t0_ns)
-        end = min(int(imu.t_ns[i + 1]) if i + 1 < len(imu) else t1_ns, t1_ns)
-        dt = (end - start) * 1e-9
-        if dt <= 0:
-            continue
-        a = dR @ imu.accel[i]
-        dp += dv * dt + 0.5 * a * dt * dt
-        dv += a * dt
-        dR = dR @ Rotation.from_rotvec((imu.gyro[i] - bias_gyro) * dt).as_matrix()
-        total += dt
-    return _Delta(total, dR, dv, dp)
-
-
-def estimate_gyro_bias(R_0_B: list[np.ndarray], imu: ImuBatch, t_ns: list[int]) -> np.ndarray:
-    """Gyro bias that makes the preintegrated rotations match the visual body rotations `R_C0_Bi`."""
-
-    def residual(bg: np.ndarray) -> np.ndarray:
-        res = []
-        for i in range(len(t_ns) - 1):
-            d = _preintegrate(imu, t_ns[i], t_ns[i + 1], bg)
-            res.append(Rotation.from_matrix(d.dR.T @ R_0_B[i].T @ R_0_B[i + 1]).as_rotvec())
-        return np.concatenate(res)
-
-    return least_squares(residual, np.zeros(3), x_scale=0.01).x
-
-
-def _tangent_basis(g: np.ndarray) -> np.ndarray:
-    a = g / np.linalg.norm(g)
-    tmp = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
-    b1 = np.cross(a, tmp)
-    b1 /= np.linalg.norm(b1)
-    return np.stack([b1, np.cross(a, b1)], axis=1)  # (3, 2)
-
-
-def solve_scale_gravity_velocity(
-    c: list[np.ndarray], R: list[np.ndarray], deltas: list[_Delta], t_B_C: np.ndarray, gravity: float
-) -> tuple[float, np.ndarray, np.ndarray]:
-    """Linear alignment in the first camera's frame (VINS-Mono eq. 18-19 style).
-
-    Unknowns: per-frame velocity `v_i` (frame C0), gravity `g` (C0), scale `s`. For each pair (i, j):
-      s (c_j - c_i) - v_i dt - dt^2/2 g = R_i dp + (R_j - R_i) t_B_C
-      v_j - v_i - dt g                  = R_i dv
-    with `c_i` the up-to-scale camera centres and `R_i = R_C0_Bi`. Gravity is then refined with |g| fixed.
-    Returns `(s, g_C0 (3,), v_C0 (n, 3))`.
-    """
-    n = len(c)
-
-    def solve(g_fixed: np.ndarray | None, basis: np.ndarray | None) -> np.ndarray:
-        ng = 3 if g_fixed is None else 2
-        A = np.zeros((6 * (n - 1), 3 * n + ng + 1))
-        b = np.zeros(6 * (n - 1))
-        for i, d in enumerate(deltas):
-            j, r = i + 1, 6 * i
-            G = -0.5 * d.dt**2 * np.eye(3)
-            A[r : r + 3, 3 * i : 3 * i + 3] = -d.dt * np.eye(3)
-            A[r : r + 3, -1] = c[j] - c[i]
-            b[r : r + 3] = R[i] @ d.dp + (R[j] - R[i]) @ t_B_C
-            A[r + 3 : r + 6, 3 * i : 3 * i + 3] = -np.eye(3)
-            A[r + 3 : r + 6, 3 * j : 3 * j + 3] = np.eye(3)
-            b[r + 3 : r + 6] = R[i] @ d.dv
-            G2 = -d.dt * np.eye(3)
-            if g_fixed is None:
-                A[r : r + 3, 3 * n : 3 * n + 3] = G
-                A[r + 3 : r + 6, 3 * n : 3 * n + 3] = G2
-            else:
-                A[r : r + 3, 3 * n : 3 * n + 2] = G @ basis
-                A[r + 3 : r + 6, 3 * n : 3 * n + 2] = G2 @ basis
-                b[r : r + 3] -= G @ g_fixed
-                b[r + 3 : r + 6] -= G2 @ g_fixed
-        return np.linalg.lstsq(A, b, rcond=None)[0]
-
-    x = solve(None, None)
-    g = x[3 * n : 3 * n + 3]
-    for _ in range(4):
-        g = g / np.linalg.norm(g) * gravity
-        basis = _tangent_basis(g)
-        x = solve(g, basis)
-        g = g + basis @ x[3 * n : 3 * n + 2]
-    g = g / np.linalg.norm(g) * gravity
-    return float(x[-1]), g, x[: 3 * n].reshape(n, 3)
-
-
 def moving_init(
-    frames: list[FrameObservations], imu: ImuBatch, T_B_C: np.ndarray, gravity: float, cfg: BackendConfig
+    frames: list[FrameObservations],
+    imu: ImuBatch,
+    T_B_C: np.ndarray,
+    gravity: float,
+    cfg: BackendConfig,
+    gyro_sigma: float = 0.0,
 ) -> InitResult | None:
-    """Visual-inertial alignment over `frames`; None when the structure or the alignment is not trustworthy."""
-    T_C0_C = up_to_scale_structure(frames, cfg)
-    if T_C0_C is None:
-        return None
+    """Visual-inertial alignment over `frames`; None when the structure or the alignment is not trustworthy.
+
+    `gyro_sigma`: the gyro's modelled white noise per sample, rad/s. The gyro bias comes from the start's
+    bundle adjustment; a window that leaves it uncertain (`cfg.init_max_bias_gyro_sigma`) is not used.
+    """
     t_ns = [f.t_ns for f in frames]
-    R_C_B = T_B_C[:3, :3].T
-    R_0_B = [T[:3, :3] @ R_C_B for T in T_C0_C]
-    bias_gyro = estimate_gyro_bias(R_0_B, imu, t_ns)
-    deltas = [_preintegrate(imu, t_ns[i], t_ns[i + 1], bias_gyro) for i in range(len(frames) - 1)]
+    held = [held_samples(imu, t_ns[i], t_ns[i + 1]) for i in range(len(frames) - 1)]
+    R_B_C = T_B_C[:3, :3]
+    gyro = gyro_rotations(held, R_B_C, gyro_sigma)
+    R_0_gyro = [np.eye(3)]
+    for meas in gyro:
+        R_0_gyro.append(R_0_gyro[-1] @ meas.R_b0)
+    structure = up_to_scale_structure(frames, cfg, R_0_gyro)
+    if structure is None:
+        return None
+    adjusted = bundle_adjust(frames, structure[0], cfg, structure[1], gyro, cfg.init_bias_gyro_sigma)
+    if adjusted is None or adjusted.bias_sigma > cfg.init_max_bias_gyro_sigma:
+        log.info("moving init rejected: gyro bias not observable (sigma %s)", adjusted and adjusted.bias_sigma)
+        return None
+    T_C0_C, bias_gyro = adjusted.poses, adjusted.bias_gyro
+    R_0_B = [T[:3, :3] @ R_B_C.T for T in T_C0_C]
+    deltas = [preintegrate(imu, t_ns[i], t_ns[i + 1], bias_gyro) for i in range(len(frames) - 1)]
     c = [T[:3, 3] for T in T_C0_C]
     s, g_C0, v_C0 = solve_scale_gravity_velocity(c, R_0_B, deltas, T_B_C[:3, 3], gravity)
     if not np.isfinite(s) or s <= 0 or np.linalg.norm(bias_gyro) > cfg.max_bias_gyro:
@@ -319,7 +189,7 @@ class Initializer:
         if span < cfg.init_window_s - 1e-4:
             return None
         self.attempts += 1
-        result = moving_init(self._subsample(), imu, self.T_B_C, self.gravity, cfg)
+        result = moving_init(self._subsample(), imu, self.T_B_C, self.gravity, cfg, self.noise_sigmas[0])
         if result is None:
             if self.attempts % WARN_EVERY_ATTEMPTS == 0:
                 self._warn_no_start()
@@ -328,10 +198,11 @@ class Initializer:
 
     def _warn_no_start(self) -> None:
         """Say why there are no poses yet: settings that can never start would otherwise leave a silent run."""
-        shared = len(_common(self.frames[0], self.frames[-1])[0])
+        shared = max(len(shared_tracks(self.frames[0], f)[0]) for f in self.frames[1:])
         log.warning(
-            "no start yet after %d moving-start tries: the first and last frame of the %.1f s window share %d tracks "
-            "(%d needed, and %.0f px parallax); move with more translation, or shorten init_window_s",
+            "no start yet after %d moving-start tries: the first frame of the %.1f s window shares at most %d "
+            "tracks with a later one (%d needed, with %.0f px parallax); move with more translation, or tune "
+            "init_window_s / init_min_parallax_px",
             self.attempts,
             self.cfg.init_window_s,
             shared,

@@ -1,4 +1,4 @@
-"""Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.06-0.29 m).
+"""Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.04-0.38 m).
 
 Runs `backend.scenario.run_synthetic` (50 tracks, 1 px) for static and moving starts over seeds, optionally with
 backend settings changed, and prints one JSON line per run and a summary line.

@@ -62,7 +62,8 @@ def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
     # The file from `skip_s` on: the MAV is flying, with EuRoC's real gyro bias (0.077 rad/s about z, 15 times the
     # 5 mrad/s prior). A moving start whose bundle adjustment held the camera to the gyro at zero bias passed the
     # synthetic tests (its IMU's biases are 5 mrad/s) and diverged here (45 m, 53 m): this is the real check.
-    # Measured: 0.061 m / 0.021 m, init 1.65 s / 1.75 s after the cut, no reset.
+    # Measured: 0.024 m / 0.021 m, started 3.35 s / 1.95 s after the cut, no reset (the start before the gyro bias
+    # was estimated with its structure: 0.061 / 0.021 m, 1.65 / 1.75 s).
     path = bundled_eqvio_path()
     if not path.exists():
         pytest.skip(f"gtsam wheel has no {path}")
@@ -73,7 +74,7 @@ def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
     est.add_imu(type(tracks.imu)(tracks.imu.t_ns[keep], tracks.imu.gyro[keep], tracks.imu.accel[keep]))
     states = [s for f in tracks.frames if f.t_ns >= t0 for s in est.add_frame(f)]
     rep = est.report()
-    assert rep["init_mode"] == "moving" and rep["init_t_s"] < 3.0 and rep["resets"] == 0, rep["failures"]
+    assert rep["init_mode"] == "moving" and rep["init_t_s"] < 4.0 and rep["resets"] == 0, rep["failures"]
     gt = read_trajectory(shared_path("acceptance", "euroc_v101_gt.txt"))
     traj = Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))
     se3 = evaluate(gt, traj, align="se3")

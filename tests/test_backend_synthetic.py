@@ -113,11 +113,12 @@ def test_outlier_observations_are_rejected():
 def test_moving_start_by_visual_inertial_alignment():
     run = run_synthetic(20.0, tracks=DEFAULT_TRACKS)
     rep = run.est.report()
-    assert rep["init_mode"] == "moving" and rep["init_t_s"] < 4.0
+    assert rep["init_mode"] == "moving" and rep["init_t_s"] == pytest.approx(1.5, abs=0.06)
     assert rep["resets"] == 0
-    # 0.20 m measured over 27 m, most of it in the first 2 s: the linear alignment's scale is poor at 1 px noise
-    # (0.50 m before its frames were bundle-adjusted and its 3 deg tilt was let loose by the prior).
-    assert run.result["ate"]["rmse"] < 0.35
+    # 0.087 m measured over 27 m. 0.20 m while the alignment took its scale from neighbour-pair differences of
+    # unadjusted PnP poses (25-60x too small, most of the error in the first 2 s); 0.50 m before the smoother
+    # bundle-adjusted the start and the prior let its 3 deg tilt loose.
+    assert run.result["ate"]["rmse"] < 0.13
 
 
 def test_stereo_gives_a_moving_start_its_scale():

@@ -1,0 +1,110 @@
+"""The moving start alone: its scale, gyro bias and gravity against the simulated truth, and its checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from backend.gyro_rotation_factor import GyroRotation, gyro_rotation_error
+from backend.init_structure import up_to_scale_structure
+from backend.initialization import Initializer, InitResult
+from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG
+from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
+from datasets.synthetic.imu_sim import simulate_imu
+from datasets.synthetic.motion import Trajectory, make_trajectory
+from datasets.synthetic.tracks import simulate_tracks
+from datasets.synthetic.world import make_world
+
+GYRO_SIGMA = EUROC_IMU_NOISE.gyro_noise_density * np.sqrt(EUROC_IMU_NOISE.rate_hz)
+ACCEL_SIGMA = EUROC_IMU_NOISE.accel_noise_density * np.sqrt(EUROC_IMU_NOISE.rate_hz)
+
+
+def _walk(seed: int, duration: float = 3.0):
+    """A hand-held walk that is moving from its first frame: truth, simulated IMU and 50 tracks of 1 px noise."""
+    traj = make_trajectory("handheld", duration, seed=seed, static_start_s=0.0)
+    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=seed)
+    points = make_world("static", seed=seed).sample_static_points(20000, seed=seed)
+    frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=seed, config=DEFAULT_TRACKS)
+    return traj, sim, frames
+
+
+def _start(sim, frames) -> tuple[InitResult | None, Initializer]:
+    init = Initializer(EUROC_T_B_C0, EUROC_IMU_NOISE.gravity, SYNTHETIC_CONFIG, (GYRO_SIGMA, ACCEL_SIGMA))
+    for frame in frames:
+        result = init.add_frame(frame, sim.imu)
+        if result is not None:
+            return result, init
+    return None, init
+
+
+def _up_angle_deg(T_W_B: np.ndarray, T_true: np.ndarray) -> float:
+    """Angle between the estimated and the true gravity direction in the body frame, deg."""
+    a, b = T_W_B[:3, :3].T @ [0.0, 0.0, 1.0], T_true[:3, :3].T @ [0.0, 0.0, 1.0]
+    return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
+
+
+def _scale_ratio(result: InitResult, traj: Trajectory) -> float:
+    t = [f.t_ns * 1e-9 for f in result.frames]
+    est = result.T_W_B[-1][:3, 3] - result.T_W_B[0][:3, 3]
+    return float(np.linalg.norm(est) / np.linalg.norm(traj.T_W_B(t[-1])[:3, 3] - traj.T_W_B(t[0])[:3, 3]))
+
+
+@pytest.mark.parametrize("seed", [2, 3, 4])
+def test_a_moving_start_finds_scale_gyro_bias_and_gravity(seed):
+    # Measured (seeds 2/3/4): scale 1.007/1.038/1.007, gyro bias off by <= 3.8 mrad/s per axis, gravity 0.8/0.3/
+    # 0.4 deg, all from the first 1.5 s. Before (one two-view pair over the whole window, PnP, no bundle adjustment,
+    # neighbour-pair alignment): scale 0.015-0.04, bias up to 45 mrad/s off, starts 1-1.5 s late or not at all.
+    traj, sim, frames = _walk(seed)
+    result, init = _start(sim, frames)
+    assert result is not None and result.mode == "moving" and init.attempts == 1
+    t_last = result.frames[-1].t_ns * 1e-9
+    assert t_last == pytest.approx(SYNTHETIC_CONFIG.init_window_s, abs=0.06)
+    assert _scale_ratio(result, traj) == pytest.approx(1.0, abs=0.06)
+    i = int(np.searchsorted(sim.imu.t_ns, result.frames[-1].t_ns))
+    assert np.abs(result.bias_gyro - sim.bias_gyro[i]).max() < 0.010  # rad/s; the prior is 0.005 per axis
+    assert _up_angle_deg(result.T_W_B[-1], traj.T_W_B(t_last)) < 1.5
+    speeds = np.linalg.norm(result.v_W, axis=1)
+    true_speeds = [
+        np.linalg.norm(traj.T_W_B(t + 1e-4)[:3, 3] - traj.T_W_B(t - 1e-4)[:3, 3]) / 2e-4
+        for t in (f.t_ns * 1e-9 for f in result.frames)
+    ]
+    assert np.mean(speeds) == pytest.approx(np.mean(true_speeds), rel=0.06)
+
+
+def test_the_structure_spans_frames_the_window_ends_do_not_share():
+    # Seed 1's camera pans: its first and last alignment frames share 2 of 50 tracks, so a structure built on
+    # that one pair (as before) could not start until 2.55 s; the incremental one places every frame.
+    _, _, frames = _walk(1)
+    window = frames[: int(SYNTHETIC_CONFIG.init_window_s * 20) + 1 : 2]
+    shared = np.intersect1d(window[0].track_ids, window[-1].track_ids)
+    assert len(shared) < 5
+    structure = up_to_scale_structure(window, SYNTHETIC_CONFIG)
+    assert structure is not None
+    poses, j = structure
+    assert len(poses) == len(window) and 0 < j < len(window) - 1
+    assert np.linalg.norm(poses[j][:3, 3]) == pytest.approx(1.0, abs=1e-6)  # the pair that fixes the scale
+
+
+def _rot(v) -> np.ndarray:
+    return Rotation.from_rotvec(v).as_matrix()
+
+
+def test_the_gyro_rotation_factor_jacobians_match_numerical_differences():
+    rng = np.random.default_rng(0)
+    meas = GyroRotation(_rot(rng.normal(0, 0.05, 3)), -0.1 * np.eye(3) + rng.normal(0, 0.002, (3, 3)), 1e-4)
+    b0, b = np.zeros(3), np.array([0.02, -0.05, 0.08])
+    R_i = _rot(rng.normal(0, 1.0, 3))
+    R_j = R_i @ meas.at(b, b0) @ _rot(rng.normal(0, 0.003, 3))  # a few mrad off the gyro: a real residual
+    e, H_i, H_j, H_b = gyro_rotation_error(meas, b0, R_i, R_j, b)
+    assert 1e-3 < np.linalg.norm(e) < 1e-2
+    eps = 1e-6
+    for k in range(3):
+        d = eps * np.eye(3)[k]
+        num_i = (gyro_rotation_error(meas, b0, R_i @ _rot(d), R_j, b)[0] - e) / eps
+        num_j = (gyro_rotation_error(meas, b0, R_i, R_j @ _rot(d), b)[0] - e) / eps
+        num_b = (gyro_rotation_error(meas, b0, R_i, R_j, b + d)[0] - e) / eps
+        # small-angle Jacobians: right within the residual's size (~5e-3), not to the last digit
+        np.testing.assert_allclose(H_i[:, k], num_i, atol=1e-2)
+        np.testing.assert_allclose(H_j[:, k], num_j, atol=1e-2)
+        np.testing.assert_allclose(H_b[:, k], num_b, atol=2e-3)
