@@ -201,13 +201,15 @@ class Initializer:
         shared = max(len(shared_tracks(self.frames[0], f)[0]) for f in self.frames[1:])
         log.warning(
             "no start yet after %d moving-start tries: the first frame of the %.1f s window shares at most %d "
-            "tracks with a later one (%d needed, with %.0f px parallax); move with more translation, or tune "
-            "init_window_s / init_min_parallax_px",
+            "tracks with a later one (%d needed, with %.0f px parallax), or the window leaves the gyro bias "
+            "uncertain (sigma above %.3g rad/s; rotate more); move with more translation and rotation, or tune "
+            "init_window_s / init_min_parallax_px / init_max_bias_gyro_sigma",
             self.attempts,
             self.cfg.init_window_s,
             shared,
             MIN_SHARED_TRACKS,
             self.cfg.init_min_parallax_px,
+            self.cfg.init_max_bias_gyro_sigma,
         )
 
     def _subsample(self) -> list[FrameObservations]:
