@@ -41,6 +41,7 @@ def held_samples(imu: ImuBatch, t0_ns: int, t1_ns: int) -> tuple[np.ndarray, np.
 
 
 def gyro_rotation(gyro: np.ndarray, dt: np.ndarray, bias_gyro: np.ndarray) -> np.ndarray:
+    """The body rotation over held samples (`held_samples`' gyro and durations) at gyro bias `bias_gyro`."""
     dR = np.eye(3)
     for step in Rotation.from_rotvec((gyro - bias_gyro) * dt[:, None]).as_matrix():
         dR = dR @ step
