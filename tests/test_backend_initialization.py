@@ -20,10 +20,10 @@ GYRO_SIGMA = EUROC_IMU_NOISE.gyro_noise_density * np.sqrt(EUROC_IMU_NOISE.rate_h
 ACCEL_SIGMA = EUROC_IMU_NOISE.accel_noise_density * np.sqrt(EUROC_IMU_NOISE.rate_hz)
 
 
-def _walk(seed: int, duration: float = 3.0):
+def _walk(seed: int, duration: float = 3.0, bias_gyro0: np.ndarray | None = None):
     """A hand-held walk that is moving from its first frame: truth, simulated IMU and 50 tracks of 1 px noise."""
     traj = make_trajectory("handheld", duration, seed=seed, static_start_s=0.0)
-    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=seed)
+    sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=seed, bias_gyro0=bias_gyro0)
     points = make_world("static", seed=seed).sample_static_points(20000, seed=seed)
     frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=seed, config=DEFAULT_TRACKS)
     return traj, sim, frames
@@ -70,6 +70,20 @@ def test_a_moving_start_finds_scale_gyro_bias_and_gravity(seed):
         for t in (f.t_ns * 1e-9 for f in result.frames)
     ]
     assert np.mean(speeds) == pytest.approx(np.mean(true_speeds), rel=0.06)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_a_moving_start_finds_a_real_sized_gyro_bias(seed):
+    # EuRoC V1_01's gyro bias (0.077 rad/s about z; the simulator's own spread is 5 mrad/s). Measured: bias off by
+    # <= 3.9 / 0.8 mrad/s, scale 1.014 / 0.959, started at 1.5 s. A start that held the camera to the gyro at an
+    # assumed zero bias read ~0 here and diverged on the real eqvio file cut in flight.
+    true_bias = np.array([-0.0025, 0.021, 0.077])
+    traj, sim, frames = _walk(seed, bias_gyro0=true_bias)
+    result, init = _start(sim, frames)
+    assert result is not None and init.attempts == 1
+    i = int(np.searchsorted(sim.imu.t_ns, result.frames[-1].t_ns))
+    assert np.abs(result.bias_gyro - sim.bias_gyro[i]).max() < 0.006
+    assert _scale_ratio(result, traj) == pytest.approx(1.0, abs=0.06)
 
 
 def test_the_structure_spans_frames_the_window_ends_do_not_share():
