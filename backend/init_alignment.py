@@ -48,9 +48,9 @@ def gyro_rotation(gyro: np.ndarray, dt: np.ndarray, bias_gyro: np.ndarray) -> np
     return dR
 
 
-def preintegrate(imu: ImuBatch, t0_ns: int, t1_ns: int, bias_gyro: np.ndarray) -> _Delta:
-    """Euler preintegration of rotation, velocity and position over `[t0_ns, t1_ns)` (zero-order hold)."""
-    gyro, accel, dts = held_samples(imu, t0_ns, t1_ns)
+def preintegrate(held: tuple[np.ndarray, np.ndarray, np.ndarray], bias_gyro: np.ndarray) -> _Delta:
+    """Euler preintegration of rotation, velocity and position over one interval's `held_samples`."""
+    gyro, accel, dts = held
     dR, dv, dp = np.eye(3), np.zeros(3), np.zeros(3)
     steps = Rotation.from_rotvec((gyro - bias_gyro) * dts[:, None]).as_matrix()
     for step, f, dt in zip(steps, accel, dts, strict=True):

@@ -116,10 +116,7 @@ def up_to_scale_structure(
     if pair is None:
         return None
     j, T_0_j, points = pair
-    seen: dict[int, dict[int, np.ndarray]] = {}
-    for i, frame in enumerate(frames):
-        for tid, xy in zip(frame.track_ids.tolist(), frame.xy, strict=True):
-            seen.setdefault(int(tid), {})[i] = xy
+    seen = track_observations(frames)
     poses = {0: np.eye(4), j: T_0_j}
     for i in [*range(1, j), *range(j + 1, len(frames))]:
         T = _register(frames[i], points, cfg)
@@ -130,11 +127,12 @@ def up_to_scale_structure(
     return [poses[i] for i in range(len(frames))], j
 
 
-def _track_observations(frames: list[FrameObservations]) -> dict[int, list[tuple[int, np.ndarray]]]:
-    obs: dict[int, list[tuple[int, np.ndarray]]] = {}
+def track_observations(frames: list[FrameObservations]) -> dict[int, dict[int, np.ndarray]]:
+    """Track id -> {frame index: normalised xy}, frames in order."""
+    obs: dict[int, dict[int, np.ndarray]] = {}
     for i, frame in enumerate(frames):
         for tid, xy in zip(frame.track_ids.tolist(), frame.xy, strict=True):
-            obs.setdefault(int(tid), []).append((i, xy))
+            obs.setdefault(int(tid), {})[i] = xy
     return obs
 
 
@@ -174,7 +172,8 @@ def _projection_factors(
         gtsam.noiseModel.mEstimator.Huber.Create(1.345), gtsam.noiseModel.Isotropic.Sigma(2, cfg.pixel_sigma)
     )
     n_points = 0
-    for seen in _track_observations(frames).values():
+    for by_frame in track_observations(frames).values():
+        seen = list(by_frame.items())
         if len(seen) < 3:
             continue
         (ia, xa), (ib, xb) = seen[0], seen[-1]

@@ -144,7 +144,7 @@ def moving_init(
         return None
     T_C0_C, bias_gyro = adjusted.poses, adjusted.bias_gyro
     R_0_B = [T[:3, :3] @ R_B_C.T for T in T_C0_C]
-    deltas = [preintegrate(imu, t_ns[i], t_ns[i + 1], bias_gyro) for i in range(len(frames) - 1)]
+    deltas = [preintegrate(h, bias_gyro) for h in held]
     c = [T[:3, 3] for T in T_C0_C]
     s, g_C0, v_C0 = solve_scale_gravity_velocity(c, R_0_B, deltas, T_B_C[:3, 3], gravity)
     if not np.isfinite(s) or s <= 0 or np.linalg.norm(bias_gyro) > cfg.max_bias_gyro:
