@@ -45,6 +45,8 @@ class ScenarioResult:
     states: list[StateEstimate]
     result: dict
     sim3_scale: float
+    smoothed: list[StateEstimate]  # each keyframe's fixed-lag smoothed estimate (`VioEstimator.pop_smoothed`)
+    smoothed_result: dict  # `evaluate`'s dict for them (se3)
 
 
 def run_synthetic(
@@ -66,11 +68,19 @@ def run_synthetic(
     frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=seed, config=tracks, T_B_C1=T_B_C1)
     est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config, T_B_C1=T_B_C1)
     est.add_imu(imu.imu)
-    states = [s for f in frames for s in est.add_frame(f)]
-    t_s = np.array([s.t_ns for s in states]) * 1e-9
+    states, smoothed = [], []
+    for frame in frames:
+        states += est.add_frame(frame)
+        smoothed += est.pop_smoothed()
+    smoothed += est.finish()
     gt_t = np.arange(0.0, duration_s + 1e-9, 0.05)
     gt = Trajectory.from_T(gt_t, np.stack([traj.T_W_B(t) for t in gt_t]))
-    out = Trajectory.from_T(t_s, np.stack([s.T_W_B for s in states]))
+    out = _trajectory(states)
     result = evaluate(gt, out, align="se3")
     scale = evaluate(gt, out, align="sim3")["scale"]
-    return ScenarioResult(est, frames, states, result, float(scale))
+    smoothed_result = evaluate(gt, _trajectory(smoothed), align="se3")
+    return ScenarioResult(est, frames, states, result, float(scale), smoothed, smoothed_result)
+
+
+def _trajectory(states: list[StateEstimate]) -> Trajectory:
+    return Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))

@@ -1,7 +1,8 @@
 """Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.04-0.38 m).
 
 Runs `backend.scenario.run_synthetic` (50 tracks, 1 px) for static and moving starts over seeds, optionally with
-backend settings changed, and prints one JSON line per run and a summary line.
+backend settings changed, and prints one JSON line per run and a summary line: the causal poses' ATE
+(`trajectory.txt`) and the smoothed keyframes' (`trajectory_smoothed.txt`).
 
 Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--duration 60] [--set lag_s=4.0 ...]`
 """
@@ -48,17 +49,23 @@ def main() -> int:
     args = parser.parse_args()
     config = replace(SYNTHETIC_CONFIG, **parse_overrides(args.set))
     ate = {start: [] for start in STARTS}
+    smoothed = {start: [] for start in STARTS}
     for start, still_s in STARTS.items():
         for seed in args.seeds:
             run = run_synthetic(args.duration, still_s, DEFAULT_TRACKS, config=config, seed=seed)
             rep = run.est.report()
             ate[start].append(run.result["ate"]["rmse"])
-            row = {"start": start, "seed": seed, "ate_se3_m": round(ate[start][-1], 4), "sim3_scale": run.sim3_scale}
+            smoothed[start].append(run.smoothed_result["ate"]["rmse"])
+            row = {"start": start, "seed": seed, "ate_se3_m": round(ate[start][-1], 4)}
+            row |= {"smoothed_ate_se3_m": round(smoothed[start][-1], 4), "sim3_scale": run.sim3_scale}
             print(json.dumps(row | {k: rep[k] for k in ("resets", "backend_ms_median", "init_t_s")}), flush=True)
-    every = ate["static"] + ate["moving"]
-    summary = {k: round(float(np.mean(v)), 4) for k, v in ate.items()} | {"all": round(float(np.mean(every)), 4)}
-    print(json.dumps({"mean_ate_se3_m": summary, "overrides": args.set}))
+    print(json.dumps({"mean_ate_se3_m": _means(ate), "smoothed": _means(smoothed), "overrides": args.set}))
     return 0
+
+
+def _means(ate: dict[str, list[float]]) -> dict[str, float]:
+    every = [a for values in ate.values() for a in values]
+    return {k: round(float(np.mean(v)), 4) for k, v in ate.items()} | {"all": round(float(np.mean(every)), 4)}
 
 
 if __name__ == "__main__":

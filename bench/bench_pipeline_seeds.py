@@ -43,10 +43,13 @@ def run_one(sequence: Path, out: Path, args: argparse.Namespace) -> dict:
     config.frontend.descriptor = args.descriptor
     config.frontend.motion_filter = args.motion_filter == "on"
     report = run_sequence(sequence, out, config)
-    score = score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)
+    truth = open_euroc(sequence).groundtruth
+    score = score_run(out / "trajectory.txt", truth)
+    smoothed = score_run(out / "trajectory_smoothed.txt", truth)
     return {
         "ate_se3_m": round(score["se3"]["ate_rmse_m"], 4),
         "ate_posyaw_m": round(score["posyaw"]["ate_rmse_m"], 4),
+        "smoothed_ate_se3_m": round(smoothed["se3"]["ate_rmse_m"], 4),
         "desc_rejected": report["frontend"].get("desc_rejected"),
         "resets": report["backend"]["resets"],
         "realtime_factor": report["realtime_factor"],
@@ -63,13 +66,15 @@ def main() -> int:
     parser.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "mdvio_streets"), help="sequences here")
     args = parser.parse_args()
     cache = Path(args.cache)
-    ate = []
+    ate, smoothed = [], []
     with tempfile.TemporaryDirectory(prefix="mdvio_seeds_") as runs:
         for seed in args.seeds:
             row = run_one(street(cache, seed, args.duration), Path(runs) / f"s{seed}", args)
             ate.append(row["ate_se3_m"])
+            smoothed.append(row["smoothed_ate_se3_m"])
             print(json.dumps({"seed": seed} | row), flush=True)
     summary = {"mean_ate_se3_m": round(float(np.mean(ate)), 4), "median_ate_se3_m": round(float(np.median(ate)), 4)}
+    summary["smoothed_mean_ate_se3_m"] = round(float(np.mean(smoothed)), 4)
     print(json.dumps(summary | {"weights": args.weights or "default", "seeds": args.seeds}))
     return 0
 

@@ -39,7 +39,11 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
     frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
     est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, SYNTHETIC_CONFIG)
     est.add_imu(sim.imu)
-    states = [s for f in frames for s in est.add_frame(f)]
+    states, smoothed = [], []
+    for f in frames:
+        states += est.add_frame(f)
+        smoothed += est.pop_smoothed()
+    smoothed += est.finish()
 
     failures = est.report()["failures"]
     assert [f["action"] for f in failures] == ["reinitialize"]  # once, not a spiral of restarts
@@ -53,6 +57,11 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
     after = err[t_state > 8.0]
     # The offset the knock caused is kept (the anchor is the last pose before detection), but it stops growing.
     assert after.max() - after.min() < 2.0
+    # The diverged window's keyframes get no smoothed pose (their estimates are what diverged); all others do.
+    t_smoothed = np.array([s.t_ns for s in smoothed]) * 1e-9
+    assert set(t_smoothed) <= set(t_state[[s.is_keyframe for s in states]])
+    lost = (t_smoothed > failures[0]["t_s"] - SYNTHETIC_CONFIG.lag_s + 0.2) & (t_smoothed <= failures[0]["t_s"])
+    assert not lost.any() and t_smoothed[-1] > duration - 0.2
 
 
 def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
@@ -85,3 +94,40 @@ def test_an_alignment_window_longer_than_the_sliding_window_is_refused():
     with pytest.raises(ValueError, match=r"init_window_s \(3.0 s\) must be shorter than lag_s \(2.5 s\)"):
         replace(SYNTHETIC_CONFIG, init_window_s=3.0)
     assert replace(SYNTHETIC_CONFIG, init_window_s=3.0, lag_s=4.0).init_window_s == 3.0
+
+
+class _FailsNextUpdate:
+    """The real smoother, except that its next update raises as GTSAM does on a rank-deficient system."""
+
+    def __init__(self, smoother) -> None:
+        self._smoother = smoother
+
+    def update(self, *args) -> None:
+        raise RuntimeError("Indeterminant linear system detected while working near variable x42")
+
+    def __getattr__(self, name: str):
+        return getattr(self._smoother, name)
+
+
+def test_a_solver_failure_resets_from_the_last_good_state():
+    traj = make_trajectory("handheld", 8.0, seed=3)
+    est, frames = _moving_walk(8.0, SYNTHETIC_CONFIG)
+    states, smoothed = [], []
+    for i, frame in enumerate(frames):
+        if i == 80:  # 4 s: the next keyframe's update fails
+            est.smoother = _FailsNextUpdate(est.smoother)
+        states += est.add_frame(frame)
+        smoothed += est.pop_smoothed()
+    smoothed += est.finish()
+
+    failures = est.report()["failures"]
+    assert [(f["kind"], f["action"]) for f in failures] == [("solver", "reset")]
+    assert failures[0]["t_s"] == pytest.approx(4.0, abs=0.15) and "Indeterminant" in failures[0]["detail"]
+    t_state = np.array([s.t_ns for s in states]) * 1e-9
+    after_start = {f.t_ns for f in frames if f.t_ns * 1e-9 >= est.report()["init_t_s"]}
+    assert after_start <= {s.t_ns for s in states}  # a pose for every frame, the failed keyframe's too
+    T_align = traj.T_W_B(t_state[0]) @ np.linalg.inv(states[0].T_W_B)
+    err = [np.linalg.norm((T_align @ s.T_W_B)[:3, 3] - traj.T_W_B(s.t_ns * 1e-9)[:3, 3]) for s in states]
+    assert max(err) < 0.3  # went on from the last good state: 0.18 m, as without the failure (first-pose aligned)
+    # The window the failure cut short is written smoothed from its last good estimate: no keyframe is missing.
+    assert [s.t_ns for s in smoothed] == [s.t_ns for s in states if s.is_keyframe]

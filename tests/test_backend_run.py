@@ -34,6 +34,9 @@ def test_vio_run_writes_trajectory_and_report(eqvio_path, tmp_path, capsys):
         assert key in backend
     assert backend["backend_ms_p95"] >= backend["backend_ms_median"] > 0
     assert "poses" in capsys.readouterr().out
+    smoothed = read_trajectory(tmp_path / "trajectory_smoothed.txt")
+    assert len(smoothed.t_s) == report["smoothed_poses_written"] == backend["keyframes"] > 200  # one per keyframe
+    assert set(smoothed.t_s) <= set(traj.t_s)
 
 
 def test_interrupted_run_keeps_its_poses(eqvio_path, tmp_path):
@@ -47,7 +50,12 @@ def test_interrupted_run_keeps_its_poses(eqvio_path, tmp_path):
         run_track_file(eqvio_path, tmp_path, progress=False, on_pose=interrupt_at_100)
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["status"] == "interrupted"
-    assert len(read_trajectory(tmp_path / "trajectory.txt").t_s) == report["poses_written"] == 101
+    traj = read_trajectory(tmp_path / "trajectory.txt")
+    assert len(traj.t_s) == report["poses_written"] == 101
+    # The window's keyframes are written smoothed on the way out too: every keyframe so far has its line.
+    smoothed = read_trajectory(tmp_path / "trajectory_smoothed.txt")
+    assert len(smoothed.t_s) == report["smoothed_poses_written"] == report["backend"]["keyframes"] > 0
+    assert smoothed.t_s[-1] <= traj.t_s[-1]
 
 
 def test_folder_without_mav0_is_a_clear_user_error(tmp_path, capsys):

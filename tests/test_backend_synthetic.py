@@ -100,6 +100,14 @@ def test_static_start_with_noisy_tracks(static_run):
     assert static_run.result["ate"]["rmse"] < 0.09
 
 
+def test_smoothed_keyframes_beat_the_causal_poses(static_run):
+    # Each keyframe as the window last saw it, after every track that saw it was in: 0.041 m measured against the
+    # causal 0.051 m (60 s, seeds 1-5: 0.087 vs 0.106 m mean; moving starts 0.127 vs 0.165 m).
+    keyframes = [s.t_ns for s in static_run.states if s.is_keyframe]
+    assert [s.t_ns for s in static_run.smoothed] == keyframes  # one each, in time order, the last window's too
+    assert static_run.smoothed_result["ate"]["rmse"] < 0.9 * static_run.result["ate"]["rmse"]
+
+
 def test_outlier_observations_are_rejected():
     tracks = TrackSimConfig(max_tracks=50, outlier_fraction=0.05)
     run = run_synthetic(20.0, static_start_s=1.5, tracks=tracks)
@@ -119,6 +127,7 @@ def test_moving_start_by_visual_inertial_alignment():
     # unadjusted PnP poses (25-60x too small, most of the error in the first 2 s); 0.50 m before the smoother
     # bundle-adjusted the start and the prior let its 3 deg tilt loose.
     assert run.result["ate"]["rmse"] < 0.13
+    assert run.smoothed_result["ate"]["rmse"] < 0.07  # smoothed keyframes: 0.047 m measured
 
 
 def test_stereo_gives_a_moving_start_its_scale():

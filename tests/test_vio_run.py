@@ -22,6 +22,7 @@ def test_run_folder_scores_and_plots(synthetic_dynamic_3s, tmp_path, capsys):
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["status"] == "ok" and report["motion_filter"] is True
     assert report["eval"]["se3"]["pairs"] == report["poses_written"] > 0
+    assert report["eval_smoothed"]["se3"]["pairs"] == report["smoothed_poses_written"] > 0
     assert (tmp_path / "trajectory.png").read_bytes()[:4] == b"\x89PNG"
     assert "ATE RMSE vs the sequence's ground truth" in capsys.readouterr().out
 
@@ -68,6 +69,8 @@ def test_interrupted_run_keeps_poses_and_report(synthetic_dynamic_3s, tmp_path, 
     ended = {k: report.get(k) for k in ("status", "frames_processed", "frames", "poses_written")}
     assert report["status"] == "interrupted" and report["frames_processed"] < report["frames"], ended
     assert len(read_trajectory(traj_path)) == report["poses_written"] >= 1
+    smoothed_path = tmp_path / "trajectory_smoothed.txt"
+    assert len(read_trajectory(smoothed_path)) == report["smoothed_poses_written"] >= 1
 
 
 def test_corrupt_image_and_imu_gap_complete_with_counted_warnings(synthetic_dynamic_3s, tmp_path):

@@ -25,13 +25,20 @@ from vio.errors import MdvioError
 from vio.types import FrameObservations, ImuBatch, StateEstimate
 
 _ALIVE_CHECK_S = 1.0  # while waiting for the child, check this often that it still lives, s
-BackendResult = tuple[list[StateEstimate], float]  # the states one frame gave, and its backend time (ms)
+# The states one frame gave, its backend time (ms) and the keyframes' smoothed states it made final.
+BackendResult = tuple[list[StateEstimate], float, list[StateEstimate]]
 
 
 def _timed(estimator: VioEstimator, obs: FrameObservations) -> BackendResult:
     tic = time.perf_counter()
     states = estimator.add_frame(obs)
-    return states, 1e3 * (time.perf_counter() - tic)
+    return states, 1e3 * (time.perf_counter() - tic), estimator.pop_smoothed()
+
+
+def _handle(estimator: VioEstimator, message: tuple) -> object:
+    if message[0] == "frame":
+        return _timed(estimator, message[1])
+    return estimator.finish() if message[0] == "finish" else estimator.report()
 
 
 def _serve(
@@ -42,7 +49,8 @@ def _serve(
     imu: ImuBatch,
     T_B_C1: np.ndarray | None,
 ) -> None:
-    """The child's loop: ("frame", obs) -> ("ok", result), ("report",) -> ("ok", dict), ("stop",) ends it."""
+    """The child's loop: ("frame", obs) -> ("ok", result), ("report",) -> ("ok", dict), ("finish",) -> ("ok", the
+    window's smoothed states), ("stop",) ends it."""
     # Ctrl-C reaches the whole process group: the parent decides when to stop, after collecting the last frame.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, which raises KeyboardInterrupt
@@ -56,8 +64,7 @@ def _serve(
         if message[0] == "stop":
             return
         try:
-            reply = _timed(estimator, message[1]) if message[0] == "frame" else estimator.report()
-            conn.send(("ok", reply))
+            conn.send(("ok", _handle(estimator, message)))
         except Exception as exc:  # noqa: BLE001 (handed to the parent, which raises it)
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
 
@@ -135,6 +142,19 @@ class BackendWorker:
             return self._payload(self._receive())
         except (MdvioError, OSError) as exc:
             return {"unavailable": str(exc)}
+
+    def finish(self) -> list[StateEstimate]:
+        """The smoothed states of the keyframes still in the window (collect every pending frame first); none when
+        the child is gone or frames are still pending."""
+        if self._pending:
+            return []
+        if self._estimator is not None:
+            return self._estimator.finish()
+        try:
+            self._conn.send(("finish",))
+            return self._payload(self._receive())
+        except (MdvioError, OSError):
+            return []
 
     def close(self) -> None:
         """Stop the child (collect the pending frames first, or their poses are lost)."""

@@ -2,8 +2,8 @@
 
 Data flows one way; images are decoded ahead (`vio.prefetch`) and the backend runs in a child process a few
 frames behind the frontend (`vio.backend_worker`). Poses are written as they come (`trajectory.txt`, TUM,
-`T_W_B` per camera frame after initialization) and `report.json` is refreshed every few seconds and on any stop
-(see `vio.run_output`).
+`T_W_B` per camera frame after initialization; `trajectory_smoothed.txt`, each keyframe once it leaves the sliding
+window) and `report.json` is refreshed every few seconds and on any stop (see `vio.run_output`).
 """
 
 from __future__ import annotations
@@ -140,11 +140,12 @@ class _Loop:
         return self.bias_gyro
 
     def _write(self, result: BackendResult) -> None:
-        states, ms = result
+        states, ms, smoothed = result
         self.n_collected += 1
         self.times.add("backend", ms)
         for state in states:
             self.out.write(state)
+        self.out.write_smoothed(smoothed)
         if states:
             self.bias_by_frame.append((self.n_collected - 1, states[-1].bias_gyro))
 
@@ -199,6 +200,7 @@ def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConf
             frames_ahead.close()
             try:
                 loop.drain()
+                out.write_smoothed(loop.backend.finish())
             finally:
                 out.report.update(loop.summary(duration))
                 loop.backend.close()

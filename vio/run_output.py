@@ -1,4 +1,5 @@
-"""What a run leaves on disk: `trajectory.txt` written pose by pose and a `report.json` that is valid at any stop.
+"""What a run leaves on disk: `trajectory.txt` written pose by pose, `trajectory_smoothed.txt` keyframe by keyframe
+as each leaves the sliding window, and a `report.json` that is valid at any stop.
 
 Ctrl-C, SIGTERM and crashes all end in the same `finally`: the poses already written stay, and the report says
 how the run ended (`status`: ok, interrupted or crashed: ...).
@@ -41,7 +42,8 @@ def _json_default(value: object) -> object:
 
 
 class RunOutput:
-    """Context manager owning `out_dir/trajectory.txt` and `out_dir/report.json` for one run.
+    """Context manager owning `out_dir/trajectory.txt`, `out_dir/trajectory_smoothed.txt` and `out_dir/report.json`
+    for one run.
 
     `report` is a dict the pipeline fills; `save()` may be called at any time (e.g. every few seconds) and is
     called on exit whatever the cause, with `status` and `wall_s` set.
@@ -51,6 +53,7 @@ class RunOutput:
         self.out_dir = Path(out_dir)
         self.report: dict = dict(report or {})
         self.writer = TumWriter(self.out_dir / "trajectory.txt")
+        self.smoothed_writer = TumWriter(self.out_dir / "trajectory_smoothed.txt")
         self._tic = 0.0
         self._old_sigterm = None
 
@@ -67,6 +70,7 @@ class RunOutput:
     def __enter__(self) -> RunOutput:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.writer.__enter__()
+        self.smoothed_writer.__enter__()
         self._tic = time.perf_counter()
         self.report["status"] = "running"
         self._old_sigterm = signal.signal(signal.SIGTERM, _raise_interrupt)
@@ -77,6 +81,11 @@ class RunOutput:
         """Append one pose `T_W_B` at the state's time."""
         self.writer.write(state.t_ns * 1e-9, state.T_W_B)
 
+    def write_smoothed(self, states: list[StateEstimate]) -> None:
+        """Append keyframes' smoothed poses (`VioEstimator.pop_smoothed`)."""
+        for state in states:
+            self.smoothed_writer.write(state.t_ns * 1e-9, state.T_W_B)
+
     def elapsed_s(self) -> float:
         """Wall time since the run started, s."""
         return time.perf_counter() - self._tic
@@ -84,6 +93,7 @@ class RunOutput:
     def save(self) -> None:
         """Write the report as it stands now."""
         self.report["poses_written"] = self.writer.count
+        self.report["smoothed_poses_written"] = self.smoothed_writer.count
         self.report["wall_s"] = round(self.elapsed_s(), 3)
         write_json_atomic(self.report_path, self.report)
 
@@ -96,4 +106,5 @@ class RunOutput:
             self.report["status"] = f"crashed: {exc_type.__name__}: {exc}"
         signal.signal(signal.SIGTERM, self._old_sigterm or signal.SIG_DFL)
         self.writer.close()
+        self.smoothed_writer.close()
         self.save()

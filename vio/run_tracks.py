@@ -1,7 +1,8 @@
 """The track-file pipeline: read a feature-track replay CSV, run the backend, write poses as they come.
 
-`DIR/trajectory.txt` (TUM, body frame `T_W_B` per camera frame) is appended and flushed pose by pose, and
-`DIR/report.json` is valid at any stop (see `vio.run_output`), so an interrupt or a crash loses no pose.
+`DIR/trajectory.txt` (TUM, body frame `T_W_B` per camera frame) is appended and flushed pose by pose,
+`DIR/trajectory_smoothed.txt` keyframe by keyframe as each leaves the window, and `DIR/report.json` is valid at any
+stop (see `vio.run_output`), so an interrupt or a crash loses no pose.
 """
 
 from __future__ import annotations
@@ -52,7 +53,9 @@ def run_track_file(
                     out.write(state)
                     if on_pose is not None:
                         on_pose(state)
+                out.write_smoothed(estimator.pop_smoothed())
         finally:
+            out.write_smoothed(estimator.finish())  # also on an interrupt: the window's estimates are sound
             out.report["backend"] = estimator.report()
             out.report["config"] = dataclasses.asdict(config)
     report = out.report

@@ -62,5 +62,7 @@ def run(args: argparse.Namespace) -> int:
         f"classifier {config.run.classifier}, init {report['backend']['init_mode']}"
     )
     print(f"ATE RMSE (posyaw): {cmp.summary['ate']['rmse']:.3f} m over {cmp.summary['path_length_m']:.1f} m")
+    smoothed = compare(gt, read_trajectory(out / "run" / "trajectory_smoothed.txt", "tum"), "posyaw", max_dt=0.005)
+    print(f"  smoothed keyframes (trajectory_smoothed.txt): {smoothed.summary['ate']['rmse']:.3f} m")
     print(f"plots:    {', '.join(str(p) for p in plots)}")
     return 0

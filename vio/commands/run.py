@@ -66,6 +66,7 @@ def _run_folder(sequence: Path, out: Path, config, plot: bool) -> dict:
     report = run_sequence(sequence, out, config)
     truth = open_euroc(sequence).groundtruth
     report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
+    report["eval_smoothed"] = score_run(out / "trajectory_smoothed.txt", truth)
     if plot and truth is None:
         from eval.plots import plot_trajectory
         from eval.trajectory_io import read_trajectory
@@ -89,17 +90,16 @@ def run(args: argparse.Namespace) -> int:
         report = run_track_file(sequence, out, config.backend, progress=config.run.progress)
     backend = report["backend"]
     print(
-        f"{report['poses_written']} poses -> {out / 'trajectory.txt'}; init {backend['init_mode']} "
+        f"{report['poses_written']} poses -> {out / 'trajectory.txt'} ({report['smoothed_poses_written']} smoothed "
+        f"keyframes -> trajectory_smoothed.txt); init {backend['init_mode']} "
         f"at {backend['init_t_s']} s, {backend['keyframes']} keyframes, backend {backend['backend_ms_median']} ms "
         f"median, {backend['resets']} resets"
         + (f", real-time factor {report['realtime_factor']}" if "realtime_factor" in report else "")
     )
-    score = report.get("eval") or {}
-    if "se3" in score:
-        print(
-            f"ATE RMSE vs the sequence's ground truth: {score['se3']['ate_rmse_m']:.4f} m (se3), "
-            f"{score['posyaw']['ate_rmse_m']:.4f} m (posyaw)"
-        )
+    for key, what in (("eval", "ATE RMSE vs the sequence's ground truth"), ("eval_smoothed", "  smoothed keyframes")):
+        score = report.get(key) or {}
+        if "se3" in score:
+            print(f"{what}: {score['se3']['ate_rmse_m']:.4f} m (se3), {score['posyaw']['ate_rmse_m']:.4f} m (posyaw)")
     if args.plot:
         print(f"plot: {out / 'trajectory.png'}")
     return 0
