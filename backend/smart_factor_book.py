@@ -13,6 +13,13 @@ others are shortened as before.
 
 With a second camera (`T_B_C1`, stereo), an observation is a slot `(keyframe, camera)` and each factor is a
 `SmartProjectionRigFactor` over the two-camera rig: the right image gives a new track its depth at once.
+
+The robust loss is a truncated quadratic, not Huber or Cauchy: GTSAM's smart factors take only an isotropic noise
+model (`SmartFactorBase: needs isotropic`), so no m-estimator can wrap them. Instead every observation of a
+changed track is re-gated at each keyframe against the DLT point at the current poses (dropped beyond
+`outlier_threshold_px`), and inside the solver GTSAM's dynamic outlier rejection zeroes a factor whose error
+exceeds 3x that. Both are needed: without the in-solver rejection two of three 60 s synthetic runs ended 5 and 100 m
+off. The start's bundle adjustment (`backend.init_structure`), with landmark variables, uses Huber.
 """
 
 from __future__ import annotations
