@@ -1,6 +1,7 @@
 """Backend benchmark: the eqvio file against V1_01 ground truth, and 60 s synthetic runs (issue 4 acceptance).
 
-Run: `python bench/bench_backend.py [--quick]` (prints one JSON line per case).
+Run: `python bench/bench_backend.py [--quick]` (prints one JSON line per case: the causal poses' ATE and the
+smoothed keyframes').
 """
 
 from __future__ import annotations
@@ -33,18 +34,27 @@ def bench_eqvio() -> dict:
     est = VioEstimator(tracks.T_B_C, EUROC_IMU_NOISE)
     est.add_imu(tracks.imu)
     tic = time.perf_counter()
-    states = [s for f in tracks.frames for s in est.add_frame(f)]
+    states, smoothed = [], []
+    for frame in tracks.frames:
+        states += est.add_frame(frame)
+        smoothed += est.pop_smoothed()
+    smoothed += est.finish()
     wall = time.perf_counter() - tic
-    traj = Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))
+    traj = _trajectory(states)
     gt = read_trajectory(GT_V101)
     rep = est.report()
     return {
         "case": "eqvio_30s",
         "ate_se3_m": evaluate(gt, traj, align="se3")["ate"]["rmse"],
+        "smoothed_ate_se3_m": evaluate(gt, _trajectory(smoothed), align="se3")["ate"]["rmse"],
         "sim3_scale": evaluate(gt, traj, align="sim3")["scale"],
         "wall_s": wall,
         **{k: rep[k] for k in ("keyframes", "backend_ms_median", "backend_ms_p95", "resets", "init_mode")},
     }
+
+
+def _trajectory(states: list) -> Trajectory:
+    return Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))
 
 
 def bench_synthetic(duration_s: float) -> list[dict]:
@@ -66,6 +76,7 @@ def bench_synthetic(duration_s: float) -> list[dict]:
             {
                 "case": f"{name}_{duration_s:.0f}s",
                 "ate_se3_m": res["ate"]["rmse"],
+                "smoothed_ate_se3_m": run.smoothed_result["ate"]["rmse"],
                 "path_m": res["path_length_m"],
                 "sim3_scale": run.sim3_scale,
                 **{k: rep[k] for k in ("backend_ms_median", "backend_ms_p95", "resets", "init_mode", "init_t_s")},
