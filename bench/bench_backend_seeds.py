@@ -4,7 +4,7 @@ Runs `backend.scenario.run_synthetic` (50 tracks, 1 px) for static and moving st
 backend settings changed, and prints one JSON line per run and a summary line: the causal poses' ATE
 (`trajectory.txt`) and the smoothed keyframes' (`trajectory_smoothed.txt`).
 
-Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--duration 60] [--set lag_s=4.0 ...]`
+Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--duration 60] [--outliers 0.05] [--set lag_s=4.0 ...]`
 """
 
 from __future__ import annotations
@@ -45,21 +45,24 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--outliers", type=float, default=0.0, help="share of observations made outliers")
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE", help="BackendConfig overrides")
     args = parser.parse_args()
     config = replace(SYNTHETIC_CONFIG, **parse_overrides(args.set))
+    tracks = replace(DEFAULT_TRACKS, outlier_fraction=args.outliers)
     ate = {start: [] for start in STARTS}
     smoothed = {start: [] for start in STARTS}
     for start, still_s in STARTS.items():
         for seed in args.seeds:
-            run = run_synthetic(args.duration, still_s, DEFAULT_TRACKS, config=config, seed=seed)
+            run = run_synthetic(args.duration, still_s, tracks, config=config, seed=seed)
             rep = run.est.report()
             ate[start].append(run.result["ate"]["rmse"])
             smoothed[start].append(run.smoothed_result["ate"]["rmse"])
             row = {"start": start, "seed": seed, "ate_se3_m": round(ate[start][-1], 4)}
             row |= {"smoothed_ate_se3_m": round(smoothed[start][-1], 4), "sim3_scale": run.sim3_scale}
             print(json.dumps(row | {k: rep[k] for k in ("resets", "backend_ms_median", "init_t_s")}), flush=True)
-    print(json.dumps({"mean_ate_se3_m": _means(ate), "smoothed": _means(smoothed), "overrides": args.set}))
+    summary = {"mean_ate_se3_m": _means(ate), "smoothed": _means(smoothed), "outliers": args.outliers}
+    print(json.dumps(summary | {"overrides": args.set}))
     return 0
 
 

@@ -44,3 +44,20 @@ def test_outlier_fraction_and_blackout(rng):
     np.testing.assert_array_equal(noisy[0].track_ids, clean[0].track_ids)
     moved = np.linalg.norm(noisy[0].xy - clean[0].xy, axis=1) > 1e-9
     assert abs(moved.mean() - 0.2) < 0.1  # binomial, 80 draws: sd 0.045
+
+
+def test_outliers_leave_the_noise_draw_alone(rng):
+    # With outliers drawn from the noise stream, a 5 % outlier run was another noise realisation altogether
+    # (60 s mono ATE 0.061 vs 0.146 m, mostly the draw): now every observation that is not an outlier is the
+    # clean run's, bit for bit, over the whole sequence.
+    traj = make_trajectory("handheld", 6.0, seed=4)
+    pts = _points(rng, traj)
+    clean = simulate_tracks(traj.T_W_B, 6.0, EUROC_T_B_C0, pts, seed=4, config=TrackSimConfig())
+    noisy = simulate_tracks(traj.T_W_B, 6.0, EUROC_T_B_C0, pts, seed=4, config=TrackSimConfig(outlier_fraction=0.05))
+    moved = same = 0
+    for c, n in zip(clean, noisy, strict=True):
+        np.testing.assert_array_equal(c.track_ids, n.track_ids)  # same tracks, same lifetimes
+        d = np.linalg.norm(c.xy - n.xy, axis=1)
+        moved += int((d > 0).sum())
+        same += int((d == 0).sum())
+    assert abs(moved / (moved + same) - 0.05) < 0.01

@@ -80,6 +80,9 @@ def simulate_tracks(
     """
     cfg = config or TrackSimConfig()
     rng = np.random.default_rng(seed)
+    # Outliers land from their own stream: the same seed gives the same noise with and without them, so an
+    # outlier ablation compares outliers, not two noise draws (60 s mono ATE varies 3x between draws).
+    outlier_rng = np.random.default_rng([seed, 1])
     fx, fy, cx, cy = cfg.intrinsics
     w, h = cfg.resolution
     active: dict[int, tuple[int, int]] = {}  # point index -> (track id, last frame it may live to)
@@ -100,24 +103,28 @@ def simulate_tracks(
             next_id += 1
         rows = {p: k for k, p in enumerate(idx.tolist())}
         pts = sorted(active)
-        obs = _corrupt(xy[[rows[p] for p in pts]].reshape(-1, 2) if pts else np.zeros((0, 2)), rng, cfg)
+        exact_left = xy[[rows[p] for p in pts]].reshape(-1, 2) if pts else np.zeros((0, 2))
+        obs = _corrupt(exact_left, rng, outlier_rng, cfg)
         ids = np.array([active[p][0] for p in pts], dtype=np.int64)
         right = None
         if T_B_C1 is not None:
             seen, xy1 = _visible(points_W[pts].reshape(-1, 3), T_W_B(t_s) @ T_B_C1, cfg)  # only the tracked points
             exact = np.full((len(pts), 2), np.nan)
             exact[seen] = xy1
-            right = _corrupt(exact, rng, cfg)
+            right = _corrupt(exact, rng, outlier_rng, cfg)
         frames.append(FrameObservations(int(t_ns), ids, obs, xy_right=right))
     return frames
 
 
-def _corrupt(xy: np.ndarray, rng: np.random.Generator, cfg: TrackSimConfig) -> np.ndarray:
-    """Exact normalised `xy (n, 2)` with pixel noise and a share replaced by random image points (NaN stays)."""
+def _corrupt(
+    xy: np.ndarray, rng: np.random.Generator, outlier_rng: np.random.Generator, cfg: TrackSimConfig
+) -> np.ndarray:
+    """Exact normalised `xy (n, 2)` with pixel noise (`rng`) and a share replaced by random image points
+    (`outlier_rng`; NaN stays)."""
     fx, fy, cx, cy = cfg.intrinsics
     w, h = cfg.resolution
     obs = xy + rng.standard_normal(xy.shape) * cfg.pixel_noise_px / np.array([fx, fy])
     outlier = (rng.random(len(xy)) < cfg.outlier_fraction) & np.isfinite(xy).all(axis=1)
-    random_uv = rng.uniform([0.0, 0.0], [w - 1.0, h - 1.0], size=(int(outlier.sum()), 2))
+    random_uv = outlier_rng.uniform([0.0, 0.0], [w - 1.0, h - 1.0], size=(int(outlier.sum()), 2))
     obs[outlier] = (random_uv - [cx, cy]) / [fx, fy]
     return obs
