@@ -75,12 +75,13 @@ def run_synthetic(
     smoothed += est.finish()
     gt_t = np.arange(0.0, duration_s + 1e-9, 0.05)
     gt = Trajectory.from_T(gt_t, np.stack([traj.T_W_B(t) for t in gt_t]))
-    out = _trajectory(states)
+    out = states_trajectory(states)
     result = evaluate(gt, out, align="se3")
     scale = evaluate(gt, out, align="sim3")["scale"]
-    smoothed_result = evaluate(gt, _trajectory(smoothed), align="se3")
+    smoothed_result = evaluate(gt, states_trajectory(smoothed), align="se3")
     return ScenarioResult(est, frames, states, result, float(scale), smoothed, smoothed_result)
 
 
-def _trajectory(states: list[StateEstimate]) -> Trajectory:
+def states_trajectory(states: list[StateEstimate]) -> Trajectory:
+    """The poses of `states` as a `Trajectory` (seconds)."""
     return Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))

@@ -12,17 +12,14 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.estimator import VioEstimator  # noqa: E402
-from backend.scenario import run_synthetic  # noqa: E402
+from backend.scenario import run_synthetic, states_trajectory  # noqa: E402
 from calib.euroc_defaults import EUROC_IMU_NOISE  # noqa: E402
 from datasets.synthetic.tracks import TrackSimConfig  # noqa: E402
 from datasets.track_file import bundled_eqvio_path, read_track_file  # noqa: E402
 from eval.evaluate import evaluate  # noqa: E402
-from eval.trajectory import Trajectory  # noqa: E402
 from eval.trajectory_io import read_trajectory  # noqa: E402
 
 GT_V101 = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "euroc_v101_gt.txt"
@@ -40,21 +37,17 @@ def bench_eqvio() -> dict:
         smoothed += est.pop_smoothed()
     smoothed += est.finish()
     wall = time.perf_counter() - tic
-    traj = _trajectory(states)
+    traj = states_trajectory(states)
     gt = read_trajectory(GT_V101)
     rep = est.report()
     return {
         "case": "eqvio_30s",
         "ate_se3_m": evaluate(gt, traj, align="se3")["ate"]["rmse"],
-        "smoothed_ate_se3_m": evaluate(gt, _trajectory(smoothed), align="se3")["ate"]["rmse"],
+        "smoothed_ate_se3_m": evaluate(gt, states_trajectory(smoothed), align="se3")["ate"]["rmse"],
         "sim3_scale": evaluate(gt, traj, align="sim3")["scale"],
         "wall_s": wall,
         **{k: rep[k] for k in ("keyframes", "backend_ms_median", "backend_ms_p95", "resets", "init_mode")},
     }
-
-
-def _trajectory(states: list) -> Trajectory:
-    return Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))
 
 
 def bench_synthetic(duration_s: float) -> list[dict]:

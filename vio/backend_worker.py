@@ -10,6 +10,7 @@ sees of the backend independent of timing): the process changes the wall time, n
 from __future__ import annotations
 
 import contextlib
+import logging
 import multiprocessing
 import signal
 import time
@@ -24,6 +25,7 @@ from calib.imu_noise import ImuNoise
 from vio.errors import MdvioError
 from vio.types import FrameObservations, ImuBatch, StateEstimate
 
+log = logging.getLogger(__name__)
 _ALIVE_CHECK_S = 1.0  # while waiting for the child, check this often that it still lives, s
 # The states one frame gave, its backend time (ms) and the keyframes' smoothed states it made final.
 BackendResult = tuple[list[StateEstimate], float, list[StateEstimate]]
@@ -153,7 +155,8 @@ class BackendWorker:
         try:
             self._conn.send(("finish",))
             return self._payload(self._receive())
-        except (MdvioError, OSError):
+        except (MdvioError, OSError) as exc:
+            log.warning("the last window's smoothed keyframes are lost: %s", exc)
             return []
 
     def close(self) -> None:
