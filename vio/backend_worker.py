@@ -137,27 +137,30 @@ class BackendWorker:
         are still pending."""
         if self._pending:  # a run that failed while frames were in flight: its report must still be written
             return {"unavailable": f"{len(self._pending)} frames still pending"}
-        if self._estimator is not None:
-            return self._estimator.report()
-        try:
-            self._conn.send(("report",))
-            return self._payload(self._receive())
-        except (MdvioError, OSError) as exc:
-            return {"unavailable": str(exc)}
+        reply = self._ask("report")
+        return {"unavailable": reply} if isinstance(reply, str) else reply
 
     def finish(self) -> list[StateEstimate]:
         """The smoothed states of the keyframes still in the window (collect every pending frame first); none when
         the child is gone or frames are still pending."""
         if self._pending:
             return []
+        reply = self._ask("finish")
+        if isinstance(reply, str):
+            log.warning("the last window's smoothed keyframes are lost: %s", reply)
+            return []
+        return reply
+
+    def _ask(self, what: str) -> object:
+        """The estimator's `report()` or `finish()`, inline or from the child; the error as a string when the child
+        is gone or failed."""
         if self._estimator is not None:
-            return self._estimator.finish()
+            return getattr(self._estimator, what)()
         try:
-            self._conn.send(("finish",))
+            self._conn.send((what,))
             return self._payload(self._receive())
         except (MdvioError, OSError) as exc:
-            log.warning("the last window's smoothed keyframes are lost: %s", exc)
-            return []
+            return str(exc)
 
     def close(self) -> None:
         """Stop the child (collect the pending frames first, or their poses are lost)."""
