@@ -33,7 +33,8 @@ def held_samples(imu: ImuBatch, t0_ns: int, t1_ns: int) -> tuple[np.ndarray, np.
     i0 = max(int(np.searchsorted(imu.t_ns, t0_ns, side="right")) - 1, 0)
     i1 = max(int(np.searchsorted(imu.t_ns, t1_ns, side="left")), i0 + 1)
     idx = np.arange(i0, i1)
-    starts = np.maximum(imu.t_ns[idx].astype(np.int64), t0_ns)
+    starts = imu.t_ns[idx].astype(np.int64)
+    starts[0] = t0_ns  # sample i0 is the last one at or before t0, or the first one, held back to t0
     nxt = np.r_[imu.t_ns[idx[1:]].astype(np.int64), imu.t_ns[i1] if i1 < len(imu) else t1_ns]
     dt = (np.minimum(nxt, t1_ns) - starts) * 1e-9
     keep = dt > 0
