@@ -47,6 +47,7 @@ class ScenarioResult:
     sim3_scale: float
     smoothed: list[StateEstimate]  # each keyframe's fixed-lag smoothed estimate (`VioEstimator.pop_smoothed`)
     smoothed_result: dict  # `evaluate`'s dict for them (se3)
+    sim3_ate_m: float  # ATE RMSE of the causal poses after a sim3 alignment: what is left once scale is forgiven
 
 
 def run_synthetic(
@@ -77,9 +78,11 @@ def run_synthetic(
     gt = Trajectory.from_T(gt_t, np.stack([traj.T_W_B(t) for t in gt_t]))
     out = states_trajectory(states)
     result = evaluate(gt, out, align="se3")
-    scale = evaluate(gt, out, align="sim3")["scale"]
+    sim3 = evaluate(gt, out, align="sim3")
     smoothed_result = evaluate(gt, states_trajectory(smoothed), align="se3")
-    return ScenarioResult(est, frames, states, result, float(scale), smoothed, smoothed_result)
+    return ScenarioResult(
+        est, frames, states, result, float(sim3["scale"]), smoothed, smoothed_result, sim3["ate"]["rmse"]
+    )
 
 
 def states_trajectory(states: list[StateEstimate]) -> Trajectory:

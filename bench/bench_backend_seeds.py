@@ -1,10 +1,12 @@
 """Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.04-0.38 m).
 
 Runs `backend.scenario.run_synthetic` (50 tracks, 1 px) for static and moving starts over seeds, optionally with
-backend settings changed, and prints one JSON line per run and a summary line: the causal poses' ATE
-(`trajectory.txt`) and the smoothed keyframes' (`trajectory_smoothed.txt`).
+backend settings or the simulated tracks changed, and prints one JSON line per run and a summary line: the causal
+poses' ATE (`trajectory.txt`; also after a sim3 alignment, which forgives the scale error) and the smoothed
+keyframes' (`trajectory_smoothed.txt`).
 
-Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--duration 60] [--outliers 0.05] [--set lag_s=4.0 ...]`
+Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--starts static moving] [--duration 60]
+[--outliers 0.05] [--lifetime 30] [--tracks 50] [--set lag_s=4.0 ...]`
 """
 
 from __future__ import annotations
@@ -47,21 +49,34 @@ def main() -> int:
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--outliers", type=float, default=0.0, help="share of observations made outliers")
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE", help="BackendConfig overrides")
+    parser.add_argument("--starts", nargs="+", choices=list(STARTS), default=list(STARTS))
+    parser.add_argument(
+        "--lifetime",
+        type=float,
+        default=DEFAULT_TRACKS.mean_lifetime_frames,
+        help="simulated tracks' mean lifetime, frames",
+    )
+    parser.add_argument("--tracks", type=int, default=DEFAULT_TRACKS.max_tracks, help="tracks kept per frame")
     args = parser.parse_args()
     config = replace(SYNTHETIC_CONFIG, **parse_overrides(args.set))
-    tracks = replace(DEFAULT_TRACKS, outlier_fraction=args.outliers)
-    ate = {start: [] for start in STARTS}
-    smoothed = {start: [] for start in STARTS}
-    for start, still_s in STARTS.items():
+    tracks = replace(
+        DEFAULT_TRACKS, outlier_fraction=args.outliers, mean_lifetime_frames=args.lifetime, max_tracks=args.tracks
+    )
+    ate = {start: [] for start in args.starts}
+    smoothed = {start: [] for start in args.starts}
+    for start in args.starts:
+        still_s = STARTS[start]
         for seed in args.seeds:
             run = run_synthetic(args.duration, still_s, tracks, config=config, seed=seed)
             rep = run.est.report()
             ate[start].append(run.result["ate"]["rmse"])
             smoothed[start].append(run.smoothed_result["ate"]["rmse"])
             row = {"start": start, "seed": seed, "ate_se3_m": round(ate[start][-1], 4)}
-            row |= {"smoothed_ate_se3_m": round(smoothed[start][-1], 4), "sim3_scale": run.sim3_scale}
+            row |= {"smoothed_ate_se3_m": round(smoothed[start][-1], 4), "sim3_scale": round(run.sim3_scale, 5)}
+            row |= {"ate_sim3_m": round(run.sim3_ate_m, 4)}
             print(json.dumps(row | {k: rep[k] for k in ("resets", "backend_ms_median", "init_t_s")}), flush=True)
     summary = {"mean_ate_se3_m": _means(ate), "smoothed": _means(smoothed), "outliers": args.outliers}
+    summary |= {"lifetime_frames": args.lifetime, "tracks": args.tracks}
     print(json.dumps(summary | {"overrides": args.set}))
     return 0
 
