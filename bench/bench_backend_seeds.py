@@ -49,7 +49,7 @@ def main() -> int:
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--outliers", type=float, default=0.0, help="share of observations made outliers")
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE", help="BackendConfig overrides")
-    parser.add_argument("--starts", nargs="+", choices=list(STARTS), default=list(STARTS))
+    parser.add_argument("--starts", nargs="+", choices=list(STARTS), default=list(STARTS), help="starts to run")
     parser.add_argument(
         "--lifetime",
         type=float,
