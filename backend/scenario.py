@@ -69,11 +69,7 @@ def run_synthetic(
     frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=seed, config=tracks, T_B_C1=T_B_C1)
     est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config, T_B_C1=T_B_C1)
     est.add_imu(imu.imu)
-    states, smoothed = [], []
-    for frame in frames:
-        states += est.add_frame(frame)
-        smoothed += est.pop_smoothed()
-    smoothed += est.finish()
+    states, smoothed = run_frames(est, frames)
     gt_t = np.arange(0.0, duration_s + 1e-9, 0.05)
     gt = Trajectory.from_T(gt_t, np.stack([traj.T_W_B(t) for t in gt_t]))
     out = states_trajectory(states)
@@ -83,6 +79,15 @@ def run_synthetic(
     return ScenarioResult(
         est, frames, states, result, float(sim3["scale"]), smoothed, smoothed_result, sim3["ate"]["rmse"]
     )
+
+
+def run_frames(est: VioEstimator, frames: list[FrameObservations]) -> tuple[list[StateEstimate], list[StateEstimate]]:
+    """Feed `frames` to `est` (its IMU already added): the causal states, and every keyframe's smoothed one."""
+    states, smoothed = [], []
+    for frame in frames:
+        states += est.add_frame(frame)
+        smoothed += est.pop_smoothed()
+    return states, smoothed + est.finish()
 
 
 def states_trajectory(states: list[StateEstimate]) -> Trajectory:

@@ -15,7 +15,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.estimator import VioEstimator  # noqa: E402
-from backend.scenario import run_synthetic, states_trajectory  # noqa: E402
+from backend.scenario import run_frames, run_synthetic, states_trajectory  # noqa: E402
 from calib.euroc_defaults import EUROC_IMU_NOISE  # noqa: E402
 from datasets.synthetic.tracks import TrackSimConfig  # noqa: E402
 from datasets.track_file import bundled_eqvio_path, read_track_file  # noqa: E402
@@ -31,11 +31,7 @@ def bench_eqvio() -> dict:
     est = VioEstimator(tracks.T_B_C, EUROC_IMU_NOISE)
     est.add_imu(tracks.imu)
     tic = time.perf_counter()
-    states, smoothed = [], []
-    for frame in tracks.frames:
-        states += est.add_frame(frame)
-        smoothed += est.pop_smoothed()
-    smoothed += est.finish()
+    states, smoothed = run_frames(est, tracks.frames)
     wall = time.perf_counter() - tic
     traj = states_trajectory(states)
     gt = read_trajectory(GT_V101)

@@ -8,7 +8,7 @@ import pytest
 from backend.config import BackendConfig
 from backend.estimator import VioEstimator
 from backend.initialization import WARN_EVERY_ATTEMPTS
-from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG
+from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_frames
 from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from datasets.synthetic.imu_sim import simulate_imu
 from datasets.synthetic.motion import make_trajectory
@@ -39,11 +39,7 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
     frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
     est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, SYNTHETIC_CONFIG)
     est.add_imu(sim.imu)
-    states, smoothed = [], []
-    for f in frames:
-        states += est.add_frame(f)
-        smoothed += est.pop_smoothed()
-    smoothed += est.finish()
+    states, smoothed = run_frames(est, frames)
 
     failures = est.report()["failures"]
     assert [f["action"] for f in failures] == ["reinitialize"]  # once, not a spiral of restarts
