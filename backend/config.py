@@ -25,13 +25,13 @@ class BackendConfig:
     min_track_keyframes: int = 3  # a track becomes a factor once seen in this many keyframes
     min_parallax_px: float = 3.0  # ... and once its observations spread over this many px
     landmark_max_distance_m: float = 40.0  # triangulated points farther than this are degenerate, m
-    keep_leaving_tracks: bool = True  # a factor losing a keyframe to the window edge is kept, linearised
-    keep_min_parallax_px: float = 40.0  # ... if its rays spread over this many px (low-parallax factors are far
-    # from linear in the depth: kept all, an 8 s forward walk went unstable, 0.39 m instead of 0.09 m)
+    keep_leaving_tracks: bool = True  # a factor losing a keyframe to the window edge lives on as a landmark
+    keep_min_parallax_px: float = 40.0  # ... if its rays spread over this many px (low-parallax tracks have a
+    # poorly known depth: all kept as linearisations, an 8 s forward walk went unstable, 0.39 m instead of 0.09 m)
     keep_max_chi2_per_obs: float = 0.3  # ... and if it is settled: whitened squared error per observation below
-    # this where it is linearised (~1.1 px RMS at 2 px sigma). Frozen unsettled factors dragged the window: 0.5-0.9 m
-    # jumps in busy streets; with the check, dynamic seed 1 20 s / 60 s 0.24 / 0.175 -> 0.042 / 0.093 m, seed 2 20 s
-    # 0.060 -> 0.041, eqvio 0.021 -> 0.018, loop drift 0.42 -> 0.29 %; static seed 3 20 s 0.040 -> 0.047 m
+    # this at the current poses (~1.1 px RMS at 2 px sigma). Unsettled ones dragged the window: as linearisations,
+    # 0.5-0.9 m jumps in busy streets (with the check, dynamic seed 1 20 s / 60 s 0.24 / 0.175 -> 0.042 / 0.093 m,
+    # loop drift 0.42 -> 0.29 %); as landmarks, eqvio 0.029 m without the check, 0.0185 m with it
     max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
     # --- IMU
     imu_noise_scale: float = 5.0  # inflate the datasheet densities (motor vibration, unmodelled effects); 20 was

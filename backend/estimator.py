@@ -318,11 +318,12 @@ class VioEstimator:
         self._release(leaving)
         for i in leaving:
             del self.kf_t_s[i]
-        remove = self.book.freeze_leaving(k_oldest, self.estimate, graph)
+        remove = self.book.landmark_leaving(k_oldest, self.estimate, graph, values, stamps, self.kf_t_s)
         self.book.drop_keyframes_before(k_oldest)
         self.book.add_observations(k, obs.track_ids, obs.xy, obs.xy_right)
         poses = {i: self.estimate.atPose3(X(i)).matrix() for i in window if self.estimate.exists(X(i))}
         poses[k] = predicted.pose().matrix()
+        self.book.extend_landmarks(k, poses[k], self.estimate, values, graph, stamps, self.kf_t_s[k])
         plan = self.book.plan(poses)
         remove += plan.remove_indices
         prior_added = self._oldest_pose_prior(graph, k_oldest, remove)

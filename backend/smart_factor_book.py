@@ -6,10 +6,13 @@ index (`factorsToRemove`) and rebuilt, so no smart factor ever references a marg
 
 A factor about to lose a keyframe to marginalisation is not shortened, though: dropping the leaving keyframe's
 observations throws away what the track said about it, and the window then drifts (on noise-free synthetic
-data: 7 cm in 20 s with a 2.5 s lag, 5 mm without marginalisation). Such a factor is replaced by its
-linearisation, which the smoother marginalises together with the keyframe, and the track starts a new factor.
-Only a well-conditioned (enough parallax) and settled (small error where it is linearised) factor is frozen; the
-others are shortened as before.
+data: 7 cm in 20 s with a 2.5 s lag, 5 mm without marginalisation). Its track becomes a landmark variable
+`L(track)` with one Huber projection factor per observation, later ones included; the smoother marginalises
+the keyframe with its factors, and the landmark once its newest observation leaves. Only a well-conditioned
+(enough parallax) and settled (small error at the current poses) track becomes a landmark; the others are
+shortened as before. Such factors used to be frozen into their linearisation (`LinearContainerFactor`), which
+stayed linear around poses that later moved: 60 s synthetic mean ATE, 20 runs, 0.133 m (5 % outliers: 0.160);
+as landmarks 0.077 m (0.112).
 
 With a second camera (`T_B_C1`, stereo), an observation is a slot `(keyframe, camera)` and each factor is a
 `SmartProjectionRigFactor` over the two-camera rig: the right image gives a new track its depth at once.
@@ -19,7 +22,7 @@ model (`SmartFactorBase: needs isotropic`), so no m-estimator can wrap them. Ins
 changed track is re-gated at each keyframe against the DLT point at the current poses (dropped beyond
 `outlier_threshold_px`), and inside the solver GTSAM's dynamic outlier rejection zeroes a factor whose error
 exceeds 3x that. Both are needed: without the in-solver rejection two of three 60 s synthetic runs ended 5 and 100 m
-off. The start's bundle adjustment (`backend.init_structure`), with landmark variables, uses Huber.
+off. The landmarks' projection factors and the start's bundle adjustment (`backend.init_structure`) use Huber.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import X
+from gtsam.symbol_shorthand import L, X
 
 from backend.config import BackendConfig
 from backend.triangulation import parallax_rad, reprojection_errors, triangulate_dlt
@@ -46,6 +49,7 @@ class TrackRecord:
     factor_index: int | None = None
     factor_slots: tuple[Slot, ...] = ()  # sorted: the first slot is the oldest keyframe's camera 0
     dirty: bool = True  # observations changed since the last plan
+    landmark: bool = False  # the track lives on as landmark variable L(track id) with projection factors
 
     def xy(self, slot: Slot) -> np.ndarray:
         """The observation of `slot`."""
@@ -77,10 +81,12 @@ class SmartFactorBook:
             for T in self.T_B_Cs:
                 self.rig.push_back(gtsam.PinholePoseCal3_S2(gtsam.Pose3(T), self.calibration))
         self.noise = gtsam.noiseModel.Isotropic.Sigma(2, config.pixel_sigma)
+        huber = gtsam.noiseModel.mEstimator.Huber.Create(config.outlier_threshold_px / config.pixel_sigma_px)
+        self.robust_noise = gtsam.noiseModel.Robust.Create(huber, self.noise)
         self.params = self._smart_params(config)
         self.tracks: dict[int, TrackRecord] = {}
         self.n_outliers = 0
-        self.n_frozen = 0  # factors kept as linearisations when their oldest keyframe left the window
+        self.n_landmarks = 0  # tracks that became landmark variables when their oldest keyframe left the window
 
     @staticmethod
     def _smart_params(config: BackendConfig) -> gtsam.SmartProjectionParams:
@@ -116,40 +122,113 @@ class SmartFactorBook:
                 rec.obs_right.pop(k, None)
                 rec.dirty = True
             rec.outliers = {slot for slot in rec.outliers if slot[0] >= keyframe}
-            if not rec.obs and rec.factor_index is None:
+            if not rec.obs and rec.factor_index is None and not rec.landmark:
                 del self.tracks[tid]
 
-    def freeze_leaving(self, keyframe: int, values: gtsam.Values, graph: gtsam.NonlinearFactorGraph) -> list[int]:
-        """Add to `graph` the factors covering a keyframe older than `keyframe`, linearised at `values`, and return
-        their indices (to remove). Their tracks keep no observation so far: later ones form a new, independent
-        factor. Nothing when `keep_leaving_tracks` is off (those factors are then shortened by `plan`)."""
-        if not self.config.keep_leaving_tracks:
+    def landmark_leaving(
+        self,
+        keyframe: int,
+        values: gtsam.Values,
+        graph: gtsam.NonlinearFactorGraph,
+        new_values: gtsam.Values,
+        stamps: dict,
+        kf_t_s: dict[int, float],
+    ) -> list[int]:
+        """Turn the factors covering a keyframe older than `keyframe` into landmarks and return their indices (to
+        remove): `L(track)` at the DLT point for the poses `values`, stamped (`stamps`) with its newest keyframe's
+        time (`kf_t_s`), into `new_values`, and one projection factor per observation into `graph`. Nothing when
+        `keep_leaving_tracks` is off (those factors are then shortened by `plan`)."""
+        leaving = {
+            t: r for t, r in self.tracks.items() if r.factor_index is not None and r.factor_slots[0][0] < keyframe
+        }
+        if not self.config.keep_leaving_tracks or not leaving:
             return []
-        leaving = [r for r in self.tracks.values() if r.factor_index is not None and r.factor_slots[0][0] < keyframe]
-        if not leaving:
-            return []
-        T_C_W = self._camera_poses(
-            {k: values.atPose3(X(k)).matrix() for k in {k for r in leaving for k, _ in r.factor_slots}}
-        )
-        poses, xy, mask = self._padded([(r, r.factor_slots) for r in leaving], T_C_W)
-        # Low parallax stays shortened as before: frozen, it would stay linear around a poorly known depth.
+        recs = list(leaving.values())
+        T_C_W = self._camera_poses({k: values.atPose3(X(k)).matrix() for r in recs for k, _ in r.factor_slots})
+        poses, xy, mask = self._padded([(r, r.factor_slots) for r in recs], T_C_W)
+        p_W, ok = triangulate_dlt(poses, xy, mask)
+        _, z = reprojection_errors(poses, xy, p_W)
+        # Low parallax stays shortened: its depth is too poorly known to start a landmark from.
         parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, mask) * self.config.focal_px
+        ok &= np.all((z > 0) | ~mask, axis=1) & (parallax_px >= self.config.keep_min_parallax_px)
         remove: list[int] = []
-        for rec, well_conditioned in zip(leaving, parallax_px >= self.config.keep_min_parallax_px, strict=True):
-            if not well_conditioned:
+        for (tid, rec), good, p in zip(leaving.items(), ok, p_W, strict=True):
+            if not good or not self._settled(rec, values):
                 continue
-            factor = self._factor(rec, rec.factor_slots)
-            if factor.error(values) > self.config.keep_max_chi2_per_obs * 0.5 * len(rec.factor_slots):
-                continue  # not settled where it is linearised: frozen, its error would drag the window's poses
-            linear = factor.linearize(values)
-            graph.add(gtsam.LinearContainerFactor(linear, values))
+            new_values.insert(L(tid), gtsam.Point3(*p))
+            stamps[L(tid)] = max(kf_t_s.get(k, -np.inf) for k, _ in rec.factor_slots)
+            for slot in rec.factor_slots:
+                graph.add(self._projection(rec.xy(slot), slot, tid))
             remove.append(rec.factor_index)
             rec.obs.clear()
             rec.obs_right.clear()
             rec.outliers.clear()
-            rec.factor_index, rec.factor_slots, rec.dirty = None, (), True
-        self.n_frozen += len(remove)
+            rec.factor_index, rec.factor_slots, rec.dirty, rec.landmark = None, (), False, True
+        self.n_landmarks += len(remove)
         return remove
+
+    def _settled(self, rec: TrackRecord, values: gtsam.Values) -> bool:
+        """Whether the track's factor is small at `values`: an unsettled landmark drags the window's poses."""
+        limit = self.config.keep_max_chi2_per_obs * 0.5 * len(rec.factor_slots)
+        return self._factor(rec, rec.factor_slots).error(values) <= limit
+
+    def _projection(self, xy: np.ndarray, slot: Slot, tid: int) -> gtsam.NonlinearFactor:
+        """Huber-robust projection factor of observation `xy` of slot `(keyframe, camera)` on landmark `L(tid)`."""
+        return gtsam.GenericProjectionFactorCal3_S2(
+            gtsam.Point2(*xy),
+            self.robust_noise,
+            X(slot[0]),
+            L(tid),
+            self.calibration,
+            False,  # cheirality: a point behind the camera gives zero error, it does not throw
+            False,
+            gtsam.Pose3(self.T_B_Cs[slot[1]]),
+        )
+
+    def extend_landmarks(
+        self,
+        keyframe: int,
+        T_W_B: np.ndarray,
+        estimate: gtsam.Values,
+        new_values: gtsam.Values,
+        graph: gtsam.NonlinearFactorGraph,
+        stamps: dict,
+        t_s: float,
+    ) -> None:
+        """The observations of landmark tracks at `keyframe` (body pose `T_W_B`, time `t_s`) become projection
+        factors on `L(track)` (into `graph`, the landmark restamped in `stamps`), gated against the landmark's
+        estimate (`estimate`, or `new_values` for one made in this update). A track whose landmark has left the
+        window starts over as a smart-factor track."""
+        for tid in [t for t, r in self.tracks.items() if r.landmark]:
+            rec, key = self.tracks[tid], L(tid)
+            if not (new_values.exists(key) or estimate.exists(key)):  # marginalised with its last keyframe
+                rec.landmark = False
+                if not rec.obs:
+                    del self.tracks[tid]
+                continue
+            if keyframe not in rec.obs:
+                continue
+            p_W = np.asarray(new_values.atPoint3(key) if new_values.exists(key) else estimate.atPoint3(key))
+            added = False
+            for cam, xy in ((0, rec.obs[keyframe]), (1, rec.obs_right.get(keyframe))):
+                if xy is not None and self._reprojects(p_W, T_W_B, cam, xy):
+                    graph.add(self._projection(xy, (keyframe, cam), tid))
+                    added = True
+            if added:
+                stamps[key] = t_s
+            rec.obs.clear()
+            rec.obs_right.clear()
+
+    def _reprojects(self, p_W: np.ndarray, T_W_B: np.ndarray, cam: int, xy: np.ndarray) -> bool:
+        """Whether `p_W` lies in front of camera `cam` of body pose `T_W_B` within the outlier threshold of `xy`;
+        a miss counts as an outlier."""
+        T_C_W = np.linalg.inv(T_W_B @ self.T_B_Cs[cam])
+        q = T_C_W[:3, :3] @ p_W + T_C_W[:3, 3]
+        inlier = (
+            q[2] > 0 and np.linalg.norm(q[:2] / q[2] - xy) <= self.config.outlier_threshold_px / self.config.focal_px
+        )
+        self.n_outliers += not inlier
+        return bool(inlier)
 
     def plan(self, T_W_B: dict[int, np.ndarray]) -> FactorPlan:
         """The factor changes that bring the graph in line with the current observations.
@@ -158,7 +237,7 @@ class SmartFactorBook:
         """
         graph = gtsam.NonlinearFactorGraph()
         added, remove, removed_tracks = [], [], []
-        dirty = [(tid, rec) for tid, rec in self.tracks.items() if rec.dirty]
+        dirty = [(tid, rec) for tid, rec in self.tracks.items() if rec.dirty and not rec.landmark]
         candidates = {tid: self._candidate_slots(rec, T_W_B) for tid, rec in dirty}
         wanted_of = self._usable_slots(
             [(self.tracks[tid], ks) for tid, ks in candidates.items() if ks], self._camera_poses(T_W_B)
@@ -183,7 +262,7 @@ class SmartFactorBook:
             self.tracks[tid].factor_index = None
         for tid, index in zip(plan.track_ids, new_indices, strict=True):
             self.tracks[tid].factor_index = int(index)
-        for tid in [t for t, r in self.tracks.items() if not r.obs and r.factor_index is None]:
+        for tid in [t for t, r in self.tracks.items() if not r.obs and r.factor_index is None and not r.landmark]:
             del self.tracks[tid]
 
     def forget_factors(self, keep_from_keyframe: int) -> None:
@@ -192,6 +271,7 @@ class SmartFactorBook:
             rec.factor_index = None
             rec.factor_slots = ()
             rec.dirty = True
+            rec.landmark = False
         self.drop_keyframes_before(keep_from_keyframe)
 
     @property

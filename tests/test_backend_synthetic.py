@@ -61,8 +61,8 @@ def test_exact_measurements_give_an_exact_trajectory():
 
 def test_tracks_leaving_the_window_keep_their_information():
     # Near-exact data (0.01 px, exact IMU): shortening the factors of tracks whose oldest keyframe leaves the
-    # window threw their information away and the window drifted (0.023 m measured); kept as linearisations,
-    # the lagged smoother matches a full batch (0.0017 m measured, 0.0018 m with no marginalisation at all).
+    # window threw their information away and the window drifted (0.023 m measured); kept as landmarks, the
+    # lagged smoother matches a full batch (0.0016 m measured, 0.0018 m with no marginalisation at all).
     exact = TrackSimConfig(pixel_noise_px=0.01, max_tracks=50)
     kept = run_synthetic(20.0, static_start_s=1.5, tracks=exact, noise_free=True)
     dropped = run_synthetic(
@@ -72,7 +72,7 @@ def test_tracks_leaving_the_window_keep_their_information():
         noise_free=True,
         config=replace(SYNTHETIC_CONFIG, keep_leaving_tracks=False),
     )
-    assert kept.est.book.n_frozen > 50
+    assert kept.est.book.n_landmarks > 50
     assert kept.result["ate"]["rmse"] < 0.004
     assert dropped.result["ate"]["rmse"] > 4 * kept.result["ate"]["rmse"]
 
