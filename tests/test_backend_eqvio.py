@@ -44,7 +44,7 @@ def test_eqvio_ate_against_v101_ground_truth(run):
     se3 = evaluate(gt, est, align="se3")
     sim3 = evaluate(gt, est, align="sim3")
     assert se3["pairs"] > 500
-    assert se3["ate"]["rmse"] < 0.04  # the goal (target 0.10 m); 0.021 m measured (0.042 m before tracks were kept)
+    assert se3["ate"]["rmse"] < 0.04  # the goal (target 0.10 m); 0.019 m measured (0.042 m before tracks were kept)
     assert sim3["scale"] == pytest.approx(1.0, abs=0.1)  # metric scale comes from the IMU
 
 
@@ -62,7 +62,7 @@ def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
     # The file from `skip_s` on: the MAV is flying, with EuRoC's real gyro bias (0.077 rad/s about z, 15 times the
     # 5 mrad/s prior). A moving start whose bundle adjustment held the camera to the gyro at zero bias passed the
     # synthetic tests (its IMU's biases are 5 mrad/s) and diverged here (45 m, 53 m): this is the real check.
-    # Measured: 0.024 m / 0.021 m, started 3.35 s / 1.95 s after the cut, no reset (the start before the gyro bias
+    # Measured: 0.020 m / 0.026 m, started 3.35 s / 1.95 s after the cut, no reset (the start before the gyro bias
     # was estimated with its structure: 0.061 / 0.021 m, 1.65 / 1.75 s).
     path = bundled_eqvio_path()
     if not path.exists():

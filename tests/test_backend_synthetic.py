@@ -96,13 +96,14 @@ def test_static_start_with_noisy_tracks(static_run):
     assert len(static_run.states) == len(static_run.frames) - 10  # every frame after the 0.5 s init window
     assert rep["resets"] == 0
     assert static_run.sim3_scale == pytest.approx(1.0, abs=0.01)  # was 2 % off before the stillness fix
-    # 0.051 m measured over 24 m (0.126 m while leaving tracks were shortened); the issue asks 0.05 m over 60 s
+    # 0.047 m measured over 24 m (0.051 m with leaving tracks frozen into linearisations, 0.126 m with them
+    # shortened); the issue asks 0.05 m over 60 s
     assert static_run.result["ate"]["rmse"] < 0.09
 
 
 def test_smoothed_keyframes_beat_the_causal_poses(static_run):
-    # Each keyframe as the window last saw it, after every track that saw it was in: 0.041 m measured against the
-    # causal 0.051 m (60 s, seeds 1-5: 0.087 vs 0.106 m mean; moving starts 0.127 vs 0.165 m).
+    # Each keyframe as the window last saw it, after every track that saw it was in: 0.035 m measured against the
+    # causal 0.047 m (60 s, seeds 1-5: 0.092 vs 0.103 m mean; moving starts 0.064 vs 0.073 m).
     keyframes = [s.t_ns for s in static_run.states if s.is_keyframe]
     assert [s.t_ns for s in static_run.smoothed] == keyframes  # one each, in time order, the last window's too
     assert static_run.smoothed_result["ate"]["rmse"] < 0.9 * static_run.result["ate"]["rmse"]
@@ -115,7 +116,7 @@ def test_outlier_observations_are_rejected():
     n_obs = sum(len(f.track_ids) for f in run.frames) / 2  # ~ every second frame is a keyframe
     assert rep["outlier_observations"] > 0.5 * 0.05 * n_obs  # most injected outliers are caught
     assert rep["resets"] == 0
-    assert run.result["ate"]["rmse"] < 0.11  # 0.057 m measured over 24 m (clean: 0.051; 0.114 before tracks were kept)
+    assert run.result["ate"]["rmse"] < 0.11  # 0.061 m measured over 24 m (clean: 0.047; 0.114 before tracks were kept)
 
 
 def test_moving_start_by_visual_inertial_alignment():
@@ -123,11 +124,12 @@ def test_moving_start_by_visual_inertial_alignment():
     rep = run.est.report()
     assert rep["init_mode"] == "moving" and rep["init_t_s"] == pytest.approx(1.5, abs=0.06)
     assert rep["resets"] == 0
-    # 0.087 m measured over 27 m. 0.20 m while the alignment took its scale from neighbour-pair differences of
+    # 0.058 m measured over 27 m (0.087 m with leaving tracks frozen into linearisations, not landmarks). 0.20 m
+    # while the alignment took its scale from neighbour-pair differences of
     # unadjusted PnP poses (25-60x too small, most of the error in the first 2 s); 0.50 m before the smoother
     # bundle-adjusted the start and the prior let its 3 deg tilt loose.
-    assert run.result["ate"]["rmse"] < 0.13
-    assert run.smoothed_result["ate"]["rmse"] < 0.07  # smoothed keyframes: 0.047 m measured
+    assert run.result["ate"]["rmse"] < 0.08
+    assert run.smoothed_result["ate"]["rmse"] < 0.06  # smoothed keyframes: 0.044 m measured
 
 
 def test_stereo_gives_a_moving_start_its_scale():
@@ -135,7 +137,7 @@ def test_stereo_gives_a_moving_start_its_scale():
     rep = run.est.report()
     assert rep["init_mode"] == "moving" and rep["resets"] == 0
     assert sum(np.isfinite(f.xy_right).all(axis=1).sum() for f in run.frames) > 0.5 * len(run.frames) * 50
-    # 0.054 m measured (mono: 0.20 m): the right camera's rays fix each new track's depth, hence the scale
+    # 0.047 m measured (mono: 0.20 m): the right camera's rays fix each new track's depth, hence the scale
     assert run.result["ate"]["rmse"] < 0.09
     assert abs(run.sim3_scale - 1.0) < 0.01
 
@@ -146,4 +148,4 @@ def test_three_seconds_without_tracks_survive_on_imu():
     assert len(run.states) == len(run.frames) - 10  # poses straight through the blackout
     assert rep["resets"] == 0, rep["failures"]  # one IndeterminantLinearSystem reset before integration_sigma
     assert run.est.book.n_factors > 20  # tracks are back in the graph after the blackout
-    assert run.result["ate"]["rmse"] < 0.15  # 0.053 m measured over 24 m, 3 s of it IMU only (0.184 m before)
+    assert run.result["ate"]["rmse"] < 0.15  # 0.063 m measured over 24 m, 3 s of it IMU only (0.184 m before)
