@@ -23,7 +23,7 @@ from frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetCl
 from frontend.config import FrontendConfig
 from frontend.descriptors import DescriptorExtractor, make_descriptor
 from frontend.fast import detect_fast
-from frontend.mdnet import PRESETS, MDNet
+from frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet
 from frontend.motion_filter import FilterCounts, apply_motion_filter
 from frontend.ransac import ransac_essential
 from frontend.stereo import StereoRig, match_stereo
@@ -338,7 +338,7 @@ class Frontend:
 def make_classifier(
     name: str,
     weights: str | Path | None = None,
-    preset: str = "cpu",
+    preset: str = DEFAULT_PRESET,
     labels_dir: str | Path | None = None,
     torch_threads: int = 2,
     random_init_seed: int | None = None,
@@ -365,7 +365,7 @@ def build_frontend(
     config: FrontendConfig | None = None,
     classifier: str = "mdnet",
     weights: str | Path | None = None,
-    preset: str = "cpu",
+    preset: str = DEFAULT_PRESET,
     labels_dir: str | Path | None = None,
     random_init_seed: int | None = None,
 ) -> Frontend:

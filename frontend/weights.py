@@ -10,7 +10,7 @@ from pathlib import Path
 
 import torch
 
-from frontend.mdnet import PRESETS, MDNet, MDNetConfig, config_to_dict
+from frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet, MDNetConfig, config_to_dict
 from vio.errors import InputError, MdvioError
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
@@ -18,7 +18,7 @@ CHECKPOINT_FORMAT = "mdvio-mdnet"
 CHECKPOINT_VERSION = 1
 
 
-def default_weights_path(preset: str = "cpu") -> Path:
+def default_weights_path(preset: str = DEFAULT_PRESET) -> Path:
     """The packaged weights file for `preset` (`frontend/weights/mdnet_<preset>.pt`).
 
     Raises:
@@ -53,7 +53,7 @@ def save_mdnet(path: str | Path, net: MDNet, meta: dict | None = None) -> Path:
     return path
 
 
-def load_mdnet(path: str | Path | None = None, preset: str = "cpu") -> MDNet:
+def load_mdnet(path: str | Path | None = None, preset: str = DEFAULT_PRESET) -> MDNet:
     """An MD-Net in eval mode from `path`, or from the packaged default of `preset` when `path` is None.
 
     Raises:

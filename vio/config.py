@@ -16,6 +16,7 @@ import yaml
 
 from backend.config import BackendConfig
 from frontend.config import FrontendConfig
+from frontend.mdnet import DEFAULT_PRESET
 from vio.errors import InputError
 
 
@@ -25,7 +26,7 @@ class RunConfig:
 
     classifier: str = "mdnet"  # mdnet | oracle (synthetic label images) | none
     weights: str | None = None  # MD-Net weights file; None = the packaged default
-    preset: str = "cpu"  # MD-Net size preset of the packaged default weights: cpu | paper
+    preset: str = DEFAULT_PRESET  # MD-Net preset of the packaged default weights: cpu | cpu-fine | paper
     stereo: bool = False  # also track into cam1 (EuRoC stereo): the right rays give tracks their depth
     max_frames: int | None = None  # stop after this many camera frames; None = whole sequence
     progress: bool = True  # show a progress bar on stderr
