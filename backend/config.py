@@ -33,6 +33,9 @@ class BackendConfig:
     # 0.5-0.9 m jumps in busy streets (with the check, dynamic seed 1 20 s / 60 s 0.24 / 0.175 -> 0.042 / 0.093 m,
     # loop drift 0.42 -> 0.29 %); as landmarks, eqvio 0.029 m without the check, 0.0185 m with it
     max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
+    max_tracks_per_keyframe: int = 0  # a keyframe's observations the backend takes, oldest tracks first; 0 = all.
+    # Five 60 s dynamic streets (`vio run`, 130-250 tracks a frame): all 0.135 / 0.114 m mean / median ATE, 150
+    # 0.134 / 0.118, 100 0.169 / 0.154: a cap for speed, not accuracy
     # --- IMU
     imu_noise_scale: float = 5.0  # inflate the datasheet densities (motor vibration, unmodelled effects); 20 was
     # needed while marginalisation dropped the visual information (eqvio 0.050 m); with it kept, 5 gives 0.022 m

@@ -106,6 +106,10 @@ class SmartFactorBook:
         right camera's `xy_right (N, 2)` (NaN where a track was not matched)."""
         xy = np.asarray(xy, dtype=float)
         right = np.full_like(xy, np.nan) if xy_right is None or self.rig is None else np.asarray(xy_right, float)
+        budget = self.config.max_tracks_per_keyframe
+        if 0 < budget < len(track_ids):  # ids grow with time: the smallest are the longest-lived tracks
+            keep = np.sort(np.argsort(track_ids, kind="stable")[:budget])
+            track_ids, xy, right = track_ids[keep], xy[keep], right[keep]
         for tid, p, q in zip(track_ids.tolist(), xy, right, strict=True):
             rec = self.tracks.setdefault(int(tid), TrackRecord())
             rec.obs[keyframe] = p

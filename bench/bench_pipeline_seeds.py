@@ -5,7 +5,7 @@ Generates the dynamic street of each seed once (kept under `--cache`, reused by 
 each with the given weights, and prints one JSON line per seed and a summary line (mean and median se3 ATE).
 
 Run: `python bench/bench_pipeline_seeds.py [--seeds 1 2 3 4 5] [--duration 60] [--weights FILE] [--cache DIR]
-[--motion-filter on|off] [--descriptor mdnet|orb|freak|none]`
+[--motion-filter on|off] [--descriptor mdnet|orb|freak|none] [--config FILE]`
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from datasets.euroc import open_euroc  # noqa: E402
 from datasets.synthetic.sequence import SynthConfig, generate_sequence  # noqa: E402
-from vio.config import PipelineConfig  # noqa: E402
+from vio.config import load_config  # noqa: E402
 from vio.pipeline import run_sequence  # noqa: E402
 from vio.run_scoring import score_run  # noqa: E402
 
@@ -38,7 +38,7 @@ def street(cache: Path, seed: int, duration_s: float) -> Path:
 
 def run_one(sequence: Path, out: Path, args: argparse.Namespace) -> dict:
     """One `vio run` with the bench's settings; its se3/posyaw scores and the frontend's counts."""
-    config = PipelineConfig()
+    config = load_config(args.config)
     config.run.weights, config.run.progress = args.weights, False
     config.frontend.descriptor = args.descriptor
     config.frontend.motion_filter = args.motion_filter == "on"
@@ -63,6 +63,7 @@ def main() -> int:
     parser.add_argument("--weights", default=None, help="MD-Net weights (default: the packaged ones)")
     parser.add_argument("--descriptor", default="mdnet", choices=("mdnet", "orb", "freak", "none"))
     parser.add_argument("--motion-filter", default="on", choices=("on", "off"))
+    parser.add_argument("--config", default=None, help="YAML overrides, as `vio run --config`")
     parser.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "mdvio_streets"), help="sequences here")
     args = parser.parse_args()
     cache = Path(args.cache)

@@ -93,3 +93,10 @@ def test_track_whose_landmark_left_starts_a_new_factor():
     book.extend_landmarks(4, _pose(4), _values(0.0), gtsam.Values(), graph, {}, 0.4)  # no L(7) any more
     rec = book.tracks[7]
     assert graph.size() == 0 and not rec.landmark and list(rec.obs) == [4] and rec.dirty
+
+
+def test_track_budget_keeps_the_longest_lived_tracks():
+    book = SmartFactorBook(np.eye(4), replace(BackendConfig(), max_tracks_per_keyframe=2))
+    book.add_observations(0, np.array([9, 3, 5]), np.array([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0]]))
+    assert sorted(book.tracks) == [3, 5]  # the frontend's ids grow with time: 9 is the youngest
+    np.testing.assert_allclose(book.tracks[3].obs[0], [0.2, 0.0])
