@@ -116,7 +116,7 @@ def test_outlier_observations_are_rejected():
     n_obs = sum(len(f.track_ids) for f in run.frames) / 2  # ~ every second frame is a keyframe
     assert rep["outlier_observations"] > 0.5 * 0.05 * n_obs  # most injected outliers are caught
     assert rep["resets"] == 0
-    assert run.result["ate"]["rmse"] < 0.11  # 0.061 m measured over 24 m (clean: 0.047; 0.114 before tracks were kept)
+    assert run.result["ate"]["rmse"] < 0.11  # 0.052 m measured over 24 m (clean: 0.047; 0.114 before tracks were kept)
 
 
 def test_moving_start_by_visual_inertial_alignment():
