@@ -103,7 +103,7 @@ def test_static_start_with_noisy_tracks(static_run):
 
 def test_smoothed_keyframes_beat_the_causal_poses(static_run):
     # Each keyframe as the window last saw it, after every track that saw it was in: 0.035 m measured against the
-    # causal 0.047 m (60 s, seeds 1-5: 0.092 vs 0.103 m mean; moving starts 0.064 vs 0.073 m).
+    # causal 0.047 m (60 s, seeds 1-5: 0.092 vs 0.103 m mean; moving starts 0.066 vs 0.075 m).
     keyframes = [s.t_ns for s in static_run.states if s.is_keyframe]
     assert [s.t_ns for s in static_run.smoothed] == keyframes  # one each, in time order, the last window's too
     assert static_run.smoothed_result["ate"]["rmse"] < 0.9 * static_run.result["ate"]["rmse"]
