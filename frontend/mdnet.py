@@ -55,8 +55,9 @@ PRESETS: dict[str, MDNetConfig] = {
     "cpu": MDNetConfig(width=0.5, input_scale=0.5),
     "cpu-fine": MDNetConfig(width=0.5, input_scale=0.5, desc_upsample=2),
 }
-# The preset whose packaged weights `vio run` uses. `cpu-fine` wins on five 60 s dynamic streets (mean ATE 0.121 vs
-# 0.135 m) but loses the 90 s loop (0.26 vs 0.12 m) and the demo (0.074 vs 0.048 m): frontend/weights/MODEL_CARD.md.
+# The preset whose packaged weights `vio run` uses. `cpu-fine` ties on five 60 s dynamic streets (mean / median ATE
+# 0.137 / 0.102 vs 0.131 / 0.112 m) but loses the 90 s loop (0.33 vs 0.23 m) and the demo (0.074 vs 0.045 m):
+# frontend/weights/MODEL_CARD.md.
 DEFAULT_PRESET = "cpu"
 
 

@@ -35,7 +35,7 @@ def test_motion_filter_stops_the_crowd_dragging_the_pose(tmp_path):
     assert report_on["frontend"]["filter_dropped"]["moving"] > 1000
     assert on["se3"]["ate_rmse_m"] < 0.15  # measured 0.029 m over a 12 s walk (0.071 m in an older build)
     # The paper's claim as a margin: with the filter, at most a third of the error (measured 0.029 vs
-    # 0.101 m, ratio 0.29: the backend's Huber landmarks now shed part of what the crowd does; 0.021 vs 0.097 before).
+    # 0.093 m, ratio 0.31: the backend's Huber landmarks now shed part of what the crowd does; 0.021 vs 0.097 before).
     assert on["se3"]["ate_rmse_m"] < off["se3"]["ate_rmse_m"] / 3
 
 
@@ -44,7 +44,7 @@ def test_static_street_walk_ate(tmp_path):
     report, score = _run(tmp_path, synth)
     assert report["backend"]["init_mode"] == "static" and report["backend"]["resets"] == 0
     assert report["poses_written"] >= 150
-    # measured 0.044 m over a 9.0 m walk
+    # measured 0.048 m over a 9.0 m walk
     assert score["se3"]["ate_rmse_m"] < 0.18
     assert score["se3"]["path_length_m"] == pytest.approx(9.0, abs=0.5)
 
@@ -56,4 +56,4 @@ def test_loop_final_drift(tmp_path):
     assert report["backend"]["resets"] == 0
     drift_percent = 100 * score["se3"]["final_drift_m"] / score["se3"]["path_length_m"]
     assert score["se3"]["path_length_m"] > 140
-    assert drift_percent < 4.0  # measured 0.30 %
+    assert drift_percent < 4.0  # measured 0.33 %
