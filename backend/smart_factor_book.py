@@ -73,8 +73,8 @@ class SmartFactorBook:
         self.config = config
         self.T_B_C = np.asarray(T_B_C, dtype=float)
         self.T_B_Cs = [self.T_B_C] + ([] if T_B_C1 is None else [np.asarray(T_B_C1, dtype=float)])
-        self.body_P_sensor = gtsam.Pose3(self.T_B_C)
         self.calibration = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)  # normalised coordinates
+        self.body_P_sensors = [gtsam.Pose3(T) for T in self.T_B_Cs]
         self.rig = None
         if T_B_C1 is not None:
             self.rig = gtsam.CameraSetPinholePoseCal3_S2()
@@ -186,7 +186,7 @@ class SmartFactorBook:
             self.calibration,
             False,  # cheirality: a point behind the camera gives zero error, it does not throw
             False,
-            gtsam.Pose3(self.T_B_Cs[slot[1]]),
+            self.body_P_sensors[slot[1]],
         )
 
     def extend_landmarks(
@@ -203,6 +203,7 @@ class SmartFactorBook:
         factors on `L(track)` (into `graph`, the landmark restamped in `stamps`), gated against the landmark's
         estimate (`estimate`, or `new_values` for one made in this update). A track whose landmark has left the
         window starts over as a smart-factor track."""
+        seen: list[tuple[int, int, np.ndarray, np.ndarray]] = []  # (track, camera, xy, landmark point)
         for tid in [t for t, r in self.tracks.items() if r.landmark]:
             rec, key = self.tracks[tid], L(tid)
             if not (new_values.exists(key) or estimate.exists(key)):  # marginalised with its last keyframe
@@ -213,26 +214,23 @@ class SmartFactorBook:
             if keyframe not in rec.obs:
                 continue
             p_W = np.asarray(new_values.atPoint3(key) if new_values.exists(key) else estimate.atPoint3(key))
-            added = False
-            for cam, xy in ((0, rec.obs[keyframe]), (1, rec.obs_right.get(keyframe))):
-                if xy is not None and self._reprojects(p_W, T_W_B, cam, xy):
-                    graph.add(self._projection(xy, (keyframe, cam), tid))
-                    added = True
-            if added:
-                stamps[key] = t_s
+            views = ((0, rec.obs[keyframe]), (1, rec.obs_right.get(keyframe)))
+            seen += [(tid, cam, xy, p_W) for cam, xy in views if xy is not None]
             rec.obs.clear()
             rec.obs_right.clear()
-
-    def _reprojects(self, p_W: np.ndarray, T_W_B: np.ndarray, cam: int, xy: np.ndarray) -> bool:
-        """Whether `p_W` lies in front of camera `cam` of body pose `T_W_B` within the outlier threshold of `xy`;
-        a miss counts as an outlier."""
-        T_C_W = np.linalg.inv(T_W_B @ self.T_B_Cs[cam])
-        q = T_C_W[:3, :3] @ p_W + T_C_W[:3, 3]
-        inlier = (
-            q[2] > 0 and np.linalg.norm(q[:2] / q[2] - xy) <= self.config.outlier_threshold_px / self.config.focal_px
-        )
-        self.n_outliers += not inlier
-        return bool(inlier)
+        if not seen:
+            return
+        # All of the keyframe's landmark observations gated in one batch, as `_usable_slots` gates the tracks.
+        T_C_W = self._camera_poses({keyframe: T_W_B})
+        poses = np.stack([T_C_W[(keyframe, cam)] for _, cam, _, _ in seen])[:, None]
+        xy = np.stack([xy for _, _, xy, _ in seen])[:, None]
+        err, z = reprojection_errors(poses, xy, np.stack([p for *_, p in seen]))
+        inlier = (z[:, 0] > 0) & (err[:, 0] <= self.config.outlier_threshold_px / self.config.focal_px)
+        self.n_outliers += int((~inlier).sum())
+        for (tid, cam, obs_xy, _), good in zip(seen, inlier, strict=True):
+            if good:
+                graph.add(self._projection(obs_xy, (keyframe, cam), tid))
+                stamps[L(tid)] = t_s
 
     def plan(self, T_W_B: dict[int, np.ndarray]) -> FactorPlan:
         """The factor changes that bring the graph in line with the current observations.
@@ -286,7 +284,7 @@ class SmartFactorBook:
     def _factor(self, rec: TrackRecord, slots: tuple[Slot, ...]):
         if self.rig is None:
             factor = gtsam.SmartProjectionPoseFactorCal3_S2(
-                self.noise, self.calibration, self.body_P_sensor, self.params
+                self.noise, self.calibration, self.body_P_sensors[0], self.params
             )
             for k, _ in slots:
                 factor.add(gtsam.Point2(*rec.obs[k]), X(k))
