@@ -24,6 +24,8 @@ def test_run_folder_scores_and_plots(synthetic_dynamic_3s, tmp_path, capsys):
     assert report["eval"]["se3"]["pairs"] == report["poses_written"] > 0
     assert report["eval_smoothed"]["se3"]["pairs"] == report["smoothed_poses_written"] > 0
     assert (tmp_path / "trajectory.png").read_bytes()[:4] == b"\x89PNG"
+    lengths = report["frontend"]["track_length_frames"]  # 3 s = 60 frames: no track is longer
+    assert lengths["tracks"] > 0 and 1 <= lengths["mean"] <= lengths["observation_weighted_mean"] <= 61
     assert "ATE RMSE vs the sequence's ground truth" in capsys.readouterr().out
 
 

@@ -20,6 +20,7 @@ from tqdm import tqdm
 from datasets.euroc import EurocSequence, open_euroc
 from frontend.frontend import FrameStats, Frontend, build_frontend, summarize
 from frontend.stereo import StereoRig
+from frontend.track_lengths import TrackLengths
 from vio.backend_worker import BackendResult, BackendWorker
 from vio.config import PipelineConfig
 from vio.errors import InputError
@@ -84,6 +85,7 @@ class _Loop:
         self.frontend = _make_frontend(seq, config)
         self.times = StageTimes()
         self.frame_stats: list[FrameStats] = []
+        self.track_lengths = TrackLengths()
         self.filter_watch = FilterWatch()
         self.counts: Counter = Counter()
         self.prev_t_ns: int | None = None
@@ -110,6 +112,7 @@ class _Loop:
         for name, ms in stats.times_ms.items():
             self.times.add(_STAGE_NAMES.get(name, name), ms)
         self.frame_stats.append(stats)
+        self.track_lengths.add(obs.track_ids)
         warning = self.filter_watch.check(stats.filter)
         if warning:
             log.warning(warning)
@@ -155,6 +158,7 @@ class _Loop:
         frontend = summarize(self.frame_stats) if self.frame_stats else {}
         frontend.pop("times_ms", None)
         frontend["filter_dropped_share"] = round(self.filter_watch.dropped_share, 4)
+        frontend["track_length_frames"] = self.track_lengths.summary()
         return {
             "frames_processed": self.counts["frames_processed"],
             "undecodable_images": self.counts["undecodable_image"],
