@@ -7,8 +7,8 @@ state; poses already returned are never revised.
 
 Besides those causal poses, `pop_smoothed` hands out each keyframe's fixed-lag smoothed estimate: its value when
 it leaves the window (`lag_s` later, after every track that saw it had its say), and `finish` the window's at the
-end. On the synthetic 60 s benchmark (seeds 1-5) they score 0.092 m mean ATE from static starts, the causal poses
-0.103; from moving starts 0.066 and 0.075.
+end. On the synthetic 60 s benchmark (140 tracks, seeds 1-10) they score 0.054 m mean ATE from static starts,
+the causal poses 0.058; from moving starts 0.049 and 0.056.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Backend benchmark: the eqvio file against V1_01 ground truth, and 60 s synthetic runs (issue 4 acceptance).
 
-Run: `python bench/bench_backend.py [--quick]` (prints one JSON line per case: the causal poses' ATE and the
-smoothed keyframes').
+Run: `python bench/bench_backend.py [--quick] [--tracks 140]` (prints one JSON line per case: the causal poses'
+ATE and the smoothed keyframes').
 """
 
 from __future__ import annotations
@@ -10,14 +10,14 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.estimator import VioEstimator  # noqa: E402
-from backend.scenario import run_frames, run_synthetic, states_trajectory  # noqa: E402
+from backend.scenario import FRONTEND_TRACKS, run_frames, run_synthetic, states_trajectory  # noqa: E402
 from calib.euroc_defaults import EUROC_IMU_NOISE  # noqa: E402
-from datasets.synthetic.tracks import TrackSimConfig  # noqa: E402
 from datasets.track_file import bundled_eqvio_path, read_track_file  # noqa: E402
 from eval.evaluate import evaluate  # noqa: E402
 from eval.trajectory_io import read_trajectory  # noqa: E402
@@ -46,16 +46,19 @@ def bench_eqvio() -> dict:
     }
 
 
-def bench_synthetic(duration_s: float) -> list[dict]:
-    """Static/moving starts with and without 5 % outliers, a 3 s blackout, and both starts with stereo tracks."""
+def bench_synthetic(duration_s: float, n_tracks: int) -> list[dict]:
+    """Static/moving starts with and without 5 % outliers, a 3 s blackout, and both starts with stereo tracks;
+    `n_tracks` simulated tracks per frame (the default: our frontend's, `backend.scenario.FRONTEND_TRACKS`)."""
+    base = replace(FRONTEND_TRACKS, max_tracks=n_tracks)
+    outliers = replace(base, outlier_fraction=0.05)
     cases = {
-        "static_clean": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50)),
-        "static_outliers5": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, outlier_fraction=0.05)),
-        "moving_clean": dict(tracks=TrackSimConfig(max_tracks=50)),
-        "moving_outliers5": dict(tracks=TrackSimConfig(max_tracks=50, outlier_fraction=0.05)),
-        "blackout_3s": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, blackouts_s=((10.0, 13.0),))),
-        "static_clean_stereo": dict(static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50), stereo=True),
-        "moving_outliers5_stereo": dict(tracks=TrackSimConfig(max_tracks=50, outlier_fraction=0.05), stereo=True),
+        "static_clean": dict(static_start_s=1.5, tracks=base),
+        "static_outliers5": dict(static_start_s=1.5, tracks=outliers),
+        "moving_clean": dict(tracks=base),
+        "moving_outliers5": dict(tracks=outliers),
+        "blackout_3s": dict(static_start_s=1.5, tracks=replace(base, blackouts_s=((10.0, 13.0),))),
+        "static_clean_stereo": dict(static_start_s=1.5, tracks=base, stereo=True),
+        "moving_outliers5_stereo": dict(tracks=outliers, stereo=True),
     }
     rows = []
     for name, kw in cases.items():
@@ -77,8 +80,9 @@ def bench_synthetic(duration_s: float) -> list[dict]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="20 s synthetic runs instead of 60 s")
+    parser.add_argument("--tracks", type=int, default=FRONTEND_TRACKS.max_tracks, help="simulated tracks per frame")
     args = parser.parse_args()
-    for row in [bench_eqvio(), *bench_synthetic(20.0 if args.quick else 60.0)]:
+    for row in [bench_eqvio(), *bench_synthetic(20.0 if args.quick else 60.0, args.tracks)]:
         print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}), flush=True)
     return 0
 

@@ -1,12 +1,13 @@
-"""Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.04-0.38 m).
+"""Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.03-0.10 m).
 
-Runs `backend.scenario.run_synthetic` (50 tracks, 1 px) for static and moving starts over seeds, optionally with
-backend settings or the simulated tracks changed, and prints one JSON line per run and a summary line: the causal
-poses' ATE (`trajectory.txt`; also after a sim3 alignment, which forgives the scale error) and the smoothed
-keyframes' (`trajectory_smoothed.txt`).
+Runs `backend.scenario.run_synthetic` (1 px, our frontend's 140 tracks per frame: `FRONTEND_TRACKS`) for static
+and moving starts over seeds, optionally with backend settings or the simulated tracks changed, and prints one
+JSON line per run and a summary line: the causal poses' ATE (`trajectory.txt`; also after a sim3 alignment, which
+forgives the scale error) and the smoothed keyframes' (`trajectory_smoothed.txt`). `--set lag_s=70` is a full
+batch (nothing marginalised): what the data allow.
 
 Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--starts static moving] [--duration 60]
-[--outliers 0.05] [--lifetime 30] [--tracks 50] [--set lag_s=4.0 ...]`
+[--outliers 0.05] [--lifetime 30] [--tracks 140] [--set lag_s=4.0 ...]`
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.config import BackendConfig  # noqa: E402
-from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_synthetic  # noqa: E402
+from backend.scenario import FRONTEND_TRACKS, SYNTHETIC_CONFIG, run_synthetic  # noqa: E402
 
 STARTS = {"static": 1.5, "moving": 0.0}  # seconds standing still before the motion
 
@@ -53,14 +54,14 @@ def main() -> int:
     parser.add_argument(
         "--lifetime",
         type=float,
-        default=DEFAULT_TRACKS.mean_lifetime_frames,
+        default=FRONTEND_TRACKS.mean_lifetime_frames,
         help="simulated tracks' mean lifetime, frames",
     )
-    parser.add_argument("--tracks", type=int, default=DEFAULT_TRACKS.max_tracks, help="tracks kept per frame")
+    parser.add_argument("--tracks", type=int, default=FRONTEND_TRACKS.max_tracks, help="tracks kept per frame")
     args = parser.parse_args()
     config = replace(SYNTHETIC_CONFIG, **parse_overrides(args.set))
     tracks = replace(
-        DEFAULT_TRACKS, outlier_fraction=args.outliers, mean_lifetime_frames=args.lifetime, max_tracks=args.tracks
+        FRONTEND_TRACKS, outlier_fraction=args.outliers, mean_lifetime_frames=args.lifetime, max_tracks=args.tracks
     )
     ate = {start: [] for start in args.starts}
     smoothed = {start: [] for start in args.starts}

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from backend.imu_preintegration import integrate, make_pim, preintegration_params
-from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_synthetic
+from backend.scenario import DEFAULT_TRACKS, FRONTEND_TRACKS, SYNTHETIC_CONFIG, run_synthetic
 from calib.euroc_defaults import EUROC_IMU_NOISE
 from datasets.synthetic.imu_sim import simulate_imu
 from datasets.synthetic.motion import make_trajectory
@@ -103,7 +103,7 @@ def test_static_start_with_noisy_tracks(static_run):
 
 def test_smoothed_keyframes_beat_the_causal_poses(static_run):
     # Each keyframe as the window last saw it, after every track that saw it was in: 0.035 m measured against the
-    # causal 0.047 m (60 s, seeds 1-5: 0.092 vs 0.103 m mean; moving starts 0.066 vs 0.075 m).
+    # causal 0.047 m (60 s, 50 tracks, seeds 1-5: 0.092 vs 0.103 m mean; moving starts 0.066 vs 0.075 m).
     keyframes = [s.t_ns for s in static_run.states if s.is_keyframe]
     assert [s.t_ns for s in static_run.smoothed] == keyframes  # one each, in time order, the last window's too
     assert static_run.smoothed_result["ate"]["rmse"] < 0.9 * static_run.result["ate"]["rmse"]
@@ -130,6 +130,16 @@ def test_moving_start_by_visual_inertial_alignment():
     # bundle-adjusted the start and the prior let its 3 deg tilt loose.
     assert run.result["ate"]["rmse"] < 0.08
     assert run.smoothed_result["ate"]["rmse"] < 0.06  # smoothed keyframes: 0.044 m measured
+
+
+def test_moving_start_with_our_frontends_track_budget():
+    # 140 tracks per frame, as our frontend gives on the synthetic streets (the lean 50: 0.058 m above):
+    # 0.025 m measured over 27 m, smoothed keyframes 0.015 m, 33 ms per keyframe
+    run = run_synthetic(20.0, tracks=FRONTEND_TRACKS)
+    rep = run.est.report()
+    assert rep["init_mode"] == "moving" and rep["resets"] == 0
+    assert run.result["ate"]["rmse"] < 0.04
+    assert run.smoothed_result["ate"]["rmse"] < 0.03
 
 
 def test_stereo_gives_a_moving_start_its_scale():
