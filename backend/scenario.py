@@ -34,8 +34,9 @@ SYNTHETIC_CONFIG = BackendConfig(
     keep_max_chi2_per_obs=float("inf"),  # its observations carry the modelled noise (chi2 ~ 2 each): no settling test
 )
 # The tests' lean frontend (fast to run). The acceptance runs (bench/) simulate our own frontend's budget instead,
-# as `vio run` measured it on a synthetic street (report.json `frontend`, 400 frames of `vio synth` seed 1): 136
-# tracks per frame, the average observation's track 57 frames long (exponential lifetimes of mean 30 give 60).
+# as `vio run --max-frames 400` measured it on bench/bench_pipeline_seeds.py's dynamic street seed 1 (report.json
+# `frontend`): 136 tracks per frame, the average observation's track 57 frames long (exponential lifetimes of mean
+# 30 give 60).
 # The count matters: 60 s seed 1, static start, 0.129 m ATE with 50 tracks, 0.073 m with 140; even with no
 # marginalisation at all (lag 70 s) 50 tracks give 0.100 m and 140 give 0.064 m.
 DEFAULT_TRACKS = TrackSimConfig(max_tracks=50)
