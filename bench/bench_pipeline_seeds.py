@@ -39,7 +39,9 @@ def street(cache: Path, seed: int, duration_s: float) -> Path:
 def run_one(sequence: Path, out: Path, args: argparse.Namespace) -> dict:
     """One `vio run` with the bench's settings; its se3/posyaw scores and the frontend's counts."""
     config = load_config(args.config)
-    config.run.weights, config.run.progress = args.weights, False
+    config.run.progress = False
+    if args.weights is not None:  # else the config file's, or the packaged default
+        config.run.weights = args.weights
     config.frontend.descriptor = args.descriptor
     config.frontend.motion_filter = args.motion_filter == "on"
     report = run_sequence(sequence, out, config)
