@@ -12,7 +12,7 @@ probabilities and only KLT + RANSAC run.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -342,8 +342,12 @@ def make_classifier(
     labels_dir: str | Path | None = None,
     torch_threads: int = 2,
     random_init_seed: int | None = None,
+    input_scale: float | None = None,
 ) -> Classifier | None:
-    """`mdnet` (weights file, packaged default, or seeded random init), `oracle` (label folder) or `none`."""
+    """`mdnet` (weights file, packaged default, or seeded random init), `oracle` (label folder) or `none`.
+
+    `input_scale` overrides the scale MD-Net's weights were made to see images at (fully convolutional, it runs
+    at any: `cpu-fine`, trained at 0.5, matches HPatches better at 0.75; MODEL_CARD.md)."""
     if name == "none":
         return None
     if name == "oracle":
@@ -356,6 +360,10 @@ def make_classifier(
             net = MDNet(PRESETS[preset]).eval()
         else:
             net = load_mdnet(weights, preset)
+        if input_scale is not None:
+            if not 0.1 <= input_scale <= 2.0:
+                raise InputError(f"MD-Net input scale {input_scale}: expected a value in [0.1, 2]")
+            net.config = replace(net.config, input_scale=float(input_scale))
         return MDNetClassifier(net, torch_threads)
     raise MdvioError(f"unknown classifier {name!r}; choose mdnet, oracle or none")
 
@@ -368,14 +376,16 @@ def build_frontend(
     preset: str = DEFAULT_PRESET,
     labels_dir: str | Path | None = None,
     random_init_seed: int | None = None,
+    input_scale: float | None = None,
 ) -> Frontend:
     """A frontend from names, as the CLI spells them (`--classifier`, `--descriptor`, `--weights`, ...)."""
     config = config or FrontendConfig()
-    clf = make_classifier(classifier, weights, preset, labels_dir, config.torch_threads, random_init_seed)
+    args = (weights, preset, labels_dir, config.torch_threads, random_init_seed, input_scale)
+    clf = make_classifier(classifier, *args)
     descriptor = make_descriptor(config.descriptor)
     descriptor_net = None
     if descriptor is not None and descriptor.name == "mdnet" and not isinstance(clf, MDNetClassifier):
-        descriptor_net = make_classifier("mdnet", weights, preset, None, config.torch_threads, random_init_seed)
+        descriptor_net = make_classifier("mdnet", weights, preset, None, *args[3:])
     return Frontend(camera, config, clf, descriptor, descriptor_net)
 
 

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from frontend.classifiers import LabelOracle, MDNetAnalysis, MDNetClassifier
+from frontend.frontend import make_classifier
 from frontend.mdnet import PRESETS, MDNet
 from tests.conftest import shared_path
 from vio.errors import InputError
@@ -81,3 +82,14 @@ def test_mdnet_classifier_gives_probabilities_at_corners_of_a_real_frame(preset)
     # the sample at a cell centre equals that cell of the map
     cell_centre = np.array([[(8 * 5 + 3.5 + 0.5) / scale - 0.5, (8 * 2 + 3.5 + 0.5) / scale - 0.5]])
     np.testing.assert_allclose(analysis.class_probs_at(cell_centre)[0], analysis.probs[0, :, 2, 5].numpy(), atol=1e-5)
+
+
+def test_mdnet_input_scale_override_resizes_the_network_input():
+    img = np.zeros((240, 376), np.uint8)
+    default = make_classifier("mdnet", preset="cpu-fine")
+    assert default.net.config.input_scale == 0.5
+    larger = make_classifier("mdnet", preset="cpu-fine", input_scale=0.75)
+    assert larger.net.config.input_scale == 0.75
+    assert larger.analyse(img).probs.shape[-2:] == (180 // 8, 282 // 8)
+    with pytest.raises(InputError, match="input scale"):
+        make_classifier("mdnet", preset="cpu-fine", input_scale=0.0)
