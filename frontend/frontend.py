@@ -380,12 +380,12 @@ def build_frontend(
 ) -> Frontend:
     """A frontend from names, as the CLI spells them (`--classifier`, `--descriptor`, `--weights`, ...)."""
     config = config or FrontendConfig()
-    args = (weights, preset, labels_dir, config.torch_threads, random_init_seed, input_scale)
-    clf = make_classifier(classifier, *args)
+    net_args = dict(torch_threads=config.torch_threads, random_init_seed=random_init_seed, input_scale=input_scale)
+    clf = make_classifier(classifier, weights, preset, labels_dir, **net_args)
     descriptor = make_descriptor(config.descriptor)
     descriptor_net = None
     if descriptor is not None and descriptor.name == "mdnet" and not isinstance(clf, MDNetClassifier):
-        descriptor_net = make_classifier("mdnet", weights, preset, None, *args[3:])
+        descriptor_net = make_classifier("mdnet", weights, preset, **net_args)
     return Frontend(camera, config, clf, descriptor, descriptor_net)
 
 
