@@ -78,7 +78,8 @@ def main() -> int:
             print(json.dumps({"seed": seed} | row), flush=True)
     summary = {"mean_ate_se3_m": round(float(np.mean(ate)), 4), "median_ate_se3_m": round(float(np.median(ate)), 4)}
     summary["smoothed_mean_ate_se3_m"] = round(float(np.mean(smoothed)), 4)
-    print(json.dumps(summary | {"weights": args.weights or "default", "seeds": args.seeds}))
+    weights = args.weights or load_config(args.config).run.weights or "default"
+    print(json.dumps(summary | {"weights": weights, "config": args.config, "seeds": args.seeds}))
     return 0
 
 
