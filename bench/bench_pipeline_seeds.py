@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from datasets.euroc import open_euroc  # noqa: E402
 from datasets.synthetic.sequence import SynthConfig, generate_sequence  # noqa: E402
-from vio.config import load_config  # noqa: E402
+from vio.config import PipelineConfig, load_config  # noqa: E402
 from vio.pipeline import run_sequence  # noqa: E402
 from vio.run_scoring import score_run  # noqa: E402
 
@@ -36,14 +36,19 @@ def street(cache: Path, seed: int, duration_s: float) -> Path:
     return folder
 
 
-def run_one(sequence: Path, out: Path, args: argparse.Namespace) -> dict:
-    """One `vio run` with the bench's settings; its se3/posyaw scores and the frontend's counts."""
+def bench_config(args: argparse.Namespace) -> PipelineConfig:
+    """The `--config` file (or the built-in configuration) with the bench's command-line settings on top."""
     config = load_config(args.config)
     config.run.progress = False
     if args.weights is not None:  # else the config file's, or the packaged default
         config.run.weights = args.weights
     config.frontend.descriptor = args.descriptor
     config.frontend.motion_filter = args.motion_filter == "on"
+    return config
+
+
+def run_one(sequence: Path, out: Path, config: PipelineConfig) -> dict:
+    """One `vio run` with the bench's configuration; its se3/posyaw scores and the frontend's counts."""
     report = run_sequence(sequence, out, config)
     truth = open_euroc(sequence).groundtruth
     score = score_run(out / "trajectory.txt", truth)
@@ -69,16 +74,17 @@ def main() -> int:
     parser.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "mdvio_streets"), help="sequences here")
     args = parser.parse_args()
     cache = Path(args.cache)
+    config = bench_config(args)
     ate, smoothed = [], []
     with tempfile.TemporaryDirectory(prefix="mdvio_seeds_") as runs:
         for seed in args.seeds:
-            row = run_one(street(cache, seed, args.duration), Path(runs) / f"s{seed}", args)
+            row = run_one(street(cache, seed, args.duration), Path(runs) / f"s{seed}", config)
             ate.append(row["ate_se3_m"])
             smoothed.append(row["smoothed_ate_se3_m"])
             print(json.dumps({"seed": seed} | row), flush=True)
     summary = {"mean_ate_se3_m": round(float(np.mean(ate)), 4), "median_ate_se3_m": round(float(np.median(ate)), 4)}
     summary["smoothed_mean_ate_se3_m"] = round(float(np.mean(smoothed)), 4)
-    weights = args.weights or load_config(args.config).run.weights or "default"
+    weights = config.run.weights or "default"
     print(json.dumps(summary | {"weights": weights, "config": args.config, "seeds": args.seeds}))
     return 0
 

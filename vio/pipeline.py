@@ -49,8 +49,15 @@ _REPORT_EVERY_S = 2.0
 def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
     run = config.run
     labels = seq.mav0 / "cam0" / "labels" if run.classifier == "oracle" else None
-    names = (run.classifier, run.weights, run.preset, labels)
-    frontend = build_frontend(seq.cam0.camera, config.frontend, *names, input_scale=run.mdnet_input_scale)
+    frontend = build_frontend(
+        seq.cam0.camera,
+        config.frontend,
+        run.classifier,
+        run.weights,
+        run.preset,
+        labels,
+        input_scale=run.mdnet_input_scale,
+    )
     if run.stereo:
         frontend.stereo = StereoRig(seq.cam1.camera, np.linalg.inv(seq.cam1.T_B_C) @ seq.cam0.T_B_C)
     return frontend
