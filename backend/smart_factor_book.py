@@ -148,7 +148,8 @@ class SmartFactorBook:
         if not self.config.keep_leaving_tracks or not leaving:
             return []
         recs = list(leaving.values())
-        T_C_W = self._camera_poses({k: values.atPose3(X(k)).matrix() for r in recs for k, _ in r.factor_slots})
+        keyframes = {k for r in recs for k, _ in r.factor_slots}
+        T_C_W = self._camera_poses({k: values.atPose3(X(k)).matrix() for k in keyframes})
         poses, xy, mask = self._padded([(r, r.factor_slots) for r in recs], T_C_W)
         p_W, ok = triangulate_dlt(poses, xy, mask)
         _, z = reprojection_errors(poses, xy, p_W)
@@ -174,12 +175,14 @@ class SmartFactorBook:
     def _settled(self, rec: TrackRecord, values: gtsam.Values) -> bool:
         """Whether the track's factor is small at `values`: an unsettled landmark drags the window's poses."""
         limit = self.config.keep_max_chi2_per_obs * 0.5 * len(rec.factor_slots)
+        if not np.isfinite(limit):  # no settling test: skip building the factor
+            return True
         return self._factor(rec, rec.factor_slots).error(values) <= limit
 
     def _projection(self, xy: np.ndarray, slot: Slot, tid: int) -> gtsam.NonlinearFactor:
         """Huber-robust projection factor of observation `xy` of slot `(keyframe, camera)` on landmark `L(tid)`."""
         return gtsam.GenericProjectionFactorCal3_S2(
-            gtsam.Point2(*xy),
+            xy,
             self.robust_noise,
             X(slot[0]),
             L(tid),
@@ -287,11 +290,11 @@ class SmartFactorBook:
                 self.noise, self.calibration, self.body_P_sensors[0], self.params
             )
             for k, _ in slots:
-                factor.add(gtsam.Point2(*rec.obs[k]), X(k))
+                factor.add(rec.obs[k], X(k))
             return factor
         factor = gtsam.SmartProjectionRigFactorPinholePoseCal3_S2(self.noise, self.rig, self.params)
         for slot in slots:
-            factor.add(gtsam.Point2(*rec.xy(slot)), X(slot[0]), slot[1])
+            factor.add(rec.xy(slot), X(slot[0]), slot[1])
         return factor
 
     def _camera_poses(self, T_W_B: dict[int, np.ndarray]) -> dict[Slot, np.ndarray]:
@@ -312,14 +315,16 @@ class SmartFactorBook:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tracks' observations at `slots` as a padded batch: poses `(T, K, 4, 4)`, xy `(T, K, 2)`, mask."""
         n, K = len(rec_slots), max(len(slots) for _, slots in rec_slots)
-        poses = np.tile(np.eye(4), (n, K, 1, 1))
+        row = {slot: i for i, slot in enumerate(T_C_W)}
+        stack = np.concatenate([np.stack(list(T_C_W.values())), np.eye(4)[None]])  # last row pads
+        index = np.full((n, K), len(stack) - 1)
         xy = np.zeros((n, K, 2))
         mask = np.zeros((n, K), dtype=bool)
         for i, (rec, slots) in enumerate(rec_slots):
-            poses[i, : len(slots)] = [T_C_W[slot] for slot in slots]
+            index[i, : len(slots)] = [row[slot] for slot in slots]
             xy[i, : len(slots)] = [rec.xy(slot) for slot in slots]
             mask[i, : len(slots)] = True
-        return poses, xy, mask
+        return stack[index], xy, mask
 
     def _usable_slots(
         self, rec_ks: list[tuple[TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray]
