@@ -6,7 +6,7 @@ world's points, the backend run over all of it, and the ATE (se3) against the tr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -33,6 +33,17 @@ SYNTHETIC_CONFIG = BackendConfig(
     keep_min_parallax_px=10.0,
     keep_max_chi2_per_obs=float("inf"),  # its observations carry the modelled noise (chi2 ~ 2 each): no settling test
 )
+# Every camera frame a keyframe (20 Hz), for the acceptance runs (bench/). The simulated noise is independent frame
+# to frame, so the frames between 10 Hz keyframes are information, not redundancy: 60 s, 140 tracks, ten seeds,
+# static / moving start 0.042 / 0.039 m mean ATE here, 0.058 / 0.056 m at 10 Hz. Dropping those frames, not the
+# window, was the limit: a full batch (lag 70 s) gives 0.064 m on static seed 1 at 10 Hz and 0.040 m at 20 Hz.
+# A track then spans twice the keyframes, so a smart factor keeps up to 50 (at 25, every frame a keyframe gained
+# nothing: 0.063 / 0.057 m over seeds 1-5); the shorter lag (32 keyframes) costs no accuracy (seed 1: 0.039 m, lag
+# 2.5 s 0.045 m) and less time: 53 ms per keyframe, 1.05 s of backend per second of data (10 Hz: 38 ms, 0.38 s).
+# Real tracks differ (a KLT track's error is correlated frame to frame): on the eqvio file every frame a keyframe
+# gives 0.025 m (lag 2.5 s: 0.0195 m) against 0.0188 m at 10 Hz, so `BackendConfig` keeps 10 Hz keyframes.
+FULL_RATE_CONFIG = replace(SYNTHETIC_CONFIG, keyframe_interval_s=0.05, max_track_keyframes=50, lag_s=1.6)
+KEYFRAME_RATES = {"every-frame": FULL_RATE_CONFIG, "10hz": SYNTHETIC_CONFIG}  # the benches' `--keyframes`
 # The tests' lean frontend (fast to run). The acceptance runs (bench/) simulate our own frontend's budget instead,
 # as `vio run --max-frames 400` measured it on bench/bench_pipeline_seeds.py's dynamic street seed 1 (report.json
 # `frontend`): 136 tracks per frame, the average observation's track 57 frames long (exponential lifetimes of mean

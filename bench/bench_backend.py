@@ -1,7 +1,8 @@
 """Backend benchmark: the eqvio file against V1_01 ground truth, and 60 s synthetic runs (issue 4 acceptance).
 
-Run: `python bench/bench_backend.py [--quick] [--tracks 140]` (prints one JSON line per case: the causal poses'
-ATE and the smoothed keyframes').
+Run: `python bench/bench_backend.py [--quick] [--tracks 140] [--keyframes every-frame|10hz]` (prints one JSON line
+per case: the causal poses' ATE and the smoothed keyframes'). The eqvio file runs with `BackendConfig`'s defaults, the
+synthetic cases with every frame a keyframe (`backend.scenario.FULL_RATE_CONFIG`) unless `--keyframes 10hz`.
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from backend.config import BackendConfig  # noqa: E402
 from backend.estimator import VioEstimator  # noqa: E402
-from backend.scenario import FRONTEND_TRACKS, run_frames, run_synthetic, states_trajectory  # noqa: E402
+from backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_frames, run_synthetic, states_trajectory  # noqa: E402
 from calib.euroc_defaults import EUROC_IMU_NOISE  # noqa: E402
 from datasets.track_file import bundled_eqvio_path, read_track_file  # noqa: E402
 from eval.evaluate import evaluate  # noqa: E402
@@ -46,7 +48,7 @@ def bench_eqvio() -> dict:
     }
 
 
-def bench_synthetic(duration_s: float, n_tracks: int) -> list[dict]:
+def bench_synthetic(duration_s: float, n_tracks: int, config: BackendConfig) -> list[dict]:
     """Static/moving starts with and without 5 % outliers, a 3 s blackout, and both starts with stereo tracks;
     `n_tracks` simulated tracks per frame (the default: our frontend's, `backend.scenario.FRONTEND_TRACKS`)."""
     base = replace(FRONTEND_TRACKS, max_tracks=n_tracks)
@@ -62,7 +64,7 @@ def bench_synthetic(duration_s: float, n_tracks: int) -> list[dict]:
     }
     rows = []
     for name, kw in cases.items():
-        run = run_synthetic(duration_s, **kw)
+        run = run_synthetic(duration_s, config=config, **kw)
         res, rep = run.result, run.est.report()
         rows.append(
             {
@@ -81,8 +83,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="20 s synthetic runs instead of 60 s")
     parser.add_argument("--tracks", type=int, default=FRONTEND_TRACKS.max_tracks, help="simulated tracks per frame")
+    parser.add_argument("--keyframes", choices=list(KEYFRAME_RATES), default="every-frame", help="synthetic keyframes")
     args = parser.parse_args()
-    for row in [bench_eqvio(), *bench_synthetic(20.0 if args.quick else 60.0, args.tracks)]:
+    synthetic = bench_synthetic(20.0 if args.quick else 60.0, args.tracks, KEYFRAME_RATES[args.keyframes])
+    for row in [bench_eqvio(), *synthetic]:
         print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}), flush=True)
     return 0
 

@@ -1,13 +1,14 @@
 """Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.03-0.10 m).
 
-Runs `backend.scenario.run_synthetic` (1 px, our frontend's 140 tracks per frame: `FRONTEND_TRACKS`) for static
-and moving starts over seeds, optionally with backend settings or the simulated tracks changed, and prints one
-JSON line per run and a summary line: the causal poses' ATE (`trajectory.txt`; also after a sim3 alignment, which
-forgives the scale error) and the smoothed keyframes' (`trajectory_smoothed.txt`). `--set lag_s=70` is a full
-batch (nothing marginalised): what the data allow.
+Runs `backend.scenario.run_synthetic` (1 px, our frontend's 140 tracks per frame: `FRONTEND_TRACKS`; every frame a
+keyframe: `FULL_RATE_CONFIG`, or `BackendConfig`'s 10 Hz with `--keyframes 10hz`: `SYNTHETIC_CONFIG`) for static and
+moving starts over seeds, optionally with backend settings or the simulated tracks changed, and prints one JSON line
+per run and a summary line: the causal poses' ATE (`trajectory.txt`; also after a sim3 alignment, which forgives the
+scale error) and the smoothed keyframes' (`trajectory_smoothed.txt`). `--set lag_s=70` is a full batch (nothing
+marginalised): what the data allow at that keyframe rate.
 
 Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--starts static moving] [--duration 60]
-[--outliers 0.05] [--lifetime 30] [--tracks 140] [--set lag_s=4.0 ...]`
+[--outliers 0.05] [--lifetime 30] [--tracks 140] [--keyframes every-frame|10hz] [--set lag_s=4.0 ...]`
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.config import BackendConfig  # noqa: E402
-from backend.scenario import FRONTEND_TRACKS, SYNTHETIC_CONFIG, run_synthetic  # noqa: E402
+from backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic  # noqa: E402
 
 STARTS = {"static": 1.5, "moving": 0.0}  # seconds standing still before the motion
 
@@ -58,8 +59,9 @@ def main() -> int:
         help="simulated tracks' mean lifetime, frames",
     )
     parser.add_argument("--tracks", type=int, default=FRONTEND_TRACKS.max_tracks, help="tracks kept per frame")
+    parser.add_argument("--keyframes", choices=list(KEYFRAME_RATES), default="every-frame", help="keyframe rate")
     args = parser.parse_args()
-    config = replace(SYNTHETIC_CONFIG, **parse_overrides(args.set))
+    config = replace(KEYFRAME_RATES[args.keyframes], **parse_overrides(args.set))
     tracks = replace(
         FRONTEND_TRACKS, outlier_fraction=args.outliers, mean_lifetime_frames=args.lifetime, max_tracks=args.tracks
     )
@@ -77,7 +79,7 @@ def main() -> int:
             row |= {"ate_sim3_m": round(run.sim3_ate_m, 4)}
             print(json.dumps(row | {k: rep[k] for k in ("resets", "backend_ms_median", "init_t_s")}), flush=True)
     summary = {"mean_ate_se3_m": _means(ate), "smoothed": _means(smoothed), "outliers": args.outliers}
-    summary |= {"lifetime_frames": args.lifetime, "tracks": args.tracks}
+    summary |= {"lifetime_frames": args.lifetime, "tracks": args.tracks, "keyframes": args.keyframes}
     print(json.dumps(summary | {"overrides": args.set}))
     return 0
 

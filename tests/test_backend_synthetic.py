@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from backend.imu_preintegration import integrate, make_pim, preintegration_params
-from backend.scenario import DEFAULT_TRACKS, FRONTEND_TRACKS, SYNTHETIC_CONFIG, run_synthetic
+from backend.scenario import DEFAULT_TRACKS, FRONTEND_TRACKS, FULL_RATE_CONFIG, SYNTHETIC_CONFIG, run_synthetic
 from calib.euroc_defaults import EUROC_IMU_NOISE
 from datasets.synthetic.imu_sim import simulate_imu
 from datasets.synthetic.motion import make_trajectory
@@ -140,6 +140,18 @@ def test_moving_start_with_our_frontends_track_budget():
     assert rep["init_mode"] == "moving" and rep["resets"] == 0
     assert run.result["ate"]["rmse"] < 0.04
     assert run.smoothed_result["ate"]["rmse"] < 0.03
+
+
+def test_every_frame_a_keyframe_uses_the_independent_noise_of_the_frames_between():
+    # The simulated noise is independent frame to frame, so the frames between 10 Hz keyframes are information,
+    # not redundancy (the acceptance benches' FULL_RATE_CONFIG). Static start, 140 tracks: 0.025 m measured at
+    # 20 Hz, 0.051 m at 10 Hz.
+    full = run_synthetic(20.0, static_start_s=1.5, tracks=FRONTEND_TRACKS, config=FULL_RATE_CONFIG)
+    tenth = run_synthetic(20.0, static_start_s=1.5, tracks=FRONTEND_TRACKS)
+    rep = full.est.report()
+    assert rep["resets"] == 0 and rep["keyframes"] > 1.9 * tenth.est.report()["keyframes"]
+    assert full.result["ate"]["rmse"] < 0.035
+    assert full.result["ate"]["rmse"] < 0.7 * tenth.result["ate"]["rmse"]
 
 
 def test_stereo_gives_a_moving_start_its_scale():
