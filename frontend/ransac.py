@@ -96,9 +96,14 @@ def ransac_essential(
     if n < MIN_POINTS_5PT:
         return RansacResult(np.ones(n, bool), None, 1.0 if n else 0.0)
     cv2.setRNGSeed(seed)
-    E, mask = cv2.findEssentialMat(
-        x0[:, :2], x1[:, :2], np.eye(3), method=cv2.RANSAC, prob=confidence, threshold=threshold, maxIters=max_iters
-    )
+    try:
+        E, mask = cv2.findEssentialMat(
+            x0[:, :2], x1[:, :2], np.eye(3), method=cv2.RANSAC, prob=confidence, threshold=threshold, maxIters=max_iters
+        )
+    except cv2.error:
+        # OpenCV's 5-point solver fails on exactly repeated points (a still camera, a duplicated frame): with no
+        # parallax at all every track is consistent, so nothing is rejected
+        return RansacResult(np.ones(n, bool), None, 1.0)
     if E is None or mask is None:
         return RansacResult(np.zeros(n, bool), None, 0.0)
     # findEssentialMat may stack several solutions; score each on all points and keep the best

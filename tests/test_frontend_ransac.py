@@ -81,3 +81,10 @@ def test_too_few_points_are_all_inliers_and_sampson_is_zero_on_exact_data(rng):
     t = np.array([0.3, 0.05, 0.1])
     h0, h1 = np.column_stack([xy0, np.ones(len(xy0))]), np.column_stack([xy1, np.ones(len(xy1))])
     assert sampson_distance(skew(t) @ R_1_0, h0, h1).max() < 1e-12
+
+
+def test_identical_views_without_prior_keep_every_point(rng):
+    # a still camera and a duplicated frame give exactly repeated points, on which OpenCV's 5-point solver raises
+    xy = rng.uniform(-0.5, 0.5, (150, 2))
+    result = ransac_essential(xy, xy.copy(), threshold=THRESHOLD)
+    assert result.E is None and result.inliers.all() and result.inlier_ratio == 1.0
