@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+VERIFY_REFERENCES = ("last", "first")
+
 
 @dataclass
 class FrontendConfig:
@@ -42,6 +44,11 @@ class FrontendConfig:
 
     # descriptors, for track verification on classified frames
     descriptor: str = "mdnet"  # mdnet | orb | freak | none
+    # KLT tracks drift and views change as a track ages; a reference that follows the track is blind to both
+    # (bench/bench_track_drift.py: ROC AUC 0.5 against the last check, 0.8 against the first observation); whether
+    # that buys accuracy depends on the weights and the bound (MODEL_CARD.md), so the default keeps "last"
+    verify_reference: str = "last"  # last | first: compare with the track's last check or its first descriptor
+    descriptor_max_distance: float | None = None  # drop bound; None = the descriptor's own (MD-Net: L2 1.0)
 
     # inference
     torch_threads: int = 2  # torch.set_num_threads for MD-Net

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
-from frontend.config import FrontendConfig
+from frontend.config import VERIFY_REFERENCES, FrontendConfig
 from frontend.descriptors import DescriptorExtractor, make_descriptor
 from frontend.fast import detect_fast
 from frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet
@@ -131,6 +131,8 @@ class Frontend:
         self.classifier = classifier
         self.descriptor = descriptor
         self.descriptor_net = descriptor_net
+        if self.config.verify_reference not in VERIFY_REFERENCES:
+            raise InputError(f"verify_reference {self.config.verify_reference!r}: choose one of {VERIFY_REFERENCES}")
         needs_net = descriptor is not None and descriptor.name == "mdnet"
         if needs_net and not isinstance(classifier, MDNetClassifier) and descriptor_net is None:
             raise MdvioError("--descriptor mdnet needs MD-Net: use the mdnet classifier or give descriptor_net")
@@ -303,10 +305,12 @@ class Frontend:
             return
         desc, valid = self.descriptor.compute(image, self.tracks.uv, desc_analysis)
         both = valid & self.tracks.desc_valid
-        bad = both & (self.descriptor.distance(desc, self.tracks.desc) > self.descriptor.max_distance)
+        bound = self.descriptor.max_distance if cfg.descriptor_max_distance is None else cfg.descriptor_max_distance
+        bad = both & (self.descriptor.distance(desc, self.tracks.desc) > bound)
         stats.desc_rejected = int(bad.sum())
-        # the reference follows the track, so slow appearance change (scale, light) is tolerated
-        self.tracks.desc = np.where(valid[:, None], desc, self.tracks.desc)
+        # the first valid descriptor stays the reference unless told to follow the track
+        keep_old = self.tracks.desc_valid if cfg.verify_reference == "first" else ~valid
+        self.tracks.desc = np.where(keep_old[:, None], self.tracks.desc, desc)
         self.tracks.desc_valid = valid | self.tracks.desc_valid
         self.tracks.select(~bad)
 
