@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import rankdata
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -89,7 +90,7 @@ class DriftProbe:
 
 def roc_auc(score: np.ndarray, positive: np.ndarray) -> float:
     """Probability that a random positive scores above a random negative (ties count half)."""
-    ranks = np.argsort(np.argsort(score, kind="stable"), kind="stable") + 1.0
+    ranks = rankdata(score)
     n_pos = int(positive.sum())
     n_neg = len(score) - n_pos
     return float((ranks[positive].sum() - n_pos * (n_pos + 1) / 2) / max(n_pos * n_neg, 1))
