@@ -22,12 +22,8 @@ from scipy.stats import rankdata
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from calib.euroc_defaults import EUROC_T_B_C0  # noqa: E402
-from datasets.synthetic.motion import make_trajectory  # noqa: E402
-from datasets.synthetic.presets import get_preset  # noqa: E402
 from datasets.synthetic.scene import SyntheticScene  # noqa: E402
-from datasets.synthetic.sequence import SynthConfig, camera_stamps_ns, euroc_camera  # noqa: E402
-from datasets.synthetic.world import make_world  # noqa: E402
+from datasets.synthetic.sequence import SynthConfig, camera_stamps_ns, make_scene  # noqa: E402
 from frontend.config import FrontendConfig  # noqa: E402
 from frontend.frontend import Frontend, build_frontend  # noqa: E402
 
@@ -129,9 +125,7 @@ def main() -> int:
     parser.add_argument("--scale", type=float, default=None, help="MD-Net input scale (default: the weights')")
     args = parser.parse_args()
     synth = SynthConfig("dynamic", seed=args.seed, duration_s=args.duration, static_start_s=1.0, cityscapes_every=0)
-    preset = get_preset(synth.preset)
-    traj = make_trajectory(synth.motion, synth.resolved_duration_s(), synth.seed, preset.loop, synth.static_start_s)
-    scene = SyntheticScene(make_world(preset.world, synth.seed), euroc_camera(synth.distortion), EUROC_T_B_C0, traj)
+    scene = make_scene(synth)
     net = {"preset": args.preset} if args.preset else {}
     frontend = build_frontend(scene.camera, FrontendConfig(), "mdnet", args.weights, input_scale=args.scale, **net)
     probe = DriftProbe(frontend, scene)

@@ -18,16 +18,19 @@ DRIFT_PX_PER_FRAME = 2.0
 FRAMES = 12
 
 
+def _camera():
+    return make_camera("radtan", EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION)
+
+
 def _survivors(image: np.ndarray, reference: str) -> tuple[float, float]:
     """Share of drifting and of steady tracks alive after `FRAMES` frames of one still image.
 
     Every other track is pushed `DRIFT_PX_PER_FRAME` to the right after each frame, as a KLT track sliding along
     an edge; KLT on the identical next image keeps the pushed position, so only verification can catch it."""
-    camera = make_camera("radtan", EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION)
     config = FrontendConfig(
         motion_filter=False, classify_every_n=1, verify_reference=reference, descriptor_max_distance=0.7
     )
-    frontend = build_frontend(camera, config, "mdnet")  # the shipped default weights
+    frontend = build_frontend(_camera(), config, "mdnet")  # the shipped default weights
     frontend.process(0, image)
     inside = (frontend.tracks.uv[:, 0] > 60) & (frontend.tracks.uv[:, 0] < image.shape[1] - 60)
     drifting = set(frontend.tracks.ids[inside][::2].tolist())
@@ -54,6 +57,5 @@ def test_verification_against_the_first_descriptor_drops_drifting_tracks(synthet
 
 
 def test_an_unknown_verification_reference_is_a_one_line_input_error():
-    camera = make_camera("radtan", EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION)
     with pytest.raises(InputError, match="verify_reference 'birth'"):
-        build_frontend(camera, FrontendConfig(verify_reference="birth"), "none")
+        build_frontend(_camera(), FrontendConfig(verify_reference="birth"), "none")

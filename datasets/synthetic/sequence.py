@@ -84,21 +84,27 @@ def check_output_dir(out_dir: Path, overwrite: bool) -> None:
 def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = None, progress: bool = True) -> Path:
     """Write the sequence for `config` under `out_dir` and return `out_dir`. `world` overrides the preset's world
     (e.g. with an added test pattern)."""
-    preset = get_preset(config.preset)
     duration_s = config.resolved_duration_s()
     if not (config.imu_noise.rate_hz > 0 and config.camera_rate_hz > 0 and duration_s > 0):
         raise MdvioError("duration and rates must be positive")
-    traj = make_trajectory(config.motion, duration_s, config.seed, preset.loop, config.static_start_s)
-    world = make_world(preset.world, config.seed) if world is None else world
-    camera = euroc_camera(config.distortion)
+    scene = make_scene(config, world)
+    traj, camera = scene.trajectory, scene.camera
     sensor = CameraSensor(camera, EUROC_T_B_C0, config.camera_rate_hz, name="cam0")
     imu = simulate_imu(traj, config.imu_noise, config.seed, t0_ns=config.t0_ns)
     mav0 = Path(out_dir) / "mav0"
     _write_imu_and_groundtruth(mav0, traj, imu, config)
     cam_t_ns = camera_stamps_ns(duration_s, config.camera_rate_hz, config.t0_ns)
     write_tum(Path(out_dir) / "groundtruth.txt", cam_t_ns, traj.sample((cam_t_ns - config.t0_ns) * 1e-9).T_W_B())
-    _write_frames(out_dir, sensor, SyntheticScene(world, camera, EUROC_T_B_C0, traj), cam_t_ns, config, progress)
+    _write_frames(out_dir, sensor, scene, cam_t_ns, config, progress)
     return Path(out_dir)
+
+
+def make_scene(config: SynthConfig, world: World | None = None) -> SyntheticScene:
+    """The renderable scene of `config`: its preset's world (or `world`), trajectory and EuRoC cam0."""
+    preset = get_preset(config.preset)
+    traj = make_trajectory(config.motion, config.resolved_duration_s(), config.seed, preset.loop, config.static_start_s)
+    world = make_world(preset.world, config.seed) if world is None else world
+    return SyntheticScene(world, euroc_camera(config.distortion), EUROC_T_B_C0, traj)
 
 
 def _write_imu_and_groundtruth(mav0: Path, traj, imu, config: SynthConfig) -> None:
