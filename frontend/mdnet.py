@@ -25,12 +25,14 @@ class MDNetConfig:
     `width` multiplies every hidden channel count (64, 128, 256); `input_scale` resizes the image before the
     network (1.0 = full resolution). The descriptor stays 128-d and the motion head 3 classes at any width.
     `desc_upsample` sub-divides each descriptor cell (pixel shuffle): the descriptor map's stride is
-    `STRIDE / desc_upsample` network pixels.
+    `STRIDE / desc_upsample` network pixels. `stem_width` (None = `width`) multiplies the channels of the two
+    full-resolution convolutions alone, the costliest layers by far at a large input scale.
     """
 
     width: float = 1.0
     input_scale: float = 1.0
     desc_upsample: int = 1
+    stem_width: float | None = None
 
     def __post_init__(self) -> None:
         if self.desc_upsample < 1 or STRIDE % self.desc_upsample:
@@ -45,8 +47,12 @@ class MDNetConfig:
         """`base` channels scaled by the width multiplier, at least 8."""
         return max(8, int(round(base * self.width)))
 
+    def stem_channels(self) -> int:
+        """Channels of the two full-resolution convolutions (SuperPoint: 64)."""
+        return max(8, int(round(64 * (self.width if self.stem_width is None else self.stem_width))))
 
-# The paper's network, and the CPU default: half the channels on a half-resolution image (~16x fewer FLOPs).
+
+# The paper's network, and the cpu net: half the channels on a half-resolution image (~16x fewer FLOPs).
 # `cpu-fine` splits each descriptor cell in four, so its descriptor grid is the paper's 8 full-resolution pixels
 # again (the cpu net's is 16): on that coarse grid even the teacher's own map falls from 71 to 54 % HPatches
 # accuracy at 3 px, and to 0.80 cosine at corners, the bound the cpu student (0.75) was close to.
@@ -54,11 +60,14 @@ PRESETS: dict[str, MDNetConfig] = {
     "paper": MDNetConfig(width=1.0, input_scale=1.0),
     "cpu": MDNetConfig(width=0.5, input_scale=0.5),
     "cpu-fine": MDNetConfig(width=0.5, input_scale=0.5, desc_upsample=2),
+    # cpu-fine at 0.75 of the image size, where the cpu-fine weights beat ORB on HPatches; the full-resolution pair
+    # of convolutions thinned to 16 channels, since at 32 they alone take half the pass (51 of 115 ms, 2 cores)
+    "cpu-hires": MDNetConfig(width=0.5, input_scale=0.75, desc_upsample=2, stem_width=0.25),
 }
-# The preset whose packaged weights `vio run` uses. `cpu-fine` ties on five 60 s dynamic streets (mean / median ATE
-# 0.137 / 0.102 vs 0.131 / 0.112 m) but loses the 90 s loop (0.33 vs 0.23 m) and the demo (0.074 vs 0.045 m):
-# frontend/weights/MODEL_CARD.md.
-DEFAULT_PRESET = "cpu"
+# The preset whose packaged weights `vio run` uses: cpu-hires meets the cosine target the cpu net missed (0.87 vs
+# 0.75; HPatches in part) and wins 8 of ten 60 s dynamic streets; it costs ~15-20 % of the real-time factor and
+# ties the 90 s loop's drift (frontend/weights/MODEL_CARD.md).
+DEFAULT_PRESET = "cpu-hires"
 
 
 def conv_bn_relu(c_in: int, c_out: int, kernel: int = 3) -> nn.Sequential:
@@ -78,13 +87,13 @@ class Backbone(nn.Module):
 
     def __init__(self, config: MDNetConfig) -> None:
         super().__init__()
-        c64, c128 = config.channels(64), config.channels(128)
+        c_stem, c64, c128 = config.stem_channels(), config.channels(64), config.channels(128)
         self.out_channels = c128
         self.layers = nn.Sequential(
-            conv_bn_relu(1, c64),
-            conv_bn_relu(c64, c64),
+            conv_bn_relu(1, c_stem),
+            conv_bn_relu(c_stem, c_stem),
             nn.MaxPool2d(2, 2),
-            conv_bn_relu(c64, c64),
+            conv_bn_relu(c_stem, c64),
             conv_bn_relu(c64, c64),
             nn.MaxPool2d(2, 2),
             conv_bn_relu(c64, c128),

@@ -39,7 +39,8 @@ def test_outputs_have_stride_8_softmax_and_unit_descriptors(preset):
     net = MDNet(PRESETS[preset]).eval()
     with torch.inference_mode():
         probs, desc = net(torch.rand(2, 1, 48, 80))
-    u = {"paper": 1, "cpu": 1, "cpu-fine": 2}[preset]  # cpu-fine splits its descriptor cells in four
+    u = PRESETS[preset].desc_upsample  # cpu-fine and cpu-hires split their descriptor cells in four
+    assert u == {"paper": 1, "cpu": 1, "cpu-fine": 2, "cpu-hires": 2}[preset]
     assert net.config.desc_stride == 8 // u
     assert probs.shape == (2, 3, 6, 10) and desc.shape == (2, 128, 6 * u, 10 * u)
     torch.testing.assert_close(probs.sum(dim=1), torch.ones(2, 6, 10))
@@ -52,6 +53,12 @@ def test_width_multiplier_shrinks_the_network():
     n_half = sum(p.numel() for p in MDNet(MDNetConfig(width=0.5)).parameters())
     # conv weights scale with width^2, the 1x1 output layers with width: between 1/4 and 1/2
     assert 0.25 * n_paper < n_half < 0.4 * n_paper
+
+
+def test_stem_width_thins_only_the_full_resolution_convolutions():
+    thin = _conv_bn_relu_triples(MDNet(PRESETS["cpu-hires"]).backbone)
+    assert thin == [(1, 16, 3), (16, 16, 3), (16, 32, 3), (32, 32, 3), (32, 64, 3)] + [(64, 64, 3)] * 3
+    assert _conv_bn_relu_triples(MDNet(PRESETS["cpu-fine"]).backbone)[:3] == [(1, 32, 3), (32, 32, 3), (32, 32, 3)]
 
 
 def test_batchnorm_folding_keeps_the_outputs():
@@ -73,7 +80,7 @@ def test_batchnorm_folding_keeps_the_outputs():
 
 def test_checkpoint_round_trip_keeps_config_and_outputs(tmp_path):
     torch.manual_seed(1)
-    net = MDNet(MDNetConfig(width=0.25, input_scale=0.5))
+    net = MDNet(MDNetConfig(width=0.25, input_scale=0.5, stem_width=0.125))
     net.train()
     net(torch.rand(2, 1, 32, 32))  # move the BatchNorm running statistics away from their init
     net.eval()
@@ -103,6 +110,14 @@ def test_bad_checkpoints_raise_input_errors(tmp_path):
         load_mdnet(path)
 
 
+def test_checkpoints_written_before_the_stem_width_still_load(tmp_path):
+    path = save_mdnet(tmp_path / "old.pt", MDNet(PRESETS["cpu"]))
+    ckpt = torch.load(path, weights_only=True)
+    del ckpt["config"]["stem_width"]  # the shipped cpu and cpu-fine files predate the key
+    torch.save(ckpt, path)
+    assert load_mdnet(path).config == PRESETS["cpu"]
+
+
 def test_descriptor_cells_split_only_by_a_divisor_of_the_stride():
     assert MDNetConfig(desc_upsample=4).desc_stride == 2
     with pytest.raises(ValueError, match="must divide"):
@@ -118,5 +133,6 @@ def test_default_weights_are_looked_up_by_preset():
         assert "mdnet_cpu.pt" in str(err)  # none packaged yet: the message says where they go
     else:
         assert load_mdnet(None, "cpu").config == PRESETS["cpu"] and path.name == "mdnet_cpu.pt"
-    fine = default_weights_path("cpu-fine")  # the 8-px descriptor grid variant ships beside it
-    assert load_mdnet(None, "cpu-fine").config == PRESETS["cpu-fine"] and fine.name == "mdnet_cpu-fine.pt"
+    for preset in ("cpu-fine", "cpu-hires"):  # the finer descriptor grid variants ship beside it
+        path = default_weights_path(preset)
+        assert load_mdnet(None, preset).config == PRESETS[preset] and path.name == f"mdnet_{preset}.pt"

@@ -1,6 +1,7 @@
-"""The named training configurations: `quick` (the test suite, < 2 min), `default` (the shipped CPU weights,
-<= 60 min on 2 cores), `fine` (the cpu-fine network, same budget) and `paper` (the paper's network and schedule,
-for a GPU).
+"""The named training configurations: `quick` (the test suite, < 2 min), `hires` (the shipped default weights,
+the cpu-hires network, <= 60 min on 2 cores), `default` and `fine` (the cpu and cpu-fine networks, the same
+budget; `default` made the default weights until cpu-hires) and `paper` (the paper's network and schedule, for a
+GPU).
 
 Every value can be overridden from `vio train` flags through `dataclasses.replace`.
 """
@@ -162,11 +163,18 @@ def _fine() -> TrainConfig:
     return replace(base, name="fine", preset="cpu-fine", epochs=140, teacher=teacher)
 
 
-CONFIGS = {"quick": _quick, "default": _default, "fine": _fine, "paper": _paper}
+def _hires() -> TrainConfig:
+    """`fine` on the cpu-hires network: 0.75 of the image size (teacher patches and student frames alike), the
+    full-resolution stem thinned to 16 channels. The student gets 30 minutes instead of 20: its 140 epochs took
+    25.3 min here (`fine`'s under 20 on a quieter machine), and the cap would have cut the schedule short."""
+    return replace(_fine(), name="hires", preset="cpu-hires", max_minutes=30.0)
+
+
+CONFIGS = {"quick": _quick, "default": _default, "fine": _fine, "hires": _hires, "paper": _paper}
 
 
 def get_config(name: str) -> TrainConfig:
-    """The configuration called `name` (quick, default, fine, paper)."""
+    """The configuration called `name` (quick, default, fine, hires, paper)."""
     if name not in CONFIGS:
         raise MdvioError(f"--config {name!r}: not one of {', '.join(CONFIGS)}")
     return CONFIGS[name]()

@@ -13,7 +13,9 @@ DEFAULT_HPATCHES = "../shared/data/acceptance/hpatches_v_churchill"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of `vio train` (every schedule value of the named config can be overridden)."""
-    parser.add_argument("--config", choices=sorted(CONFIGS), default="default", help="named configuration")
+    parser.add_argument(
+        "--config", choices=sorted(CONFIGS), default="hires", help="named configuration (hires: the shipped default)"
+    )
     parser.add_argument("--data", action="append", default=None, help="extra Cityscapes-layout or EuRoC+labels folder")
     parser.add_argument("--teacher", default=None, help="HardNet checkpoint (official layout); default: train one")
     parser.add_argument("--no-reweight", action="store_true", help="plain cross-entropy (paper Table II ablation)")
