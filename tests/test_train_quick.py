@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 import torch
 
 from frontend.hardnet import HardNetDense, load_hardnet
 from frontend.train.config import get_config
 from frontend.train.pipeline import run_training
 from frontend.weights import load_mdnet
+from vio.errors import InputError
 
 
 def test_quick_config_trains_beats_majority_and_saves(tmp_path):
@@ -32,3 +34,9 @@ def test_quick_config_trains_beats_majority_and_saves(tmp_path):
     # eval-only reruns the evaluation of the saved weights and finds the same numbers
     again = run_training(get_config("quick"), tmp_path, eval_only=True, hpatches=None, log=lambda _: None)
     assert again["evaluation"]["heldout_iou"]["mean"] == ev["heldout_iou"]["mean"]
+
+
+def test_eval_only_without_the_runs_teacher_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="--eval-only needs the run's teacher"):
+        run_training(get_config("quick"), tmp_path, eval_only=True, hpatches=None, log=lambda _: None)
+    assert not (tmp_path / "teacher.pth").exists()  # nothing was trained in its place

@@ -24,6 +24,7 @@ from frontend.train.matching import sequence_accuracy
 from frontend.train.teacher_train import train_teacher
 from frontend.train.trainer import train_student
 from frontend.weights import load_mdnet, save_mdnet
+from vio.errors import InputError
 
 
 def input_scale(cfg: TrainConfig) -> float:
@@ -102,6 +103,9 @@ def run_training(
 ) -> dict:
     """`vio train`: teacher, data, MD-Net, evaluation; returns (and writes to `report.json`) the report."""
     out_dir = Path(out_dir)
+    if eval_only and teacher_path is None and not (out_dir / "teacher.pth").is_file():
+        # else get_teacher would train a new teacher, and the evaluation would not be the run's
+        raise InputError(f"{out_dir}: --eval-only needs the run's teacher: none in the folder, pass --teacher FILE")
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     teacher_file, teacher_info = get_teacher(cfg, out_dir, teacher_path, device, log)
