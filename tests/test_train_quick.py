@@ -40,3 +40,14 @@ def test_eval_only_without_the_runs_teacher_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="--eval-only needs the run's teacher"):
         run_training(get_config("quick"), tmp_path, eval_only=True, hpatches=None, log=lambda _: None)
     assert not (tmp_path / "teacher.pth").exists()  # nothing was trained in its place
+
+
+def test_teacher_mines_at_its_own_scale_when_set():
+    """hires distils at 0.75 but trains its teacher on patches at 0.5, as the shipped fine teacher was."""
+    from frontend.mdnet import PRESETS
+    from frontend.train.pipeline import input_scale, teacher_scale
+
+    hires, quick = get_config("hires"), get_config("quick")
+    assert input_scale(hires) == PRESETS["cpu-hires"].input_scale == 0.75
+    assert teacher_scale(hires) == teacher_scale(get_config("fine")) == 0.5
+    assert teacher_scale(quick) == input_scale(quick) == PRESETS["cpu"].input_scale

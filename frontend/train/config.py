@@ -43,6 +43,7 @@ class TeacherConfig:
     warp_log2_scale: float = 0.0  # ... and scaled by 2^(+-this)
     seed: int = 0
     max_minutes: float | None = None  # wall-clock cap on the optimisation; the lr decay follows time then
+    input_scale: float | None = None  # image resize before mining patches; None = the student preset's
 
 
 @dataclass(frozen=True)
@@ -164,10 +165,14 @@ def _fine() -> TrainConfig:
 
 
 def _hires() -> TrainConfig:
-    """`fine` on the cpu-hires network: 0.75 of the image size (teacher patches and student frames alike), the
-    full-resolution stem thinned to 16 channels. The student gets 30 minutes instead of 20: its 140 epochs took
-    25.3 min here (`fine`'s under 20 on a quieter machine), and the cap would have cut the schedule short."""
-    return replace(_fine(), name="hires", preset="cpu-hires", max_minutes=30.0)
+    """`fine` on the cpu-hires network: 0.75 of the image size for the student's frames, the full-resolution stem
+    thinned to 16 channels; the teacher as `fine`'s, patches mined at 0.5. The student gets 30 minutes instead of
+    20 (140 epochs took 25-27 min here) and l_0 3e-3: it is short of steps, not of data (its train and held-out
+    descriptor errors are alike), and on 60-epoch runs 3e-3 held the descriptor loss 10-14 % below 1e-3's from
+    epoch 20 to 35 (where that run was stopped). One run here: 47.7 min in all (MODEL_CARD.md)."""
+    base = _fine()
+    teacher = replace(base.teacher, input_scale=0.5)
+    return replace(base, name="hires", preset="cpu-hires", max_minutes=30.0, lr0=3e-3, teacher=teacher)
 
 
 CONFIGS = {"quick": _quick, "default": _default, "fine": _fine, "hires": _hires, "paper": _paper}

@@ -32,6 +32,11 @@ def input_scale(cfg: TrainConfig) -> float:
     return PRESETS[cfg.preset].input_scale
 
 
+def teacher_scale(cfg: TrainConfig) -> float:
+    """The resize from camera images to the teacher's patch-mining resolution (the student's unless set)."""
+    return input_scale(cfg) if cfg.teacher.input_scale is None else cfg.teacher.input_scale
+
+
 def get_teacher(cfg: TrainConfig, out_dir: Path, teacher_path: str | None, device: str, log) -> tuple[Path, dict]:
     """The teacher checkpoint to distil from: the user's, one already in `out_dir`, or a freshly trained one."""
     if teacher_path is not None:
@@ -40,7 +45,7 @@ def get_teacher(cfg: TrainConfig, out_dir: Path, teacher_path: str | None, devic
     if path.is_file():
         return path, {"source": str(path), "reused": True}
     log(f"training the HardNet teacher (<= {cfg.teacher.steps} steps, cap {cfg.teacher.max_minutes} min) -> {path}")
-    res = train_teacher(cfg.teacher, input_scale(cfg), path, device)
+    res = train_teacher(cfg.teacher, teacher_scale(cfg), path, device)
     info = {
         "source": "vio train-teacher",
         "train_pairs": res.n_train_pairs,

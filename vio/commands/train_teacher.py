@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 
 from frontend.train.config import CONFIGS, get_config
 
@@ -26,8 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Mine pairs, train, save the checkpoint and print the held-out retrieval accuracy."""
     # torch loads only when training runs, so every other `vio` command starts fast
-    from frontend.mdnet import PRESETS
-    from frontend.train.pipeline import override, torch_threads
+    from frontend.train.pipeline import override, teacher_scale, torch_threads
     from frontend.train.teacher_train import train_teacher
 
     torch_threads(args.threads)
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         max_minutes=args.max_minutes,
     )
-    res = train_teacher(cfg, PRESETS[base.preset].input_scale, args.out, args.device)
+    res = train_teacher(cfg, teacher_scale(replace(base, teacher=cfg)), args.out, args.device)
     summary = {
         "out": args.out,
         "train_pairs": res.n_train_pairs,
