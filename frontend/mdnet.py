@@ -64,9 +64,10 @@ PRESETS: dict[str, MDNetConfig] = {
     # of convolutions thinned to 16 channels, since at 32 they alone take half the pass (51 of 115 ms, 2 cores)
     "cpu-hires": MDNetConfig(width=0.5, input_scale=0.75, desc_upsample=2, stem_width=0.25),
 }
-# The preset whose packaged weights `vio run` uses: cpu-hires meets the cosine target the cpu net missed (0.87 vs
-# 0.75; HPatches in part) and wins 8 of ten 60 s dynamic streets; it costs ~15-20 % of the real-time factor and
-# ties the 90 s loop's drift (frontend/weights/MODEL_CARD.md).
+# The preset whose packaged weights `vio run` uses: cpu-hires meets every issue-6 target (IoU 91, cosine 0.91,
+# HPatches above ORB and within 10 % of its teacher), where cpu missed the cosine and ORB ones; in the pipeline
+# the two are about even (ten 60 s streets 0.125 vs 0.119 m mean, five won; loop drift 0.43 vs 0.56 m; the demo
+# lost) and cpu-hires costs ~15-20 % of the real-time factor (frontend/weights/MODEL_CARD.md).
 DEFAULT_PRESET = "cpu-hires"
 
 
