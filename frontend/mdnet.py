@@ -43,13 +43,13 @@ class MDNetConfig:
         """Network pixels between descriptor cells."""
         return STRIDE // self.desc_upsample
 
-    def channels(self, base: int) -> int:
-        """`base` channels scaled by the width multiplier, at least 8."""
-        return max(8, int(round(base * self.width)))
+    def channels(self, base: int, width: float | None = None) -> int:
+        """`base` channels scaled by `width` (default: the width multiplier), at least 8."""
+        return max(8, int(round(base * (self.width if width is None else width))))
 
     def stem_channels(self) -> int:
         """Channels of the two full-resolution convolutions (SuperPoint: 64)."""
-        return max(8, int(round(64 * (self.width if self.stem_width is None else self.stem_width))))
+        return self.channels(64, self.stem_width)
 
 
 # The paper's network, and the cpu net: half the channels on a half-resolution image (~16x fewer FLOPs).

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
 
 from frontend.train.config import CONFIGS, get_config
 
@@ -40,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         max_minutes=args.max_minutes,
     )
-    res = train_teacher(cfg, teacher_scale(replace(base, teacher=cfg)), args.out, args.device)
+    res = train_teacher(cfg, teacher_scale(base), args.out, args.device)  # the flags leave the scale
     summary = {
         "out": args.out,
         "train_pairs": res.n_train_pairs,
