@@ -23,10 +23,13 @@ from backend.config import BackendConfig
 from backend.estimator import VioEstimator
 from calib.imu_noise import ImuNoise
 from vio.errors import MdvioError
+from vio.interrupts import interrupts_deferred
 from vio.types import FrameObservations, ImuBatch, StateEstimate
 
 log = logging.getLogger(__name__)
 _ALIVE_CHECK_S = 1.0  # while waiting for the child, check this often that it still lives, s
+# A frame costs the backend well under 2 s: a child that is alive and silent this long has hung.
+REPLY_TIMEOUT_S = 120.0
 # The states one frame gave, its backend time (ms) and the keyframes' smoothed states it made final.
 BackendResult = tuple[list[StateEstimate], float, list[StateEstimate]]
 
@@ -88,6 +91,7 @@ class BackendWorker:
         T_B_C1: np.ndarray | None = None,
     ) -> None:
         self._pending: deque[FrameObservations | None] = deque()  # inline: the frames; process: placeholders
+        self._replies: deque[tuple[str, object]] = deque()  # read from the pipe, not handed to the caller yet
         self._estimator: VioEstimator | None = None
         self._conn: Connection | None = None
         if separate_process:
@@ -111,54 +115,63 @@ class BackendWorker:
 
     def submit(self, obs: FrameObservations) -> None:
         """Start (process) or queue (inline) the backend on `obs`."""
-        if self._conn is not None:
+        if self._conn is None:
+            self._pending.append(obs)
+            return
+        with interrupts_deferred():  # whole messages only: half of one leaves the child waiting for the rest
             try:
                 self._conn.send(("frame", obs))
             except OSError:
                 raise MdvioError(f"backend process ended (exit code {self._process.exitcode})") from None
             self._pending.append(None)
-        else:
-            self._pending.append(obs)
 
-    def collect(self) -> BackendResult:
-        """The oldest submitted frame's states and time (waits for it); the backend's errors re-raised."""
+    def collect(self, timeout_s: float = REPLY_TIMEOUT_S) -> BackendResult:
+        """The oldest submitted frame's states and time (waits for it, at most `timeout_s` for the child to
+        answer); the backend's errors re-raised."""
         if self._estimator is not None:
             return _timed(self._estimator, self._pending.popleft())  # popped first: never re-run a cut-short frame
-        try:
-            reply = self._receive()  # an interrupt while waiting leaves the frame pending, for the caller to collect
-        except MdvioError:
-            self._pending.clear()  # the child is gone: nothing pending will come back
-            raise
+        if not self._replies:
+            try:
+                self._wait(timeout_s)  # an interrupt while waiting leaves the frame pending, for the caller to collect
+                with interrupts_deferred():  # an interrupt after the read leaves the reply here, for the next call
+                    self._replies.append(self._read())
+            except MdvioError:
+                self._pending.clear()  # the child is gone: nothing pending will come back
+                raise
         self._pending.popleft()
-        return self._payload(reply)
+        return self._payload(self._replies.popleft())
 
-    def report(self) -> dict:
+    def report(self, timeout_s: float = REPLY_TIMEOUT_S) -> dict:
         """The estimator's report (collect every pending frame first); says so when the child is gone or frames
         are still pending."""
         if self._pending:  # a run that failed while frames were in flight: its report must still be written
             return {"unavailable": f"{len(self._pending)} frames still pending"}
-        reply = self._ask("report")
+        reply = self._ask("report", timeout_s)
         return {"unavailable": reply} if isinstance(reply, str) else reply
 
-    def finish(self) -> list[StateEstimate]:
+    def finish(self, timeout_s: float = REPLY_TIMEOUT_S) -> list[StateEstimate]:
         """The smoothed states of the keyframes still in the window (collect every pending frame first); none when
         the child is gone or frames are still pending."""
         if self._pending:
             return []
-        reply = self._ask("finish")
+        reply = self._ask("finish", timeout_s)
         if isinstance(reply, str):
             log.warning("the last window's smoothed keyframes are lost: %s", reply)
             return []
         return reply
 
-    def _ask(self, what: str) -> object:
+    def _ask(self, what: str, timeout_s: float) -> object:
         """The estimator's `report()` or `finish()`, inline or from the child; the error as a string when the child
-        is gone or failed."""
+        is gone, failed or gave no answer in `timeout_s`."""
         if self._estimator is not None:
             return getattr(self._estimator, what)()
+        if self._conn.closed:
+            return "backend process was stopped"
         try:
-            self._conn.send((what,))
-            return self._payload(self._receive())
+            with interrupts_deferred():  # question and answer as one: an answer left in the pipe answers the next
+                self._conn.send((what,))
+                self._wait(timeout_s)
+                return self._payload(self._read())
         except (MdvioError, OSError) as exc:
             return str(exc)
 
@@ -169,14 +182,27 @@ class BackendWorker:
         with contextlib.suppress(OSError):  # already gone
             self._conn.send(("stop",))
         self._process.join(timeout=10)
+        if self._process.is_alive():
+            self._process.kill()
         self._conn.close()
 
-    def _receive(self) -> tuple[str, object]:
+    def _wait(self, timeout_s: float) -> None:
+        """Until the child's next reply is in the pipe; `MdvioError` when it dies or hangs (then it is stopped)."""
+        deadline = time.monotonic() + timeout_s
         try:
             # A child that dies before it took its end of the pipe (spawn) leaves no EOF to wait for: poll.
-            while not self._conn.poll(_ALIVE_CHECK_S):
+            while not self._conn.poll(min(_ALIVE_CHECK_S, timeout_s)):
                 if not self._process.is_alive():
                     raise EOFError
+                if time.monotonic() >= deadline:
+                    self._process.kill()
+                    self._conn.close()
+                    raise MdvioError(f"backend process gave no answer in {timeout_s:g} s; stopped it")
+        except (EOFError, OSError):
+            raise MdvioError(f"backend process ended unexpectedly (exit code {self._process.exitcode})") from None
+
+    def _read(self) -> tuple[str, object]:
+        try:
             return self._conn.recv()
         except (EOFError, OSError):
             raise MdvioError(f"backend process ended unexpectedly (exit code {self._process.exitcode})") from None

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from vio import __version__
 from vio import commands as _commands
 from vio.errors import MdvioError
+from vio.interrupts import raise_interrupt
 
 
 def _command_modules() -> dict[str, object]:
@@ -36,16 +37,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _sigterm_as_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `vio` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if argv is None:  # the console script, not a call from Python: SIGTERM stops a command like Ctrl-C does
-        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+        signal.signal(signal.SIGTERM, raise_interrupt)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2

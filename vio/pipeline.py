@@ -21,9 +21,9 @@ from datasets.euroc import EurocSequence, open_euroc
 from frontend.frontend import FrameStats, Frontend, build_frontend, summarize
 from frontend.stereo import StereoRig
 from frontend.track_lengths import TrackLengths
-from vio.backend_worker import BackendResult, BackendWorker
+from vio.backend_worker import REPLY_TIMEOUT_S, BackendResult, BackendWorker
 from vio.config import PipelineConfig
-from vio.errors import InputError
+from vio.errors import InputError, MdvioError
 from vio.filter_watch import FilterWatch
 from vio.gyro_prior import body_rotation, camera_rotation
 from vio.prefetch import Prefetcher, load_pair
@@ -44,6 +44,7 @@ _STAGE_NAMES = {
     "total": "frontend_total",
 }
 _REPORT_EVERY_S = 2.0
+_INTERRUPTED_WAIT_S = 15.0  # after Ctrl-C, how long a silent backend may keep the run from ending, s
 
 
 def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
@@ -101,6 +102,7 @@ class _Loop:
         self.bias_by_frame: deque[tuple[int, np.ndarray]] = deque()  # (submitted frame index, gyro bias after it)
         self.n_submitted = self.n_collected = 0
         self.last_save = time.perf_counter()
+        self.wait_s = REPLY_TIMEOUT_S  # for each answer of the backend
 
     def step(self, frame, image: np.ndarray | None, decode_ms: float, right: np.ndarray | None = None) -> None:
         """Track one decoded frame (and its right image, stereo), hand it to the backend, write the poses of the
@@ -128,7 +130,7 @@ class _Loop:
         self.backend.submit(obs)
         self.n_submitted += 1
         while self.backend.n_pending > self.config.run.backend_lag_frames:
-            self._write(self.backend.collect())
+            self._write(self.backend.collect(self.wait_s))
         if time.perf_counter() - self.last_save > _REPORT_EVERY_S:
             self.drain()  # the report needs an idle backend
             self.out.report.update(self.summary(self.duration_s))
@@ -138,9 +140,25 @@ class _Loop:
         self.counts["frames_processed"] += 1
 
     def drain(self) -> None:
-        """Wait for every frame the backend still has (also on an interrupt) and write their poses."""
+        """Wait for every frame the backend still has and write their poses."""
         while self.backend.n_pending:
-            self._write(self.backend.collect())
+            self._write(self.backend.collect(self.wait_s))
+
+    def finish(self, interrupted: bool) -> None:
+        """Write the poses of the frames still in the backend, then the window's smoothed keyframes.
+
+        After an interrupt the backend gets a short wait, and a silent one costs its pending frames' poses, not
+        the interrupt: Ctrl-C must end a run.
+        """
+        if interrupted:
+            self.wait_s = _INTERRUPTED_WAIT_S
+        try:
+            self.drain()
+            self.out.write_smoothed(self.backend.finish(self.wait_s))
+        except MdvioError as err:
+            if not interrupted:
+                raise
+            log.warning("after the interrupt: %s; the frames it still had get no pose", err)
 
     def _bias_for_frontend(self) -> np.ndarray:
         """The gyro bias after the newest frame at least `backend_lag_frames` back: always done by now, so what
@@ -173,7 +191,7 @@ class _Loop:
             "realtime_factor": round(duration_s / wall, 3) if wall > 0 else None,
             "stages_ms": self.times.summary(),
             "frontend": frontend,
-            "backend": self.backend.report(),
+            "backend": self.backend.report(self.wait_s),
         }
 
 
@@ -202,17 +220,20 @@ def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConf
         loop = _Loop(seq, config, out, duration)
         frames_ahead = Prefetcher(pairs, load=load_pair)
         bar = tqdm(total=len(frames), desc="vio run", unit="frame", disable=not config.run.progress, leave=False)
+        interrupted = False
         try:
             for (frame, _), (image, right), decode_ms in frames_ahead:
                 loop.step(frame, image, decode_ms, right)
                 bar.update()
                 bar.set_postfix_str(loop.times.current, refresh=False)
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
         finally:
             bar.close()
             frames_ahead.close()
             try:
-                loop.drain()
-                out.write_smoothed(loop.backend.finish())
+                loop.finish(interrupted)
             finally:
                 out.report.update(loop.summary(duration))
                 loop.backend.close()

@@ -12,16 +12,12 @@ import os
 import signal
 import time
 from pathlib import Path
-from types import FrameType
 
 import numpy as np
 
 from eval.trajectory_io import TumWriter
+from vio.interrupts import raise_interrupt
 from vio.types import StateEstimate
-
-
-def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def write_json_atomic(path: Path, data: dict) -> None:
@@ -73,7 +69,7 @@ class RunOutput:
         self.smoothed_writer.__enter__()
         self._tic = time.perf_counter()
         self.report["status"] = "running"
-        self._old_sigterm = signal.signal(signal.SIGTERM, _raise_interrupt)
+        self._old_sigterm = signal.signal(signal.SIGTERM, raise_interrupt)
         self.save()
         return self
 
