@@ -18,6 +18,7 @@ from calib.camera import CameraModel
 from datasets.motion_labels import MOTION_LUT
 from datasets.synthetic import textures
 from datasets.synthetic.motion import Trajectory
+from datasets.synthetic.vec3 import cross3
 from datasets.synthetic.world import SKY, Quad, World
 
 NEAR_M = 0.05
@@ -59,8 +60,8 @@ def _texture_to_plane(quad: Quad, texture: np.ndarray) -> np.ndarray:
     c = quad.corners
     e1 = c[1] - c[0]
     e1 /= np.linalg.norm(e1)
-    normal = np.cross(c[1] - c[0], c[3] - c[0])
-    e2 = np.cross(normal / np.linalg.norm(normal), e1)
+    normal = cross3(c[1] - c[0], c[3] - c[0])
+    e2 = cross3(normal / np.linalg.norm(normal), e1)
     plane_2d = np.stack([(c - c[0]) @ e1, (c - c[0]) @ e2], axis=1).astype(np.float32)
     tex_px = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]], np.float32)
     G_inv = cv2.getPerspectiveTransform(tex_px, plane_2d).astype(float)  # texture -> plane 2-D
@@ -177,7 +178,7 @@ class SyntheticScene:
         mask = np.zeros((bh, bw), np.uint8)
         cv2.fillConvexPoly(mask, np.round((uv - [x0, y0]) * 16).astype(np.int32), 1, cv2.LINE_8, 4)
         # 1/z of the plane n.X = d (camera frame) at pixel (u, v) is n . K^-1 (u, v, 1) / d.
-        normal = np.cross(corners_C[1] - corners_C[0], corners_C[3] - corners_C[0])
+        normal = cross3(corners_C[1] - corners_C[0], corners_C[3] - corners_C[0])
         d = normal @ corners_C[0]
         if abs(d) < 1e-9:
             return  # seen edge-on

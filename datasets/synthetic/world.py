@@ -16,6 +16,7 @@ import numpy as np
 
 from datasets.synthetic import textures
 from datasets.synthetic.motion import RING_MEAN_RADIUS, RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
+from datasets.synthetic.vec3 import cross3
 from vio.errors import MdvioError
 
 # Cityscapes label ids the generator renders.
@@ -108,7 +109,7 @@ class Mover:
                 forward = np.array([*to_camera / np.linalg.norm(to_camera), 0.0])
         T = np.eye(4)
         T[:3, 0] = forward
-        T[:3, 1] = np.cross([0.0, 0.0, 1.0], forward)
+        T[:3, 1] = cross3([0.0, 0.0, 1.0], forward)
         T[:3, 2] = (0.0, 0.0, 1.0)
         T[:3, 3] = position
         return T
