@@ -21,6 +21,19 @@ def test_class_weights_follow_the_paper_formula():
     torch.testing.assert_close(class_weights(torch.tensor([0, 1, 3])), torch.tensor([0.0, 0.75, 0.25]))
 
 
+def test_unit_mean_weights_keep_the_balance_at_the_plain_losss_scale():
+    counts = torch.tensor([100, 300, 600])
+    paper, unit = class_weights(counts), class_weights(counts, unit_mean=True)
+    torch.testing.assert_close(unit / unit[0], paper / paper[0])  # the same class balance
+    assert (unit * counts).sum().item() / counts.sum().item() == pytest.approx(1.0)  # mean 1 per pixel
+    # equal logits everywhere: the plain loss is log 3 per pixel, the paper's weights shrink it, unit-mean does not
+    logits, labels = torch.zeros(1, 3, 1, 1000), torch.repeat_interleave(torch.arange(3), counts).view(1, 1, 1000)
+    assert motion_loss(logits, labels, unit).item() == pytest.approx(math.log(3), rel=1e-5)
+    assert motion_loss(logits, labels, paper).item() == pytest.approx(
+        math.log(3) * 3 / 15, rel=1e-5
+    )  # C / sum_k N / N_k
+
+
 def test_class_counts_skip_void():
     labels = torch.tensor([[0, 1, 2, 2], [255, 2, 255, 1]])
     assert class_counts(labels).tolist() == [1, 2, 3]

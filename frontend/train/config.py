@@ -68,9 +68,14 @@ class TrainConfig:
     lambda_motion: float = 1.0
     lambda_desc: float = 1.0
     reweight: bool = True
+    reweight_scale: str = "paper"  # or "unit-mean": see `losses.class_weights`
     seed: int = 0
     max_minutes: float | None = None  # wall-clock cap: the lr schedule follows the clock and stops at its end
     extra_data: tuple[str, ...] = field(default=())  # Cityscapes-layout or labelled EuRoC folders
+
+    def __post_init__(self) -> None:
+        if self.reweight_scale not in ("paper", "unit-mean"):
+            raise ValueError(f"TrainConfig.reweight_scale: {self.reweight_scale!r}, expected 'paper' or 'unit-mean'")
 
 
 def _quick() -> TrainConfig:

@@ -120,7 +120,8 @@ def train_student(
     seed_everything(cfg.seed)
     net = MDNet(PRESETS[cfg.preset]).to(device)
     optimizer = make_optimizer(net.parameters(), cfg.lr0, cfg.weight_decay)
-    weights = class_weights(torch.from_numpy(data.class_counts())).to(device) if cfg.reweight else None
+    counts = torch.from_numpy(data.class_counts())
+    weights = class_weights(counts, cfg.reweight_scale == "unit-mean").to(device) if cfg.reweight else None
     start, history = (0, [])
     ckpt_path = out_dir / CHECKPOINT_NAME
     if resume:

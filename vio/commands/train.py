@@ -19,6 +19,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", action="append", default=None, help="extra Cityscapes-layout or EuRoC+labels folder")
     parser.add_argument("--teacher", default=None, help="HardNet checkpoint (official layout); default: train one")
     parser.add_argument("--no-reweight", action="store_true", help="plain cross-entropy (paper Table II ablation)")
+    parser.add_argument(
+        "--reweight-scale",
+        choices=("paper", "unit-mean"),
+        default=None,
+        help="class weights summing to 1 (paper) or averaging 1 per pixel (the plain loss's scale)",
+    )
     parser.add_argument("--epochs", type=int, default=None, help="E, epochs of the schedule")
     parser.add_argument("--batches-per-epoch", type=int, default=None, help="batches per epoch")
     parser.add_argument("--batch-size", type=int, default=None, help="images per batch (paper: 16)")
@@ -48,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
         max_minutes=args.max_minutes,
         seed=args.seed,
         reweight=False if args.no_reweight else None,
+        reweight_scale=args.reweight_scale,
         extra_data=tuple(args.data) if args.data else None,
     )
     report = run_training(cfg, args.out, args.teacher, args.device, args.resume, args.eval_only, args.hpatches or None)
