@@ -40,10 +40,22 @@ def iou_from_confusion(conf: np.ndarray) -> dict[str, float]:
     return out
 
 
+def recall_precision_from_confusion(conf: np.ndarray) -> dict[str, dict[str, float]]:
+    """Per-class recall (share of the class's pixels found) and precision (share of its predictions right), in
+    percent: where re-weighting moves an IoU, these say which way (more found, more false alarms)."""
+    tp = np.diag(conf).astype(float)
+    scores = {"recall": tp / np.maximum(conf.sum(1), 1), "precision": tp / np.maximum(conf.sum(0), 1)}
+    return {k: {n: float(100.0 * x) for n, x in zip(MOTION_CLASS_NAMES, v, strict=True)} for k, v in scores.items()}
+
+
+def segmentation_confusion(net: MDNet, frames: list[Frame]) -> np.ndarray:
+    """`(3, 3)` counts [true, predicted] of `net` on `frames` (gray, labels at network resolution)."""
+    return sum(confusion(predict_labels(net, g), lab) for g, lab in frames)
+
+
 def segmentation_iou(net: MDNet, frames: list[Frame]) -> dict[str, float]:
     """IoU (percent) of `net` on `frames` (gray, labels at network resolution)."""
-    conf = sum(confusion(predict_labels(net, g), lab) for g, lab in frames)
-    return iou_from_confusion(conf)
+    return iou_from_confusion(segmentation_confusion(net, frames))
 
 
 def majority_iou(frames: list[Frame], majority: int) -> dict[str, float]:

@@ -19,7 +19,13 @@ from frontend.hardnet import HardNetDense, load_hardnet
 from frontend.mdnet import PRESETS, MDNet
 from frontend.train.config import TrainConfig
 from frontend.train.data import PreparedSet, folder_frames, prepare, synthetic_frames
-from frontend.train.evaluate import corner_cosine, majority_iou, segmentation_iou
+from frontend.train.evaluate import (
+    corner_cosine,
+    iou_from_confusion,
+    majority_iou,
+    recall_precision_from_confusion,
+    segmentation_confusion,
+)
 from frontend.train.matching import sequence_accuracy
 from frontend.train.teacher_train import train_teacher
 from frontend.train.trainer import train_student
@@ -85,8 +91,10 @@ def evaluate_all(net: MDNet, teacher: HardNetDense, train: PreparedSet, heldout:
     """IoU (and the majority baseline), student-teacher cosine, and HPatches MMA when a folder is given."""
     frames = list(zip(heldout.images, heldout.labels, strict=True))
     majority = int(np.argmax(train.class_counts()))
+    conf = segmentation_confusion(net, frames)
     report = {
-        "heldout_iou": segmentation_iou(net, frames),
+        "heldout_iou": iou_from_confusion(conf),
+        **{f"heldout_{k}": v for k, v in recall_precision_from_confusion(conf).items()},
         "majority_baseline_iou": majority_iou(frames, majority),
         "heldout_corner_cosine": corner_cosine(net, teacher, frames),
         "train_class_fraction": (train.class_counts() / train.class_counts().sum()).tolist(),

@@ -1,0 +1,24 @@
+"""Segmentation scores from a confusion matrix, on counts worked by hand."""
+
+import numpy as np
+import pytest
+
+from frontend.train.evaluate import confusion, iou_from_confusion, recall_precision_from_confusion
+
+
+def test_iou_recall_and_precision_of_a_known_confusion():
+    labels = np.array([0, 0, 0, 0, 1, 1, 2, 2, 2, 2, 255])  # void (255) is not counted
+    pred = np.array([0, 0, 0, 1, 1, 0, 2, 2, 2, 0, 1])
+    conf = confusion(pred, labels)
+    assert conf.tolist() == [[3, 1, 0], [1, 1, 0], [1, 0, 3]]
+    iou = iou_from_confusion(conf)
+    assert iou["unstable"] == pytest.approx(100 * 3 / 6) and iou["moving"] == pytest.approx(100 * 1 / 3)
+    scores = recall_precision_from_confusion(conf)
+    assert scores["recall"] == pytest.approx({"unstable": 75.0, "moving": 50.0, "static": 75.0})
+    assert scores["precision"] == pytest.approx({"unstable": 60.0, "moving": 50.0, "static": 100.0})
+
+
+def test_a_class_never_predicted_has_zero_precision_not_nan():
+    conf = confusion(np.zeros(4, int), np.array([0, 1, 2, 2]))
+    scores = recall_precision_from_confusion(conf)
+    assert scores["precision"]["moving"] == 0.0 and scores["recall"]["unstable"] == 100.0
