@@ -199,13 +199,16 @@ class BackendWorker:
                     self._conn.close()
                     raise MdvioError(f"backend process gave no answer in {timeout_s:g} s; stopped it")
         except (EOFError, OSError):
-            raise MdvioError(f"backend process ended unexpectedly (exit code {self._process.exitcode})") from None
+            raise self._ended() from None
 
     def _read(self) -> tuple[str, object]:
         try:
             return self._conn.recv()
         except (EOFError, OSError):
-            raise MdvioError(f"backend process ended unexpectedly (exit code {self._process.exitcode})") from None
+            raise self._ended() from None
+
+    def _ended(self) -> MdvioError:
+        return MdvioError(f"backend process ended unexpectedly (exit code {self._process.exitcode})")
 
     @staticmethod
     def _payload(reply: tuple[str, object]):
