@@ -33,7 +33,7 @@ def _group(world, name: str) -> list[Mover]:
 def test_only_the_dynamic_preset_has_the_queue_and_the_crowds() -> None:
     dynamic = make_world("dynamic", SEED)
     assert len(_group(dynamic, "jam")) >= 8 and len(_group(dynamic, "crowd")) >= 100
-    for preset in ("static", "loop"):
+    for preset in ("static", "loop", "quiet"):
         assert not [m for m in make_world(preset, SEED).movers if m.group]
 
 

@@ -106,6 +106,18 @@ def test_dynamic_preset_has_big_movers_and_every_class() -> None:
     assert {UNSTABLE, MOVING, STATIC} <= seen
 
 
+def test_quiet_preset_is_the_loop_street_with_movers_a_few_percent_of_the_pixels() -> None:
+    quiet, loop = make_world("quiet", 4), make_world("loop", 4)
+    assert len(quiet.static_quads) == len(loop.static_quads)
+    assert all(np.array_equal(a.corners, b.corners) for a, b in zip(quiet.static_quads, loop.static_quads, strict=True))
+    assert 0 < len(quiet.movers) <= len(loop.movers) / 4
+    scene = SyntheticScene(quiet, euroc_camera("none"), EUROC_T_B_C0, make_trajectory("car", 20.0, 4), distort=False)
+    labels = np.stack([scene.render(float(t)).motion_labels for t in np.arange(1.0, 20.0, 2.0)])
+    # the paper's smallest class (Table II) is 2.7 % of the pixels; the loop street's movers are ~20 %
+    assert 0.005 < np.mean(labels == MOVING) < 0.12, np.mean(labels == MOVING)
+    assert {UNSTABLE, MOVING, STATIC} <= set(np.unique(labels).tolist())
+
+
 def test_unstable_textures_change_and_static_ones_do_not() -> None:
     world = make_world("dynamic", 3)
     camera = euroc_camera("none")

@@ -20,6 +20,7 @@ PRESETS = {
     "static": Preset("static", loop=False, default_duration_s=20.0),
     "dynamic": Preset("dynamic", loop=False, default_duration_s=20.0),
     "loop": Preset("loop", loop=True, default_duration_s=90.0),
+    "quiet": Preset("quiet", loop=False, default_duration_s=20.0),
 }
 
 

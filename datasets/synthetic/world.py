@@ -38,7 +38,8 @@ ROAD_HALF_WIDTH_M = 4.0
 FACADE_OFFSET_M = 7.0  # sidewalk from the road edge to the façades
 LANE_OFFSET_M = 2.1
 N_SEGMENTS = 48
-PRESETS = ("static", "dynamic", "loop")
+PRESETS = ("static", "dynamic", "loop", "quiet")
+QUIET_DENSITY = 0.1  # of `_movers`: movers are ~6 % of the pixels (the loop street's 0.6: ~20 %)
 
 # The dynamic preset's slow, coherent movers (see `_traffic_jam`, `_walking_crowds`).
 JAM_SPEED_MPS = (1.3, 2.2)  # mean speed of the queue
@@ -438,7 +439,8 @@ def _walking_crowds(rng: np.random.Generator) -> list[Mover]:
 def make_world(preset: str, seed: int) -> World:
     """The street for a preset: "static" (no movers, no vegetation, plain sky), "dynamic" (oncoming traffic,
     a stop-and-go queue and crowds walking the camera's way at walking pace), "loop" (lighter free-flowing traffic
-    and walkers, no queue or crowds)."""
+    and walkers, no queue or crowds), "quiet" (one car each way, one parked, two walkers: movers are a few percent
+    of the pixels, as rare as the smallest class of the paper's Table II)."""
     if preset not in PRESETS:
         raise MdvioError(f"world preset {preset!r} is not one of {', '.join(PRESETS)}")
     rng = np.random.default_rng([seed, 1])
@@ -447,8 +449,8 @@ def make_world(preset: str, seed: int) -> World:
     if preset == "static":
         return World(quads, [], cloudy_sky=False, seed=seed)
     quads += _trees(rng, tree_spots)
-    if preset == "loop":
-        return World(quads, _movers(rng, 0.6), cloudy_sky=True, seed=seed)
+    if preset in ("loop", "quiet"):
+        return World(quads, _movers(rng, QUIET_DENSITY if preset == "quiet" else 0.6), cloudy_sky=True, seed=seed)
     movers = _movers(rng, 1.0, jam=True)
     crowd_rng = np.random.default_rng([seed, 4])  # its own stream: the street above stays as it was
     movers += _traffic_jam(crowd_rng) + _walking_crowds(crowd_rng)
