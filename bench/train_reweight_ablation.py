@@ -5,8 +5,11 @@ Three rows: the paper's weights (summing to 1, so they also shrink L_M against L
 a mean of 1 per pixel (class balance alone, at the plain loss's scale), and plain cross-entropy.
 
 Usage: python bench/train_reweight_ablation.py [--config quick|hires|...] [--seed N] [--out /tmp/ablation]
-       [--rows paper unit-mean plain] [--max-minutes M]
-The first row renders the data and trains the teacher; the others reuse them (hard links, same bytes).
+       [--rows paper unit-mean plain] [--max-minutes M] [--worlds quiet static] [--heldout-sequences N]
+       [--teacher runs/hires1/teacher.pth]
+The first row renders the data and trains the teacher (unless `--teacher` names one); the others reuse them (hard
+links, same bytes). `--worlds` trains and evaluates on other world presets than the config's, cycled over the same
+seeds and motion styles: `quiet static` makes movers ~3 % of the pixels, the paper's smallest class's share.
 """
 
 from __future__ import annotations
@@ -19,8 +22,10 @@ from pathlib import Path
 
 import torch
 
-from frontend.train.config import CONFIGS, get_config
+from datasets.synthetic.world import PRESETS as WORLD_PRESETS
+from frontend.train.config import CONFIGS, TrainConfig, get_config
 from frontend.train.pipeline import run_training
+from frontend.train.synthetic_source import SequenceSpec
 
 SHARED = ("teacher.pth", "trainset.pt", "heldout.pt")
 ROWS = {
@@ -40,6 +45,25 @@ def _share(source: Path, run_dir: Path) -> None:
                 shutil.copy(source / name, run_dir / name)
 
 
+def _on_worlds(specs: tuple[SequenceSpec, ...], worlds: list[str], n: int) -> tuple[SequenceSpec, ...]:
+    """`n` sequences like `specs` (its seeds counted on past its end, styles and lengths cycled) on `worlds`."""
+    first = specs[0].seed
+    return tuple(replace(specs[i % len(specs)], world=worlds[i % len(worlds)], seed=first + i) for i in range(n))
+
+
+def _with_worlds(cfg: TrainConfig, worlds: list[str] | None, n_heldout: int | None) -> TrainConfig:
+    """`cfg` with its student's training and held-out streets on `worlds` (the teacher's data unchanged)."""
+    if worlds is None and n_heldout is None:
+        return cfg
+    worlds_train = worlds or [s.world for s in cfg.sequences]
+    worlds_heldout = worlds or [s.world for s in cfg.heldout_sequences]
+    return replace(
+        cfg,
+        sequences=_on_worlds(cfg.sequences, worlds_train, len(cfg.sequences)),
+        heldout_sequences=_on_worlds(cfg.heldout_sequences, worlds_heldout, n_heldout or len(cfg.heldout_sequences)),
+    )
+
+
 def main() -> None:
     """Train the chosen rows and print the table (IoU in percent)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -47,18 +71,21 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=None, help="seed of model init and batch sampling")
     parser.add_argument("--rows", nargs="+", choices=sorted(ROWS), default=list(ROWS))
     parser.add_argument("--max-minutes", type=float, default=None, help="the student's clock cap (default: config's)")
+    parser.add_argument("--worlds", nargs="+", choices=WORLD_PRESETS, default=None, help="student data worlds")
+    parser.add_argument("--heldout-sequences", type=int, default=None, help="held-out streets (default: config's)")
+    parser.add_argument("--teacher", default=None, help="HardNet checkpoint to distil (default: train one)")
     parser.add_argument("--out", default="/tmp/mdvio_ablation")
     args = parser.parse_args()
     torch.set_num_threads(2)
     out = Path(args.out)
-    cfg = get_config(args.config)
+    cfg = _with_worlds(get_config(args.config), args.worlds, args.heldout_sequences)
     cfg = replace(cfg, **{k: v for k, v in (("seed", args.seed), ("max_minutes", args.max_minutes)) if v is not None})
     results = {}
     for row in args.rows:
         run_dir = out / row
         run_dir.mkdir(parents=True, exist_ok=True)
         _share(out / args.rows[0], run_dir)  # same data and teacher for every row
-        report = run_training(replace(cfg, **ROWS[row]), run_dir, hpatches=None)
+        report = run_training(replace(cfg, **ROWS[row]), run_dir, teacher_path=args.teacher, hpatches=None)
         results[row] = report["evaluation"]
     print(f"{'':10s} IoU unstable / moving / static / mean   cosine   recall (u/m/s)      precision (u/m/s)")
     for row, ev in results.items():
