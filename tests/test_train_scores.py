@@ -2,8 +2,10 @@
 
 import numpy as np
 import pytest
+import torch
 
-from frontend.train.evaluate import confusion, iou_from_confusion, recall_precision_from_confusion
+from frontend.mdnet import PRESETS, MDNet
+from frontend.train.evaluate import confusion, iou_from_confusion, predict_labels, recall_precision_from_confusion
 
 
 def test_iou_recall_and_precision_of_a_known_confusion():
@@ -22,3 +24,14 @@ def test_a_class_never_predicted_has_zero_precision_not_nan():
     conf = confusion(np.zeros(4, int), np.array([0, 1, 2, 2]))
     scores = recall_precision_from_confusion(conf)
     assert scores["precision"]["moving"] == 0.0 and scores["recall"]["unstable"] == 100.0
+
+
+def test_a_logit_bias_shifts_the_decision_and_none_is_no_shift():
+    torch.manual_seed(0)
+    net = MDNet(PRESETS["cpu"]).eval()
+    gray = np.random.default_rng(0).integers(0, 256, (64, 96), dtype=np.uint8)
+    plain = predict_labels(net, gray)
+    assert np.array_equal(predict_labels(net, gray, np.zeros(3)), plain)
+    assert np.all(predict_labels(net, gray, np.array([0.0, 50.0, 0.0])) == 1)
+    # a constant on every class changes no argmax: only the ratios of class weights matter
+    assert np.array_equal(predict_labels(net, gray, np.full(3, -7.0)), plain)

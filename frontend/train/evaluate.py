@@ -18,9 +18,12 @@ CORNERS_PER_FRAME = 300
 
 
 @torch.no_grad()
-def predict_labels(net: MDNet, gray: np.ndarray) -> np.ndarray:
-    """Per-pixel motion classes `(H, W)` uint8 of an image at network resolution (logits up-sampled)."""
+def predict_labels(net: MDNet, gray: np.ndarray, logit_bias: np.ndarray | None = None) -> np.ndarray:
+    """Per-pixel motion classes `(H, W)` uint8 of an image at network resolution (logits up-sampled, plus
+    `logit_bias (3,)` when given: a shift of the class priors, log w_j, is what a class-weighted loss learns)."""
     logits, _ = net.eval().forward_logits(to_tensor(gray))
+    if logit_bias is not None:
+        logits = logits + torch.as_tensor(logit_bias, dtype=logits.dtype).view(1, -1, 1, 1)
     return upsample_logits(logits, gray.shape).argmax(dim=1)[0].numpy().astype(np.uint8)
 
 
@@ -48,9 +51,9 @@ def recall_precision_from_confusion(conf: np.ndarray) -> dict[str, dict[str, flo
     return {k: {n: float(100.0 * x) for n, x in zip(MOTION_CLASS_NAMES, v, strict=True)} for k, v in scores.items()}
 
 
-def segmentation_confusion(net: MDNet, frames: list[Frame]) -> np.ndarray:
+def segmentation_confusion(net: MDNet, frames: list[Frame], logit_bias: np.ndarray | None = None) -> np.ndarray:
     """`(3, 3)` counts [true, predicted] of `net` on `frames` (gray, labels at network resolution)."""
-    return sum(confusion(predict_labels(net, g), lab) for g, lab in frames)
+    return sum(confusion(predict_labels(net, g, logit_bias), lab) for g, lab in frames)
 
 
 def segmentation_iou(net: MDNet, frames: list[Frame]) -> dict[str, float]:

@@ -1,0 +1,64 @@
+"""Is class re-weighting at convergence only a shift of the class priors? Held-out IoU of trained MD-Nets with
+their logits shifted by `s * log(w)`, w_j = 1 / N_j the paper's class weights (from the run's training-set
+class shares).
+
+A loss weighted by w_j is minimised by p_w(j | x) proportional to w_j p(j | x): its logits are the plain
+loss's plus log w_j. So a plain-loss net at s = +1 decides as a re-weighted one would, and a re-weighted net
+at s = -1 as a plain one; where these pairs score alike, re-weighting changed the decision rule, not what the
+network learnt. The IoU-best s says where each class's boundary should sit.
+
+Usage: python bench/train_prior_shift.py RUN_DIR [RUN_DIR ...] [--shifts -1 -0.5 0 0.5 1]
+A run folder holds `vio train`'s mdnet.pt, heldout.pt and report.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from datasets.motion_labels import MOTION_CLASS_NAMES
+from frontend.train.data import PreparedSet
+from frontend.train.evaluate import iou_from_confusion, recall_precision_from_confusion, segmentation_confusion
+from frontend.weights import load_mdnet
+
+
+def log_weights(run_dir: Path) -> np.ndarray:
+    """log w_j of the paper's re-weighting (up to a constant, which no argmax sees) from the run's class shares."""
+    shares = np.asarray(json.loads((run_dir / "report.json").read_text())["evaluation"]["train_class_fraction"])
+    return -np.log(shares)
+
+
+def shifted_scores(run_dir: Path, shifts: list[float]) -> list[tuple[float, dict, dict]]:
+    """`(s, IoU, recall/precision)` of the run's net on its held-out frames for each logit shift s."""
+    net = load_mdnet(run_dir / "mdnet.pt")
+    heldout = PreparedSet.load(run_dir / "heldout.pt")
+    frames = list(zip(heldout.images, heldout.labels, strict=True))
+    log_w = log_weights(run_dir)
+    rows = []
+    for s in shifts:
+        conf = segmentation_confusion(net, frames, s * log_w)
+        rows.append((s, iou_from_confusion(conf), recall_precision_from_confusion(conf)))
+    return rows
+
+
+def main() -> None:
+    """Print one table row per run and shift."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--shifts", nargs="+", type=float, default=[-1.0, -0.5, 0.0, 0.5, 1.0])
+    args = parser.parse_args()
+    torch.set_num_threads(2)
+    print(f"{'run':28s} {'s':>5s}  IoU {' / '.join(MOTION_CLASS_NAMES)} / mean   recall / precision of each class")
+    for run in args.runs:
+        for s, iou, rp in shifted_scores(run, args.shifts):
+            ious = " / ".join(f"{iou[k]:4.1f}" for k in (*MOTION_CLASS_NAMES, "mean"))
+            rec_prec = "  ".join(f"{rp['recall'][k]:4.1f}/{rp['precision'][k]:4.1f}" for k in MOTION_CLASS_NAMES)
+            print(f"{str(run)[-28:]:28s} {s:+5.1f}  {ious}   {rec_prec}")
+
+
+if __name__ == "__main__":
+    main()
