@@ -439,8 +439,8 @@ def _walking_crowds(rng: np.random.Generator) -> list[Mover]:
 def make_world(preset: str, seed: int) -> World:
     """The street for a preset: "static" (no movers, no vegetation, plain sky), "dynamic" (oncoming traffic,
     a stop-and-go queue and crowds walking the camera's way at walking pace), "loop" (lighter free-flowing traffic
-    and walkers, no queue or crowds), "quiet" (one car each way, one parked, two walkers: movers are a few percent
-    of the pixels, as rare as the smallest class of the paper's Table II)."""
+    and walkers, no queue or crowds), "quiet" (one car each way, one parked, two walkers: movers ~6 % of the pixels;
+    alternated with "static" streets, 3.4 %, as rare as the smallest class of the paper's Table II)."""
     if preset not in PRESETS:
         raise MdvioError(f"world preset {preset!r} is not one of {', '.join(PRESETS)}")
     rng = np.random.default_rng([seed, 1])
