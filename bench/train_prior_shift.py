@@ -21,8 +21,15 @@ import numpy as np
 import torch
 
 from datasets.motion_labels import MOTION_CLASS_NAMES
-from frontend.train.data import PreparedSet
-from frontend.train.evaluate import iou_from_confusion, recall_precision_from_confusion, segmentation_confusion
+from frontend.mdnet import MDNet
+from frontend.train.data import Frame, PreparedSet
+from frontend.train.evaluate import (
+    confusion,
+    iou_from_confusion,
+    labels_from_logits,
+    pixel_logits,
+    recall_precision_from_confusion,
+)
 from frontend.weights import load_mdnet
 
 
@@ -32,17 +39,22 @@ def log_weights(run_dir: Path) -> np.ndarray:
     return -np.log(shares)
 
 
+def shifted_confusions(net: MDNet, frames: list[Frame], log_w: np.ndarray, shifts: list[float]) -> list[np.ndarray]:
+    """`(3, 3)` confusion of `net` on `frames` for each logit shift s (the net runs once a frame)."""
+    confs = [np.zeros((3, 3), np.int64) for _ in shifts]
+    for gray, labels in frames:
+        logits = pixel_logits(net, gray)
+        for conf, s in zip(confs, shifts, strict=True):
+            conf += confusion(labels_from_logits(logits, s * log_w), labels)
+    return confs
+
+
 def shifted_scores(run_dir: Path, shifts: list[float]) -> list[tuple[float, dict, dict]]:
     """`(s, IoU, recall/precision)` of the run's net on its held-out frames for each logit shift s."""
-    net = load_mdnet(run_dir / "mdnet.pt")
     heldout = PreparedSet.load(run_dir / "heldout.pt")
     frames = list(zip(heldout.images, heldout.labels, strict=True))
-    log_w = log_weights(run_dir)
-    rows = []
-    for s in shifts:
-        conf = segmentation_confusion(net, frames, s * log_w)
-        rows.append((s, iou_from_confusion(conf), recall_precision_from_confusion(conf)))
-    return rows
+    confs = shifted_confusions(load_mdnet(run_dir / "mdnet.pt"), frames, log_weights(run_dir), shifts)
+    return [(s, iou_from_confusion(c), recall_precision_from_confusion(c)) for s, c in zip(shifts, confs, strict=True)]
 
 
 def main() -> None:

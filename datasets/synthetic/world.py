@@ -39,7 +39,7 @@ FACADE_OFFSET_M = 7.0  # sidewalk from the road edge to the façades
 LANE_OFFSET_M = 2.1
 N_SEGMENTS = 48
 PRESETS = ("static", "dynamic", "loop", "quiet")
-QUIET_DENSITY = 0.1  # of `_movers`: movers are ~6 % of the pixels (the loop street's 0.6: ~20 %)
+FREE_FLOW_DENSITY = {"loop": 0.6, "quiet": 0.1}  # of `_movers`: movers ~20 % and ~6 % of the pixels
 
 # The dynamic preset's slow, coherent movers (see `_traffic_jam`, `_walking_crowds`).
 JAM_SPEED_MPS = (1.3, 2.2)  # mean speed of the queue
@@ -449,8 +449,8 @@ def make_world(preset: str, seed: int) -> World:
     if preset == "static":
         return World(quads, [], cloudy_sky=False, seed=seed)
     quads += _trees(rng, tree_spots)
-    if preset in ("loop", "quiet"):
-        return World(quads, _movers(rng, QUIET_DENSITY if preset == "quiet" else 0.6), cloudy_sky=True, seed=seed)
+    if preset in FREE_FLOW_DENSITY:
+        return World(quads, _movers(rng, FREE_FLOW_DENSITY[preset]), cloudy_sky=True, seed=seed)
     movers = _movers(rng, 1.0, jam=True)
     crowd_rng = np.random.default_rng([seed, 4])  # its own stream: the street above stays as it was
     movers += _traffic_jam(crowd_rng) + _walking_crowds(crowd_rng)

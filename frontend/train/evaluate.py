@@ -18,13 +18,23 @@ CORNERS_PER_FRAME = 300
 
 
 @torch.no_grad()
-def predict_labels(net: MDNet, gray: np.ndarray, logit_bias: np.ndarray | None = None) -> np.ndarray:
-    """Per-pixel motion classes `(H, W)` uint8 of an image at network resolution (logits up-sampled, plus
-    `logit_bias (3,)` when given: a shift of the class priors, log w_j, is what a class-weighted loss learns)."""
+def pixel_logits(net: MDNet, gray: np.ndarray) -> torch.Tensor:
+    """Class logits `(3, H, W)` of an image at network resolution (up-sampled from the cells)."""
     logits, _ = net.eval().forward_logits(to_tensor(gray))
+    return upsample_logits(logits, gray.shape)[0]
+
+
+def labels_from_logits(logits: torch.Tensor, logit_bias: np.ndarray | None = None) -> np.ndarray:
+    """Argmax classes `(H, W)` uint8 of logits `(3, H, W)`, plus `logit_bias (3,)` when given: a shift of the
+    class priors, log w_j, is what a class-weighted loss learns."""
     if logit_bias is not None:
-        logits = logits + torch.as_tensor(logit_bias, dtype=logits.dtype).view(1, -1, 1, 1)
-    return upsample_logits(logits, gray.shape).argmax(dim=1)[0].numpy().astype(np.uint8)
+        logits = logits + torch.as_tensor(logit_bias, dtype=logits.dtype).view(-1, 1, 1)
+    return logits.argmax(dim=0).numpy().astype(np.uint8)
+
+
+def predict_labels(net: MDNet, gray: np.ndarray, logit_bias: np.ndarray | None = None) -> np.ndarray:
+    """Per-pixel motion classes `(H, W)` uint8 of an image at network resolution (see `labels_from_logits`)."""
+    return labels_from_logits(pixel_logits(net, gray), logit_bias)
 
 
 def confusion(pred: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -51,9 +61,9 @@ def recall_precision_from_confusion(conf: np.ndarray) -> dict[str, dict[str, flo
     return {k: {n: float(100.0 * x) for n, x in zip(MOTION_CLASS_NAMES, v, strict=True)} for k, v in scores.items()}
 
 
-def segmentation_confusion(net: MDNet, frames: list[Frame], logit_bias: np.ndarray | None = None) -> np.ndarray:
+def segmentation_confusion(net: MDNet, frames: list[Frame]) -> np.ndarray:
     """`(3, 3)` counts [true, predicted] of `net` on `frames` (gray, labels at network resolution)."""
-    return sum(confusion(predict_labels(net, g, logit_bias), lab) for g, lab in frames)
+    return sum(confusion(predict_labels(net, g), lab) for g, lab in frames)
 
 
 def segmentation_iou(net: MDNet, frames: list[Frame]) -> dict[str, float]:
