@@ -1,15 +1,18 @@
 """Paper Table II on synthetic data: MD-Net trained with and without class re-weighting on the same data and
 teacher, per-class and mean held-out IoU and the student-teacher cosine.
 
-Three rows: the paper's weights (summing to 1, so they also shrink L_M against L_D), the same weights scaled to
-a mean of 1 per pixel (class balance alone, at the plain loss's scale), and plain cross-entropy.
+Four rows: the paper's weights (summing to 1, so they also shrink L_M against L_D), the same weights scaled to
+a mean of 1 per pixel (class balance alone, at the plain loss's scale), their square root (w_j ~ N_j^-1/2,
+summing to 1: half the paper's log prior), and plain cross-entropy.
 
 Usage: python bench/train_reweight_ablation.py [--config quick|hires|...] [--seed N] [--out /tmp/ablation]
-       [--rows paper unit-mean plain] [--max-minutes M] [--worlds quiet static] [--heldout-sequences N]
-       [--teacher runs/hires1/teacher.pth]
+       [--rows paper unit-mean sqrt plain] [--max-minutes M] [--worlds quiet static] [--heldout-sequences N]
+       [--train-sequences N] [--teacher runs/hires1/teacher.pth]
 The first row renders the data and trains the teacher (unless `--teacher` names one); the others reuse them (hard
 links, same bytes). `--worlds` trains and evaluates on other world presets than the config's, cycled over the same
 seeds and motion styles: `quiet static` makes movers ~3 % of the pixels, the paper's smallest class's share.
+`--train-sequences` trains on fewer (or more) streets than the config's, for a held-out score limited by how
+much the net has seen (as the paper's Cityscapes validation IoU of ~75 is) rather than by its training.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ SHARED = ("teacher.pth", "trainset.pt", "heldout.pt")
 ROWS = {
     "paper": {"reweight": True, "reweight_scale": "paper"},
     "unit-mean": {"reweight": True, "reweight_scale": "unit-mean"},
+    "sqrt": {"reweight": True, "reweight_scale": "paper", "reweight_power": 0.5},
     "plain": {"reweight": False},
 }
 
@@ -51,15 +55,18 @@ def _on_worlds(specs: tuple[SequenceSpec, ...], worlds: list[str], n: int) -> tu
     return tuple(replace(specs[i % len(specs)], world=worlds[i % len(worlds)], seed=first + i) for i in range(n))
 
 
-def _with_worlds(cfg: TrainConfig, worlds: list[str] | None, n_heldout: int | None) -> TrainConfig:
-    """`cfg` with its student's training and held-out streets on `worlds` (the teacher's data unchanged)."""
-    if worlds is None and n_heldout is None:
+def _with_worlds(
+    cfg: TrainConfig, worlds: list[str] | None, n_heldout: int | None, n_train: int | None = None
+) -> TrainConfig:
+    """`cfg` with `n_train` training and `n_heldout` held-out student streets on `worlds` (None: the config's);
+    the teacher's data unchanged."""
+    if worlds is None and n_heldout is None and n_train is None:
         return cfg
     worlds_train = worlds or [s.world for s in cfg.sequences]
     worlds_heldout = worlds or [s.world for s in cfg.heldout_sequences]
     return replace(
         cfg,
-        sequences=_on_worlds(cfg.sequences, worlds_train, len(cfg.sequences)),
+        sequences=_on_worlds(cfg.sequences, worlds_train, n_train or len(cfg.sequences)),
         heldout_sequences=_on_worlds(cfg.heldout_sequences, worlds_heldout, n_heldout or len(cfg.heldout_sequences)),
     )
 
@@ -73,12 +80,13 @@ def main() -> None:
     parser.add_argument("--max-minutes", type=float, default=None, help="the student's clock cap (default: config's)")
     parser.add_argument("--worlds", nargs="+", choices=WORLD_PRESETS, default=None, help="student data worlds")
     parser.add_argument("--heldout-sequences", type=int, default=None, help="held-out streets (default: config's)")
+    parser.add_argument("--train-sequences", type=int, default=None, help="training streets (default: config's)")
     parser.add_argument("--teacher", default=None, help="HardNet checkpoint to distil (default: train one)")
     parser.add_argument("--out", default="/tmp/mdvio_ablation")
     args = parser.parse_args()
     torch.set_num_threads(2)
     out = Path(args.out)
-    cfg = _with_worlds(get_config(args.config), args.worlds, args.heldout_sequences)
+    cfg = _with_worlds(get_config(args.config), args.worlds, args.heldout_sequences, args.train_sequences)
     cfg = replace(cfg, **{k: v for k, v in (("seed", args.seed), ("max_minutes", args.max_minutes)) if v is not None})
     results = {}
     for row in args.rows:

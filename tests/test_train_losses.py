@@ -34,6 +34,15 @@ def test_unit_mean_weights_keep_the_balance_at_the_plain_losss_scale():
     )  # C / sum_k N / N_k
 
 
+def test_weight_power_tempers_the_paper_weights_and_zero_is_none():
+    counts = torch.tensor([100, 300, 600])
+    paper, sqrt = class_weights(counts), class_weights(counts, power=0.5)
+    # the square root of the paper's weights, renormalised: half their log prior
+    torch.testing.assert_close(sqrt, (paper.sqrt() / paper.sqrt().sum()))
+    assert sqrt[0] / sqrt[2] == pytest.approx(math.sqrt(6.0), rel=1e-5)
+    torch.testing.assert_close(class_weights(counts, power=0.0), torch.full((3,), 1 / 3))
+
+
 def test_class_counts_skip_void():
     labels = torch.tensor([[0, 1, 2, 2], [255, 2, 255, 1]])
     assert class_counts(labels).tolist() == [1, 2, 3]

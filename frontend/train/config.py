@@ -9,6 +9,7 @@ Every value can be overridden from `vio train` flags through `dataclasses.replac
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TypeVar
 
 from frontend.train.synthetic_source import SequenceSpec
 from vio.errors import MdvioError
@@ -69,6 +70,7 @@ class TrainConfig:
     lambda_desc: float = 1.0
     reweight: bool = True
     reweight_scale: str = "paper"  # or "unit-mean": see `losses.class_weights`
+    reweight_power: float = 1.0  # w_j ~ N_j^-p: 1 the paper's, 0.5 its square root (`losses.class_weights`)
     seed: int = 0
     max_minutes: float | None = None  # wall-clock cap: the lr schedule follows the clock and stops at its end
     extra_data: tuple[str, ...] = field(default=())  # Cityscapes-layout or labelled EuRoC folders
@@ -76,6 +78,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.reweight_scale not in ("paper", "unit-mean"):
             raise ValueError(f"TrainConfig.reweight_scale: {self.reweight_scale!r}, expected 'paper' or 'unit-mean'")
+        if not 0.0 <= self.reweight_power <= 2.0:
+            raise ValueError(f"TrainConfig.reweight_power: {self.reweight_power}, expected a value in [0, 2]")
 
 
 def _quick() -> TrainConfig:
@@ -180,7 +184,14 @@ def _hires() -> TrainConfig:
     return replace(base, name="hires", preset="cpu-hires", max_minutes=30.0, lr0=3e-3, teacher=teacher)
 
 
+Config = TypeVar("Config", TrainConfig, TeacherConfig)
+
 CONFIGS = {"quick": _quick, "default": _default, "fine": _fine, "hires": _hires, "paper": _paper}
+
+
+def override(cfg: Config, **values: object) -> Config:
+    """`cfg` (a `TrainConfig` or `TeacherConfig`) with every non-None value of `values` replaced."""
+    return replace(cfg, **{k: v for k, v in values.items() if v is not None})
 
 
 def get_config(name: str) -> TrainConfig:

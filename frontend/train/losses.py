@@ -16,21 +16,24 @@ def class_counts(labels: torch.Tensor, num_classes: int = NUM_CLASSES) -> torch.
     return torch.bincount(flat[flat < num_classes], minlength=num_classes)
 
 
-def class_weights(counts: torch.Tensor, unit_mean: bool = False) -> torch.Tensor:
+def class_weights(counts: torch.Tensor, unit_mean: bool = False, power: float = 1.0) -> torch.Tensor:
     """The paper's w_j = (1/N_j) / sum_k (1/N_k) from class sizes `(C,)`; a class never seen gets weight 0.
 
     These weights sum to 1, so with L_M's per-pixel mean they also shrink L_M (to C / sum_k (N / N_k) of the plain
     loss: a quarter on our data) against L_D. `unit_mean` scales them to a mean of 1 over the counted pixels:
     the same class balance at the plain loss's scale, which separates the two effects in the Table II ablation.
+    `power` p gives w_j = N_j^-p / sum_k N_k^-p: 1 is the paper's, 0.5 its square root (half its log prior), 0 none.
 
     Example:
         >>> class_weights(torch.tensor([1, 1, 2]))
         tensor([0.4000, 0.4000, 0.2000])
         >>> class_weights(torch.tensor([1, 1, 2]), unit_mean=True)
         tensor([1.3333, 1.3333, 0.6667])
+        >>> class_weights(torch.tensor([1, 1, 4]), power=0.5)
+        tensor([0.4000, 0.4000, 0.2000])
     """
     counts = counts.double()
-    inv = torch.where(counts > 0, 1.0 / counts.clamp_min(1.0), torch.zeros_like(counts))
+    inv = torch.where(counts > 0, counts.clamp_min(1.0) ** -power, torch.zeros_like(counts))
     if inv.sum() == 0:
         raise ValueError("class_weights: every class count is zero")
     weights = inv / inv.sum()

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -147,11 +147,6 @@ def run_training(
         save_mdnet(out_dir / "mdnet.pt", net, {"config": cfg.name, "seed": cfg.seed, "reweight": cfg.reweight})
     (out_dir / "report.json").write_text(json.dumps(report, indent=2, default=str))
     return report
-
-
-def override(cfg: TrainConfig, **values) -> TrainConfig:
-    """`cfg` with every non-None value of `values` replaced."""
-    return replace(cfg, **{k: v for k, v in values.items() if v is not None})
 
 
 def torch_threads(n: int | None) -> None:

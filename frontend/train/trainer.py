@@ -121,7 +121,8 @@ def train_student(
     net = MDNet(PRESETS[cfg.preset]).to(device)
     optimizer = make_optimizer(net.parameters(), cfg.lr0, cfg.weight_decay)
     counts = torch.from_numpy(data.class_counts())
-    weights = class_weights(counts, cfg.reweight_scale == "unit-mean").to(device) if cfg.reweight else None
+    unit_mean = cfg.reweight_scale == "unit-mean"
+    weights = class_weights(counts, unit_mean, cfg.reweight_power).to(device) if cfg.reweight else None
     start, history = (0, [])
     ckpt_path = out_dir / CHECKPOINT_NAME
     if resume:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from frontend.train.config import CONFIGS, get_config
+from frontend.train.config import CONFIGS, TrainConfig, get_config, override
 
 HELP = "Train MD-Net on synthetic (and Cityscapes-layout) data, distilling a HardNet teacher; evaluate it."
 DEFAULT_HPATCHES = "../shared/data/acceptance/hpatches_v_churchill"
@@ -25,6 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="class weights summing to 1 (paper) or averaging 1 per pixel (the plain loss's scale)",
     )
+    parser.add_argument(
+        "--reweight-power", type=float, default=None, help="w_j ~ N_j^-p (paper: 1; 0.5 its square root)"
+    )
     parser.add_argument("--epochs", type=int, default=None, help="E, epochs of the schedule")
     parser.add_argument("--batches-per-epoch", type=int, default=None, help="batches per epoch")
     parser.add_argument("--batch-size", type=int, default=None, help="images per batch (paper: 16)")
@@ -39,13 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=None, help="seed of model init and batch sampling")
 
 
-def run(args: argparse.Namespace) -> int:
-    """Build the configuration from the flags and run the training pipeline."""
-    # torch loads only when training runs, so every other `vio` command starts fast
-    from frontend.train.pipeline import override, run_training, torch_threads
-
-    torch_threads(args.threads)
-    cfg = override(
+def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """The named configuration with every flag given on the command line put in."""
+    return override(
         get_config(args.config),
         epochs=args.epochs,
         batches_per_epoch=args.batches_per_epoch,
@@ -55,8 +54,18 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         reweight=False if args.no_reweight else None,
         reweight_scale=args.reweight_scale,
+        reweight_power=args.reweight_power,
         extra_data=tuple(args.data) if args.data else None,
     )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the configuration from the flags and run the training pipeline."""
+    # torch loads only when training runs, so every other `vio` command starts fast
+    from frontend.train.pipeline import run_training, torch_threads
+
+    torch_threads(args.threads)
+    cfg = config_from_args(args)
     report = run_training(cfg, args.out, args.teacher, args.device, args.resume, args.eval_only, args.hpatches or None)
     print(json.dumps(report["evaluation"], indent=2))
     return 0
