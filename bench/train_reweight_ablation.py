@@ -26,7 +26,7 @@ from pathlib import Path
 import torch
 
 from datasets.synthetic.world import PRESETS as WORLD_PRESETS
-from frontend.train.config import CONFIGS, TrainConfig, get_config
+from frontend.train.config import CONFIGS, TrainConfig, get_config, override
 from frontend.train.pipeline import run_training
 from frontend.train.synthetic_source import SequenceSpec
 
@@ -87,7 +87,7 @@ def main() -> None:
     torch.set_num_threads(2)
     out = Path(args.out)
     cfg = _with_worlds(get_config(args.config), args.worlds, args.heldout_sequences, args.train_sequences)
-    cfg = replace(cfg, **{k: v for k, v in (("seed", args.seed), ("max_minutes", args.max_minutes)) if v is not None})
+    cfg = override(cfg, seed=args.seed, max_minutes=args.max_minutes)
     results = {}
     for row in args.rows:
         run_dir = out / row

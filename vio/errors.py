@@ -10,3 +10,7 @@ class MdvioError(Exception):
 
 class InputError(MdvioError):
     """A file could not be read or holds invalid data."""
+
+
+class InvalidValueError(MdvioError, ValueError):
+    """A setting (a flag or a config field) outside what it may be: a ValueError to Python callers too."""

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 from frontend.train.synthetic_source import SequenceSpec
-from vio.errors import MdvioError
+from vio.errors import InvalidValueError, MdvioError
 
 _STYLES = ("handheld", "car", "mav")
 
@@ -77,9 +77,11 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         if self.reweight_scale not in ("paper", "unit-mean"):
-            raise ValueError(f"TrainConfig.reweight_scale: {self.reweight_scale!r}, expected 'paper' or 'unit-mean'")
+            raise InvalidValueError(
+                f"TrainConfig.reweight_scale: {self.reweight_scale!r}, expected 'paper' or 'unit-mean'"
+            )
         if not 0.0 <= self.reweight_power <= 2.0:
-            raise ValueError(f"TrainConfig.reweight_power: {self.reweight_power}, expected a value in [0, 2]")
+            raise InvalidValueError(f"TrainConfig.reweight_power: {self.reweight_power}, expected a value in [0, 2]")
 
 
 def _quick() -> TrainConfig:
