@@ -118,6 +118,17 @@ def test_quiet_preset_is_the_loop_street_with_movers_a_few_percent_of_the_pixels
     assert {UNSTABLE, MOVING, STATIC} <= set(np.unique(labels).tolist())
 
 
+def test_canyon_preset_has_the_paper_proportions_sky_rare_and_movers_common() -> None:
+    canyon = make_world("canyon", 2)
+    assert not any(q.variants for q in canyon.static_quads)  # no trees: the sky is the only unstable surface
+    assert len(canyon.movers) > len(make_world("loop", 2).movers)  # dynamic's queue and crowds
+    scene = SyntheticScene(canyon, euroc_camera("none"), EUROC_T_B_C0, make_trajectory("handheld", 20.0, 2))
+    labels = np.stack([scene.render(float(t)).motion_labels for t in np.arange(1.0, 20.0, 2.0)])
+    # Table II: unstable 2.7 %, moving 35.8 %; the dynamic street's sky and trees are ~16 %
+    assert 0.003 < np.mean(labels == UNSTABLE) < 0.08, np.mean(labels == UNSTABLE)
+    assert 0.15 < np.mean(labels == MOVING) < 0.5, np.mean(labels == MOVING)
+
+
 def test_unstable_textures_change_and_static_ones_do_not() -> None:
     world = make_world("dynamic", 3)
     camera = euroc_camera("none")

@@ -21,6 +21,7 @@ PRESETS = {
     "dynamic": Preset("dynamic", loop=False, default_duration_s=20.0),
     "loop": Preset("loop", loop=True, default_duration_s=90.0),
     "quiet": Preset("quiet", loop=False, default_duration_s=20.0),
+    "canyon": Preset("canyon", loop=False, default_duration_s=20.0),
 }
 
 

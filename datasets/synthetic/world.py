@@ -38,8 +38,12 @@ ROAD_HALF_WIDTH_M = 4.0
 FACADE_OFFSET_M = 7.0  # sidewalk from the road edge to the façades
 LANE_OFFSET_M = 2.1
 N_SEGMENTS = 48
-PRESETS = ("static", "dynamic", "loop", "quiet")
+PRESETS = ("static", "dynamic", "loop", "quiet", "canyon")
 FREE_FLOW_DENSITY = {"loop": 0.6, "quiet": 0.1}  # of `_movers`: movers ~20 % and ~6 % of the pixels
+FACADE_HEIGHT_M = (8.0, 16.0)
+LOW_WALL_SHARE = 0.18  # of the façade segments: a low wall with a tree in front
+# Façades this tall hide the sky beyond the first bend (the camera sees ~28 deg up): sky ~3 % of the pixels.
+CANYON_FACADE_HEIGHT_M = (16.0, 30.0)
 
 # The dynamic preset's slow, coherent movers (see `_traffic_jam`, `_walking_crowds`).
 JAM_SPEED_MPS = (1.3, 2.2)  # mean speed of the queue
@@ -208,18 +212,20 @@ def _ground(rng: np.random.Generator) -> list[Quad]:
     return quads
 
 
-def _buildings(rng: np.random.Generator) -> tuple[list[Quad], list[tuple[float, float]]]:
-    """Façades on both sides; some segments are low walls with a tree spot in front. Returns the quads and the
-    (theta, offset) of the tree spots."""
+def _buildings(
+    rng: np.random.Generator, heights_m: tuple[float, float] = FACADE_HEIGHT_M, wall_share: float = LOW_WALL_SHARE
+) -> tuple[list[Quad], list[tuple[float, float]]]:
+    """Façades on both sides; a `wall_share` of the segments are low walls with a tree spot in front. Returns the
+    quads and the (theta, offset) of the tree spots."""
     quads, tree_spots = [], []
     thetas = _ring_segments()
     for side in (-1.0, 1.0):
-        height = rng.uniform(8, 16)
+        height = rng.uniform(*heights_m)
         for t0, t1 in zip(thetas[:-1], thetas[1:], strict=True):
             p0, p1 = ring_point(t0, side * FACADE_OFFSET_M)[0], ring_point(t1, side * FACADE_OFFSET_M)[0]
             if rng.random() < 0.3:
-                height = rng.uniform(8, 16)  # a new building starts
-            if rng.random() < 0.18:
+                height = rng.uniform(*heights_m)  # a new building starts
+            if rng.random() < wall_share:
                 quads.append(vertical_quad(p0, p1, 0.0, rng.uniform(1.5, 3.0), textures.wall(rng), WALL))
                 tree_spots.append((0.5 * (t0 + t1), side * (FACADE_OFFSET_M - 1.5)))
             else:
@@ -440,11 +446,13 @@ def make_world(preset: str, seed: int) -> World:
     """The street for a preset: "static" (no movers, no vegetation, plain sky), "dynamic" (oncoming traffic,
     a stop-and-go queue and crowds walking the camera's way at walking pace), "loop" (lighter free-flowing traffic
     and walkers, no queue or crowds), "quiet" (one car each way, one parked, two walkers: movers ~6 % of the pixels;
-    alternated with "static" streets, 3.4 %, as rare as the smallest class of the paper's Table II)."""
+    alternated with "static" streets, 3.4 %, as rare as the smallest class of the paper's Table II), "canyon"
+    (dynamic's movers between 16-30 m façades, no trees: unstable is the cloudy sky alone, ~3 % of the pixels, the
+    paper's Table II proportions: unstable 2.7 %, moving 36 %, static 62 %; ours ~3 / 25 / 72)."""
     if preset not in PRESETS:
         raise MdvioError(f"world preset {preset!r} is not one of {', '.join(PRESETS)}")
     rng = np.random.default_rng([seed, 1])
-    buildings, tree_spots = _buildings(rng)
+    buildings, tree_spots = _buildings(rng, CANYON_FACADE_HEIGHT_M, 0.0) if preset == "canyon" else _buildings(rng)
     quads = _ground(rng) + buildings + _poles_and_signs(rng)
     if preset == "static":
         return World(quads, [], cloudy_sky=False, seed=seed)
