@@ -6,11 +6,12 @@ a mean of 1 per pixel (class balance alone, at the plain loss's scale), their sq
 summing to 1: half the paper's log prior), and plain cross-entropy.
 
 Usage: python bench/train_reweight_ablation.py [--config quick|hires|...] [--seed N] [--out /tmp/ablation]
-       [--rows paper unit-mean sqrt plain] [--max-minutes M] [--worlds quiet static] [--heldout-sequences N]
+       [--rows paper unit-mean sqrt plain] [--max-minutes M] [--worlds quiet static | canyon] [--heldout-sequences N]
        [--train-sequences N] [--teacher runs/hires1/teacher.pth]
 The first row renders the data and trains the teacher (unless `--teacher` names one); the others reuse them (hard
 links, same bytes). `--worlds` trains and evaluates on other world presets than the config's, cycled over the same
-seeds and motion styles: `quiet static` makes movers ~3 % of the pixels, the paper's smallest class's share.
+seeds and motion styles: `quiet static` makes movers ~3 % of the pixels, the paper's smallest class's share;
+`canyon` makes the sky (unstable) ~3 % and movers ~28 %, the paper's Table II proportions class by class.
 `--train-sequences` trains on fewer (or more) streets than the config's, for a held-out score limited by how
 much the net has seen (as the paper's Cityscapes validation IoU of ~75 is) rather than by its training.
 """

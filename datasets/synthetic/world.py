@@ -448,7 +448,7 @@ def make_world(preset: str, seed: int) -> World:
     and walkers, no queue or crowds), "quiet" (one car each way, one parked, two walkers: movers ~6 % of the pixels;
     alternated with "static" streets, 3.4 %, as rare as the smallest class of the paper's Table II), "canyon"
     (dynamic's movers between 16-30 m façades, no trees: unstable is the cloudy sky alone, ~3 % of the pixels, the
-    paper's Table II proportions: unstable 2.7 %, moving 36 %, static 62 %; ours ~3 / 25 / 72)."""
+    paper's Table II proportions: unstable 2.7 %, moving 36 %, static 62 %; ours 1.5-4.4 / 27-32 / 66-68)."""
     if preset not in PRESETS:
         raise MdvioError(f"world preset {preset!r} is not one of {', '.join(PRESETS)}")
     rng = np.random.default_rng([seed, 1])
