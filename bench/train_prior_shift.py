@@ -5,7 +5,8 @@ class shares).
 A loss weighted by w_j is minimised by p_w(j | x) proportional to w_j p(j | x): its logits are the plain
 loss's plus log w_j. So a plain-loss net at s = +1 decides as a re-weighted one would, and a re-weighted net
 at s = -1 as a plain one; where these pairs score alike, re-weighting changed the decision rule, not what the
-network learnt. The IoU-best s says where each class's boundary should sit.
+network learnt. The IoU-best s says where each class's boundary should sit. Each run and shift is scored
+twice: over every pixel, and at the corners the pipeline's FAST detector finds (what the static-only filter sees).
 
 Usage: python bench/train_prior_shift.py RUN_DIR [RUN_DIR ...] [--shifts -1 -0.5 0 0.5 1]
 A run folder holds `vio train`'s mdnet.pt, heldout.pt and report.json.
@@ -25,6 +26,7 @@ from frontend.mdnet import MDNet
 from frontend.train.data import Frame, PreparedSet
 from frontend.train.evaluate import (
     confusion,
+    corner_confusion,
     iou_from_confusion,
     labels_from_logits,
     pixel_logits,
@@ -39,37 +41,59 @@ def log_weights(run_dir: Path) -> np.ndarray:
     return -np.log(shares)
 
 
-def shifted_confusions(net: MDNet, frames: list[Frame], log_w: np.ndarray, shifts: list[float]) -> list[np.ndarray]:
-    """`(3, 3)` confusion of `net` on `frames` for each logit shift s (the net runs once a frame)."""
-    confs = [np.zeros((3, 3), np.int64) for _ in shifts]
+def shifted_confusions(
+    net: MDNet, frames: list[Frame], log_w: np.ndarray, shifts: list[float]
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """`(3, 3)` pixel and corner confusions of `net` on `frames` for each logit shift s (one net pass a frame)."""
+    confs = [(np.zeros((3, 3), np.int64), np.zeros((3, 3), np.int64)) for _ in shifts]
     for gray, labels in frames:
         logits = pixel_logits(net, gray)
-        for conf, s in zip(confs, shifts, strict=True):
-            conf += confusion(labels_from_logits(logits, s * log_w), labels)
+        for (pixel, corner), s in zip(confs, shifts, strict=True):
+            pred = labels_from_logits(logits, s * log_w)
+            pixel += confusion(pred, labels)
+            corner += corner_confusion(pred, labels, gray)
     return confs
 
 
-def shifted_scores(run_dir: Path, shifts: list[float]) -> list[tuple[float, dict, dict]]:
-    """`(s, IoU, recall/precision)` of the run's net on its held-out frames for each logit shift s."""
+def shifted_scores(run_dir: Path, shifts: list[float]) -> dict[str, list[tuple[float, dict, dict]]]:
+    """`{"pixels" | "corners": [(s, IoU, recall/precision), ...]}` of the run's net on its held-out frames."""
     heldout = PreparedSet.load(run_dir / "heldout.pt")
     frames = list(zip(heldout.images, heldout.labels, strict=True))
     confs = shifted_confusions(load_mdnet(run_dir / "mdnet.pt"), frames, log_weights(run_dir), shifts)
-    return [(s, iou_from_confusion(c), recall_precision_from_confusion(c)) for s, c in zip(shifts, confs, strict=True)]
+    scored = {}
+    for k, where in enumerate(("pixels", "corners")):
+        scored[where] = [
+            (s, iou_from_confusion(c[k]), recall_precision_from_confusion(c[k]))
+            for s, c in zip(shifts, confs, strict=True)
+        ]
+    return scored
+
+
+def corner_class_counts(run_dir: Path) -> list[int]:
+    """Labelled FAST corners of each class on the run's held-out frames (how many points a corner IoU rests on)."""
+    heldout = PreparedSet.load(run_dir / "heldout.pt")
+    return sum(corner_confusion(lab, lab, g).sum(1) for g, lab in zip(heldout.images, heldout.labels, strict=True))
 
 
 def main() -> None:
-    """Print one table row per run and shift."""
+    """Print one table row per run and shift, over the pixels and then over the FAST corners."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path)
     parser.add_argument("--shifts", nargs="+", type=float, default=[-1.0, -0.5, 0.0, 0.5, 1.0])
     args = parser.parse_args()
     torch.set_num_threads(2)
-    print(f"{'run':28s} {'s':>5s}  IoU {' / '.join(MOTION_CLASS_NAMES)} / mean   recall / precision of each class")
+    scores = {run: shifted_scores(run, args.shifts) for run in args.runs}
+    names = (*MOTION_CLASS_NAMES, "mean")
+    for where in ("pixels", "corners"):
+        print(f"{where}: {'run':28s} {'s':>5s}  IoU {' / '.join(names)}   recall/precision of each class")
+        for run, by_where in scores.items():
+            for s, iou, rp in by_where[where]:
+                ious = " / ".join(f"{iou[k]:4.1f}" for k in names)
+                rec_prec = "  ".join(f"{rp['recall'][k]:4.1f}/{rp['precision'][k]:4.1f}" for k in MOTION_CLASS_NAMES)
+                print(f"{where}: {str(run)[-28:]:28s} {s:+5.1f}  {ious}   {rec_prec}")
     for run in args.runs:
-        for s, iou, rp in shifted_scores(run, args.shifts):
-            ious = " / ".join(f"{iou[k]:4.1f}" for k in (*MOTION_CLASS_NAMES, "mean"))
-            rec_prec = "  ".join(f"{rp['recall'][k]:4.1f}/{rp['precision'][k]:4.1f}" for k in MOTION_CLASS_NAMES)
-            print(f"{str(run)[-28:]:28s} {s:+5.1f}  {ious}   {rec_prec}")
+        counts = corner_class_counts(run).tolist()
+        print(f"{str(run)[-28:]}: held-out FAST corners {' / '.join(MOTION_CLASS_NAMES)}: {counts}")
 
 
 if __name__ == "__main__":

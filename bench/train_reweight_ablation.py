@@ -96,17 +96,21 @@ def main() -> None:
         _share(out / args.rows[0], run_dir)  # same data and teacher for every row
         report = run_training(replace(cfg, **ROWS[row]), run_dir, teacher_path=args.teacher, hpatches=None)
         results[row] = report["evaluation"]
-    print(f"{'':10s} IoU unstable / moving / static / mean   cosine   recall (u/m/s)      precision (u/m/s)")
+    print(
+        f"{'':10s} IoU unstable / moving / static / mean   cosine   recall (u/m/s)      precision (u/m/s)"
+        "    corner IoU (u/m/s/mean)"
+    )
     for row, ev in results.items():
         iou, rec, prec = ev["heldout_iou"], ev["heldout_recall"], ev["heldout_precision"]
         print(
-            f"{row:10s} {iou['unstable']:5.1f} / {iou['moving']:4.1f} / {iou['static']:4.1f} / {iou['mean']:4.1f}"
-            f"   {ev['heldout_corner_cosine']:.3f}   {_triple(rec)}   {_triple(prec)}"
+            f"{row:10s} {_classes(iou, True)}   {ev['heldout_corner_cosine']:.3f}   {_classes(rec)}   {_classes(prec)}"
+            f"   {_classes(ev['heldout_corner_iou'], True)}"
         )
 
 
-def _triple(per_class: dict[str, float]) -> str:
-    return " / ".join(f"{per_class[k]:4.1f}" for k in ("unstable", "moving", "static"))
+def _classes(per_class: dict[str, float], with_mean: bool = False) -> str:
+    keys = ("unstable", "moving", "static", "mean") if with_mean else ("unstable", "moving", "static")
+    return " / ".join(f"{per_class[k]:4.1f}" for k in keys)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,11 @@ def test_quick_config_trains_beats_majority_and_saves(tmp_path):
     ev = report["evaluation"]
     assert ev["heldout_iou"]["mean"] > ev["majority_baseline_iou"]["mean"] + 10.0, ev
     assert 0.0 < ev["heldout_corner_cosine"] <= 1.0
+    # at the FAST corners, which sit on class boundaries, the quick net is far weaker than over pixels
+    # (measured 25.9 vs 57.2) but still beats answering "static" at every corner (23.7)
+    assert sum(ev["heldout_corner_class_fraction"]) == pytest.approx(1.0)
+    corner_mean = ev["heldout_corner_iou"]["mean"]
+    assert max(ev["heldout_corner_class_fraction"]) * 100 / 3 < corner_mean < ev["heldout_iou"]["mean"] - 10.0, ev
     # the teacher was trained (loss fell) and saved in the official layout
     assert report["teacher"]["loss_last"] < report["teacher"]["loss_first"]
     assert isinstance(load_hardnet(tmp_path / "teacher.pth"), HardNetDense)

@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 import torch
 
+from frontend.config import FrontendConfig
 from frontend.mdnet import PRESETS, MDNet
-from frontend.train.evaluate import confusion, iou_from_confusion, predict_labels, recall_precision_from_confusion
+from frontend.train.evaluate import (
+    confusion,
+    corner_confusion,
+    iou_from_confusion,
+    predict_labels,
+    recall_precision_from_confusion,
+)
 
 
 def test_iou_recall_and_precision_of_a_known_confusion():
@@ -35,3 +42,18 @@ def test_a_logit_bias_shifts_the_decision_and_none_is_no_shift():
     assert np.all(predict_labels(net, gray, np.array([0.0, 50.0, 0.0])) == 1)
     # a constant on every class changes no argmax: only the ratios of class weights matter
     assert np.array_equal(predict_labels(net, gray, np.full(3, -7.0)), plain)
+
+
+def test_corner_confusion_counts_the_fast_corners_only_not_the_pixels():
+    # corners only in the left half (noise), the right half flat; left unstable, right static
+    gray = np.full((96, 160), 128, np.uint8)
+    gray[:, :70] = np.random.default_rng(0).integers(0, 256, (96, 70), dtype=np.uint8)
+    labels = np.full(gray.shape, 2, np.uint8)
+    labels[:, :80] = 0
+    labels[:4] = 255  # void rows are not counted, at corners as over pixels
+    pred = np.full(gray.shape, 2, np.uint8)  # "static" everywhere: right on the pixels' half, wrong at every corner
+    conf = corner_confusion(pred, labels, gray)
+    n = conf.sum()
+    assert 20 < n <= FrontendConfig().max_features
+    assert conf[0, 2] == n  # every counted corner is an unstable one called static
+    assert iou_from_confusion(confusion(pred, labels))["static"] == pytest.approx(100 * 80 / 160, abs=0.1)

@@ -1,5 +1,5 @@
-"""Scores of a trained MD-Net on held-out synthetic frames: per-class and mean IoU (with the trivial
-majority-class baseline), and the student-teacher descriptor cosine at FAST corners."""
+"""Scores of a trained MD-Net on held-out synthetic frames: per-class and mean IoU over pixels and over FAST
+corners (with the trivial majority-class baseline), and the student-teacher descriptor cosine at FAST corners."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import numpy as np
 import torch
 
 from datasets.motion_labels import MOTION_CLASS_NAMES
+from frontend.config import FrontendConfig
+from frontend.fast import detect_fast
 from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from frontend.mdnet import NUM_CLASSES, MDNet, cell_offset_px
 from frontend.sampling import sample_descriptors
@@ -61,14 +63,30 @@ def recall_precision_from_confusion(conf: np.ndarray) -> dict[str, dict[str, flo
     return {k: {n: float(100.0 * x) for n, x in zip(MOTION_CLASS_NAMES, v, strict=True)} for k, v in scores.items()}
 
 
-def segmentation_confusion(net: MDNet, frames: list[Frame]) -> np.ndarray:
-    """`(3, 3)` counts [true, predicted] of `net` on `frames` (gray, labels at network resolution)."""
-    return sum(confusion(predict_labels(net, g), lab) for g, lab in frames)
+def corner_confusion(pred: np.ndarray, labels: np.ndarray, gray: np.ndarray) -> np.ndarray:
+    """`(3, 3)` counts [true, predicted] only at the corners the pipeline's FAST detector (its default settings)
+    finds in `gray`: the points the static-only filter decides on, far more often on class boundaries than
+    pixels are."""
+    cfg = FrontendConfig()
+    uv = detect_fast(gray, cfg.fast_threshold, cfg.max_features, (cfg.grid_rows, cfg.grid_cols), cfg.border_px)
+    cols, rows = np.round(uv).astype(int).T
+    return confusion(pred[rows, cols], labels[rows, cols])
+
+
+def segmentation_confusions(net: MDNet, frames: list[Frame]) -> tuple[np.ndarray, np.ndarray]:
+    """`(3, 3)` counts [true, predicted] of `net` on `frames` (gray, labels at network resolution), over every
+    pixel and over the FAST corners (see `corner_confusion`)."""
+    pixel, corner = np.zeros((3, 3), np.int64), np.zeros((3, 3), np.int64)
+    for gray, labels in frames:
+        pred = predict_labels(net, gray)
+        pixel += confusion(pred, labels)
+        corner += corner_confusion(pred, labels, gray)
+    return pixel, corner
 
 
 def segmentation_iou(net: MDNet, frames: list[Frame]) -> dict[str, float]:
-    """IoU (percent) of `net` on `frames` (gray, labels at network resolution)."""
-    return iou_from_confusion(segmentation_confusion(net, frames))
+    """Pixel IoU (percent) of `net` on `frames` (gray, labels at network resolution)."""
+    return iou_from_confusion(segmentation_confusions(net, frames)[0])
 
 
 def majority_iou(frames: list[Frame], majority: int) -> dict[str, float]:

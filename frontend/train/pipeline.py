@@ -24,7 +24,7 @@ from frontend.train.evaluate import (
     iou_from_confusion,
     majority_iou,
     recall_precision_from_confusion,
-    segmentation_confusion,
+    segmentation_confusions,
 )
 from frontend.train.matching import sequence_accuracy
 from frontend.train.teacher_train import train_teacher
@@ -91,10 +91,12 @@ def evaluate_all(net: MDNet, teacher: HardNetDense, train: PreparedSet, heldout:
     """IoU (and the majority baseline), student-teacher cosine, and HPatches MMA when a folder is given."""
     frames = list(zip(heldout.images, heldout.labels, strict=True))
     majority = int(np.argmax(train.class_counts()))
-    conf = segmentation_confusion(net, frames)
+    conf, corner_conf = segmentation_confusions(net, frames)
     report = {
         "heldout_iou": iou_from_confusion(conf),
         **{f"heldout_{k}": v for k, v in recall_precision_from_confusion(conf).items()},
+        "heldout_corner_iou": iou_from_confusion(corner_conf),
+        "heldout_corner_class_fraction": (corner_conf.sum(1) / max(corner_conf.sum(), 1)).tolist(),
         "majority_baseline_iou": majority_iou(frames, majority),
         "heldout_corner_cosine": corner_cosine(net, teacher, frames),
         "train_class_fraction": (train.class_counts() / train.class_counts().sum()).tolist(),
