@@ -72,7 +72,8 @@ def shifted_scores(run_dir: Path, shifts: list[float]) -> dict[str, list[tuple[f
 def corner_class_counts(run_dir: Path) -> list[int]:
     """Labelled FAST corners of each class on the run's held-out frames (how many points a corner IoU rests on)."""
     heldout = PreparedSet.load(run_dir / "heldout.pt")
-    return sum(corner_confusion(lab, lab, g).sum(1) for g, lab in zip(heldout.images, heldout.labels, strict=True))
+    confs = (corner_confusion(lab, lab, g) for g, lab in zip(heldout.images, heldout.labels, strict=True))
+    return sum(confs).sum(1).tolist()
 
 
 def main() -> None:
@@ -92,7 +93,7 @@ def main() -> None:
                 rec_prec = "  ".join(f"{rp['recall'][k]:4.1f}/{rp['precision'][k]:4.1f}" for k in MOTION_CLASS_NAMES)
                 print(f"{where}: {str(run)[-28:]:28s} {s:+5.1f}  {ious}   {rec_prec}")
     for run in args.runs:
-        counts = corner_class_counts(run).tolist()
+        counts = corner_class_counts(run)
         print(f"{str(run)[-28:]}: held-out FAST corners {' / '.join(MOTION_CLASS_NAMES)}: {counts}")
 
 
