@@ -65,8 +65,8 @@ def recall_precision_from_confusion(conf: np.ndarray) -> dict[str, dict[str, flo
 
 def corner_confusion(pred: np.ndarray, labels: np.ndarray, gray: np.ndarray) -> np.ndarray:
     """`(3, 3)` counts [true, predicted] only at the corners the pipeline's FAST detector (its default settings)
-    finds in `gray`: the points the static-only filter decides on, far more often on class boundaries than
-    pixels are."""
+    finds in `gray` (at network resolution; the pipeline detects at full size): the points the static-only filter
+    decides on, far more often on class boundaries than pixels are."""
     cfg = FrontendConfig()
     uv = detect_fast(gray, cfg.fast_threshold, cfg.max_features, (cfg.grid_rows, cfg.grid_cols), cfg.border_px)
     cols, rows = np.round(uv).astype(int).T
