@@ -27,6 +27,7 @@ from frontend.train.data import Frame, PreparedSet
 from frontend.train.evaluate import (
     confusion,
     corner_confusion,
+    corner_pixels,
     iou_from_confusion,
     labels_from_logits,
     pixel_logits,
@@ -47,16 +48,17 @@ def shifted_confusions(
     """`(3, 3)` pixel and corner confusions of `net` on `frames` for each logit shift s (one net pass a frame)."""
     confs = [(np.zeros((3, 3), np.int64), np.zeros((3, 3), np.int64)) for _ in shifts]
     for gray, labels in frames:
-        logits = pixel_logits(net, gray)
+        logits, corners = pixel_logits(net, gray), corner_pixels(gray)
         for (pixel, corner), s in zip(confs, shifts, strict=True):
             pred = labels_from_logits(logits, s * log_w)
             pixel += confusion(pred, labels)
-            corner += corner_confusion(pred, labels, gray)
+            corner += corner_confusion(pred, labels, corners)
     return confs
 
 
-def shifted_scores(run_dir: Path, shifts: list[float]) -> dict[str, list[tuple[float, dict, dict]]]:
-    """`{"pixels" | "corners": [(s, IoU, recall/precision), ...]}` of the run's net on its held-out frames."""
+def shifted_scores(run_dir: Path, shifts: list[float]) -> tuple[dict[str, list[tuple[float, dict, dict]]], list]:
+    """`{"pixels" | "corners": [(s, IoU, recall/precision), ...]}` of the run's net on its held-out frames, and
+    the labelled corners of each class (how many points a corner IoU rests on)."""
     heldout = PreparedSet.load(run_dir / "heldout.pt")
     frames = list(zip(heldout.images, heldout.labels, strict=True))
     confs = shifted_confusions(load_mdnet(run_dir / "mdnet.pt"), frames, log_weights(run_dir), shifts)
@@ -66,14 +68,7 @@ def shifted_scores(run_dir: Path, shifts: list[float]) -> dict[str, list[tuple[f
             (s, iou_from_confusion(c[k]), recall_precision_from_confusion(c[k]))
             for s, c in zip(shifts, confs, strict=True)
         ]
-    return scored
-
-
-def corner_class_counts(run_dir: Path) -> list[int]:
-    """Labelled FAST corners of each class on the run's held-out frames (how many points a corner IoU rests on)."""
-    heldout = PreparedSet.load(run_dir / "heldout.pt")
-    confs = (corner_confusion(lab, lab, g) for g, lab in zip(heldout.images, heldout.labels, strict=True))
-    return sum(confs).sum(1).tolist()
+    return scored, confs[0][1].sum(1).tolist()  # a confusion's row sums count the labels, whatever the shift
 
 
 def main() -> None:
@@ -87,13 +82,12 @@ def main() -> None:
     names = (*MOTION_CLASS_NAMES, "mean")
     for where in ("pixels", "corners"):
         print(f"{where}: {'run':28s} {'s':>5s}  IoU {' / '.join(names)}   recall/precision of each class")
-        for run, by_where in scores.items():
+        for run, (by_where, _) in scores.items():
             for s, iou, rp in by_where[where]:
                 ious = " / ".join(f"{iou[k]:4.1f}" for k in names)
                 rec_prec = "  ".join(f"{rp['recall'][k]:4.1f}/{rp['precision'][k]:4.1f}" for k in MOTION_CLASS_NAMES)
                 print(f"{where}: {str(run)[-28:]:28s} {s:+5.1f}  {ious}   {rec_prec}")
-    for run in args.runs:
-        counts = corner_class_counts(run)
+    for run, (_, counts) in scores.items():
         print(f"{str(run)[-28:]}: held-out FAST corners {' / '.join(MOTION_CLASS_NAMES)}: {counts}")
 
 

@@ -9,6 +9,7 @@ from frontend.mdnet import PRESETS, MDNet
 from frontend.train.evaluate import (
     confusion,
     corner_confusion,
+    corner_pixels,
     iou_from_confusion,
     predict_labels,
     recall_precision_from_confusion,
@@ -52,7 +53,7 @@ def test_corner_confusion_counts_the_fast_corners_only_not_the_pixels():
     labels[:, :80] = 0
     labels[:4] = 255  # void rows are not counted, at corners as over pixels
     pred = np.full(gray.shape, 2, np.uint8)  # "static" everywhere: right on the pixels' half, wrong at every corner
-    conf = corner_confusion(pred, labels, gray)
+    conf = corner_confusion(pred, labels, corner_pixels(gray))
     n = conf.sum()
     assert 20 < n <= FrontendConfig().max_features
     assert conf[0, 2] == n  # every counted corner is an unstable one called static

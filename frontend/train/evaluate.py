@@ -63,14 +63,19 @@ def recall_precision_from_confusion(conf: np.ndarray) -> dict[str, dict[str, flo
     return {k: {n: float(100.0 * x) for n, x in zip(MOTION_CLASS_NAMES, v, strict=True)} for k, v in scores.items()}
 
 
-def corner_confusion(pred: np.ndarray, labels: np.ndarray, gray: np.ndarray) -> np.ndarray:
-    """`(3, 3)` counts [true, predicted] only at the corners the pipeline's FAST detector (its default settings)
-    finds in `gray` (at network resolution; the pipeline detects at full size): the points the static-only filter
-    decides on, far more often on class boundaries than pixels are."""
+def corner_pixels(gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`(rows, cols)` of the corners the pipeline's FAST detector (its default settings) finds in `gray` (at
+    network resolution; the pipeline detects at full size): the points the static-only filter decides on, far
+    more often on class boundaries than pixels are."""
     cfg = FrontendConfig()
     uv = detect_fast(gray, cfg.fast_threshold, cfg.max_features, (cfg.grid_rows, cfg.grid_cols), cfg.border_px)
     cols, rows = np.round(uv).astype(int).T
-    return confusion(pred[rows, cols], labels[rows, cols])
+    return rows, cols
+
+
+def corner_confusion(pred: np.ndarray, labels: np.ndarray, corners: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """`(3, 3)` counts [true, predicted] only at `corners` (`corner_pixels` of the frame)."""
+    return confusion(pred[corners], labels[corners])
 
 
 def segmentation_confusions(net: MDNet, frames: list[Frame]) -> tuple[np.ndarray, np.ndarray]:
@@ -80,7 +85,7 @@ def segmentation_confusions(net: MDNet, frames: list[Frame]) -> tuple[np.ndarray
     for gray, labels in frames:
         pred = predict_labels(net, gray)
         pixel += confusion(pred, labels)
-        corner += corner_confusion(pred, labels, gray)
+        corner += corner_confusion(pred, labels, corner_pixels(gray))
     return pixel, corner
 
 
