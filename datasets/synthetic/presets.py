@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from datasets.synthetic.world import PRESETS as WORLD_PRESETS
 from vio.errors import MdvioError
 
 
@@ -16,12 +17,13 @@ class Preset:
     default_duration_s: float
 
 
+LAP_DURATION_S = 90.0  # the loop preset drives exactly one closed lap in its duration
+STREET_DURATION_S = 20.0
+
+# One sequence preset per world preset, so a new street needs naming once (in `world.PRESETS`).
 PRESETS = {
-    "static": Preset("static", loop=False, default_duration_s=20.0),
-    "dynamic": Preset("dynamic", loop=False, default_duration_s=20.0),
-    "loop": Preset("loop", loop=True, default_duration_s=90.0),
-    "quiet": Preset("quiet", loop=False, default_duration_s=20.0),
-    "canyon": Preset("canyon", loop=False, default_duration_s=20.0),
+    name: Preset(name, loop=name == "loop", default_duration_s=LAP_DURATION_S if name == "loop" else STREET_DURATION_S)
+    for name in WORLD_PRESETS
 }
 
 
