@@ -11,10 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from datasets.motion_labels import cityscapes_to_motion
+from datasets.labelled_images import read_pair
+from datasets.motion_labels import MOTION_LUT
 from vio.errors import InputError
 
 IMAGE_SUFFIX = "_leftImg8bit.png"
@@ -54,36 +54,14 @@ def list_cityscapes(root: str | Path, split: str = "train") -> list[CityscapesIt
     return items
 
 
-def _read(path: Path, flags: int) -> np.ndarray:
-    img = cv2.imread(str(path), flags)
-    if img is None:
-        raise InputError(f"{path}: cannot decode image")
-    return img
-
-
 def read_item(item: CityscapesItem, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Grayscale image `(H, W)` uint8 and motion labels `(H, W)` uint8, both resized by `scale`.
-
-    The image is resized with area interpolation, the labels with nearest neighbour (ids must not blend).
+    """Grayscale image `(H, W)` uint8 and motion labels `(H, W)` uint8, both resized by `scale`
+    (`datasets.labelled_images.read_pair`).
 
     Raises:
         InputError: when a file cannot be decoded or the two sizes differ.
     """
-    image = _read(item.image_path, cv2.IMREAD_UNCHANGED)
-    gray = image if image.ndim == 2 else cv2.cvtColor(image[..., :3], cv2.COLOR_BGR2GRAY)
-    if gray.dtype != np.uint8:
-        raise InputError(f"{item.image_path}: expected an 8-bit image, got {gray.dtype}")
-    label_ids = _read(item.label_path, cv2.IMREAD_UNCHANGED)
-    if label_ids.ndim != 2:
-        raise InputError(f"{item.label_path}: labelIds must be single-channel, got shape {label_ids.shape}")
-    if label_ids.shape != gray.shape:
-        raise InputError(f"{item.label_path}: size {label_ids.shape} differs from image {gray.shape}")
-    labels = cityscapes_to_motion(label_ids)
-    if scale != 1.0:
-        size = (max(1, round(gray.shape[1] * scale)), max(1, round(gray.shape[0] * scale)))
-        gray = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
-        labels = cv2.resize(labels, size, interpolation=cv2.INTER_NEAREST)
-    return gray, labels
+    return read_pair(item.image_path, item.label_path, MOTION_LUT, scale)
 
 
 class CityscapesMotion:
@@ -92,6 +70,7 @@ class CityscapesMotion:
     def __init__(self, root: str | Path, split: str = "train", scale: float = 1.0) -> None:
         self.items = list_cityscapes(root, split)
         self.scale = scale
+        self.names = [item.stem for item in self.items]
 
     def __len__(self) -> int:
         return len(self.items)

@@ -1,61 +1,53 @@
-"""Cityscapes semantic label ids -> motion attributes (the paper's Table I), as a 256-entry lookup table.
+"""Semantic label ids -> motion attributes, as 256-entry lookup tables read from the class maps in
+`datasets/class_maps/<name>.yaml` (the paper's Table I for Cityscapes; the same grouping for CamVid).
 
 Motion-attribute ids follow docs/conventions: 0 unstable, 1 moving, 2 static, 255 void (ignored in the loss).
-Use as `MOTION_LUT[label_ids]` on a uint8 `labelIds` image.
+Use as `lut[label_ids]` on a uint8 label image.
 """
 
 from __future__ import annotations
 
+from functools import cache
+from pathlib import Path
+
 import numpy as np
+import yaml
 
 UNSTABLE, MOVING, STATIC, VOID = 0, 1, 2, 255
 MOTION_CLASS_NAMES = ("unstable", "moving", "static")
-
-# Cityscapes `labelIds` (cityscapesScripts labels.py) by motion attribute.
-CITYSCAPES_UNSTABLE = {21: "vegetation", 22: "terrain", 23: "sky"}
-CITYSCAPES_MOVING = {
-    4: "static",  # Cityscapes' "static" class holds movable clutter (bins, signs on stands): Table I calls it moving
-    5: "dynamic",
-    19: "traffic light",
-    24: "person",
-    25: "rider",
-    26: "car",
-    27: "truck",
-    28: "bus",
-    29: "caravan",
-    30: "trailer",
-    31: "train",
-    32: "motorcycle",
-    33: "bicycle",
-}
-CITYSCAPES_STATIC = {
-    6: "ground",
-    7: "road",
-    8: "sidewalk",
-    9: "parking",
-    10: "rail track",
-    11: "building",
-    12: "wall",
-    13: "fence",
-    14: "guard rail",
-    15: "bridge",
-    16: "tunnel",
-    17: "pole",
-    18: "polegroup",
-    20: "traffic sign",
-}
-# Everything else (0 unlabeled, 1 ego vehicle, 2 rectification border, 3 out of roi, ids > 33) is void.
+CLASS_MAP_DIR = Path(__file__).resolve().parent / "class_maps"
 
 
-def _build_lut() -> np.ndarray:
+def lut_from_map(class_map: dict) -> np.ndarray:
+    """A read-only `(256,)` uint8 table from `{attribute name: {label id: label name}}`; unlisted ids are void.
+
+    Raises:
+        ValueError: for an unknown attribute name, an id outside 0..254, or an id listed twice.
+    """
     lut = np.full(256, VOID, dtype=np.uint8)
-    for ids, motion in ((CITYSCAPES_UNSTABLE, UNSTABLE), (CITYSCAPES_MOVING, MOVING), (CITYSCAPES_STATIC, STATIC)):
-        lut[list(ids)] = motion
+    seen: set[int] = set()
+    for attribute, ids in class_map.items():
+        if attribute not in MOTION_CLASS_NAMES:
+            raise ValueError(f"class map: unknown attribute {attribute!r}, expected one of {MOTION_CLASS_NAMES}")
+        for label_id in ids or {}:
+            if not isinstance(label_id, int) or not 0 <= label_id < VOID or label_id in seen:
+                raise ValueError(f"class map: label id {label_id!r} invalid or listed twice")
+            seen.add(label_id)
+            lut[label_id] = MOTION_CLASS_NAMES.index(attribute)
     lut.setflags(write=False)
     return lut
 
 
-MOTION_LUT = _build_lut()
+@cache
+def class_map_lut(name: str) -> np.ndarray:
+    """The lookup table of the packaged class map `name` (`cityscapes`, `camvid`)."""
+    path = CLASS_MAP_DIR / f"{name}.yaml"
+    if not path.is_file():
+        raise ValueError(f"no class map {name!r} in {CLASS_MAP_DIR}")
+    return lut_from_map(yaml.safe_load(path.read_text(encoding="utf-8")))
+
+
+MOTION_LUT = class_map_lut("cityscapes")  # the synthetic renderer draws Cityscapes label ids too
 
 
 def cityscapes_to_motion(label_ids: np.ndarray) -> np.ndarray:
