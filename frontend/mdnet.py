@@ -27,16 +27,22 @@ class MDNetConfig:
     `desc_upsample` sub-divides each descriptor cell (pixel shuffle): the descriptor map's stride is
     `STRIDE / desc_upsample` network pixels. `stem_width` (None = `width`) multiplies the channels of the two
     full-resolution convolutions alone, the costliest layers by far at a large input scale.
+    `motion_dilations` puts residual dilated 3x3 convolutions (one per dilation) before the motion head: the
+    backbone sees ~60 px, less than a car door, and "car or wall" needs the context around it.
     """
 
     width: float = 1.0
     input_scale: float = 1.0
     desc_upsample: int = 1
     stem_width: float | None = None
+    motion_dilations: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         if self.desc_upsample < 1 or STRIDE % self.desc_upsample:
             raise ValueError(f"desc_upsample {self.desc_upsample}: must divide the stride {STRIDE} (1, 2, 4 or 8)")
+        object.__setattr__(self, "motion_dilations", tuple(int(d) for d in self.motion_dilations))
+        if any(d < 1 for d in self.motion_dilations):
+            raise ValueError(f"motion_dilations {self.motion_dilations}: every dilation must be >= 1")
 
     @property
     def desc_stride(self) -> int:
@@ -63,6 +69,11 @@ PRESETS: dict[str, MDNetConfig] = {
     # cpu-fine at 0.75 of the image size, where the cpu-fine weights beat ORB on HPatches; the full-resolution pair
     # of convolutions thinned to 16 channels, since at 32 they alone take half the pass (51 of 115 ms, 2 cores)
     "cpu-hires": MDNetConfig(width=0.5, input_scale=0.75, desc_upsample=2, stem_width=0.25),
+    # cpu-hires with dilated context before the motion head (~60 -> ~280 px seen): on real streets "car or
+    # wall" is decided by the surroundings (bench: docs/experiments/real_streets.md)
+    "cpu-street": MDNetConfig(
+        width=0.5, input_scale=0.75, desc_upsample=2, stem_width=0.25, motion_dilations=(2, 4, 8)
+    ),
 }
 # The preset whose packaged weights `vio run` uses: cpu-hires meets every issue-6 target (IoU 91, cosine 0.91,
 # HPatches above ORB and within 10 % of its teacher), where cpu missed the cosine and ORB ones; in the pipeline
@@ -109,17 +120,35 @@ class Backbone(nn.Module):
         return self.layers(image)
 
 
+class ResidualDilated(nn.Module):
+    """`x + ReLU(BN(conv3x3 dilated(x)))`: widens the receptive field by `2 dilation` cells, same shape out."""
+
+    def __init__(self, channels: int, dilation: int) -> None:
+        super().__init__()
+        self.layers = nn.Sequential(
+            nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation, bias=False),
+            nn.BatchNorm2d(channels),
+            nn.ReLU(inplace=True),
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """`(B, C, h, w) -> (B, C, h, w)`."""
+        return x + self.layers(x)
+
+
 class MotionHead(nn.Module):
-    """N_M: conv3x3 256 + BN + ReLU, conv1x1 3; `(B, C, h, w) -> (B, 3, h, w)` logits (softmax is applied by MDNet)."""
+    """N_M: [residual dilated context convs], conv3x3 256 + BN + ReLU, conv1x1 3; `(B, C, h, w) -> (B, 3, h, w)`
+    logits (softmax is applied by MDNet)."""
 
     def __init__(self, c_in: int, config: MDNetConfig) -> None:
         super().__init__()
         c256 = config.channels(256)
+        self.context = nn.Sequential(*(ResidualDilated(c_in, d) for d in config.motion_dilations))
         self.layers = nn.Sequential(conv_bn_relu(c_in, c256), nn.Conv2d(c256, NUM_CLASSES, 1))
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         """`(B, C, h, w) -> (B, 3, h, w)` logits."""
-        return self.layers(features)
+        return self.layers(self.context(features))
 
 
 class DescriptorHead(nn.Module):

@@ -40,12 +40,28 @@ def test_outputs_have_stride_8_softmax_and_unit_descriptors(preset):
     with torch.inference_mode():
         probs, desc = net(torch.rand(2, 1, 48, 80))
     u = PRESETS[preset].desc_upsample  # cpu-fine and cpu-hires split their descriptor cells in four
-    assert u == {"paper": 1, "cpu": 1, "cpu-fine": 2, "cpu-hires": 2}[preset]
+    assert u == {"paper": 1, "cpu": 1, "cpu-fine": 2, "cpu-hires": 2, "cpu-street": 2}[preset]
     assert net.config.desc_stride == 8 // u
     assert probs.shape == (2, 3, 6, 10) and desc.shape == (2, 128, 6 * u, 10 * u)
     torch.testing.assert_close(probs.sum(dim=1), torch.ones(2, 6, 10))
     assert probs.min() >= 0
     torch.testing.assert_close(desc.norm(dim=1), torch.ones(2, 6 * u, 10 * u))
+
+
+def test_motion_context_widens_only_the_motion_heads_view():
+    street, hires = MDNet(PRESETS["cpu-street"]).eval(), MDNet(PRESETS["cpu-hires"]).eval()
+    assert [m.dilation for m in street.motion.context.modules() if isinstance(m, nn.Conv2d)] == [(2, 2), (4, 4), (8, 8)]
+    assert len(hires.motion.context) == 0
+    # a change 100 px from a cell reaches its class logits through the context, never its descriptor
+    image = torch.rand(1, 1, 200, 320)
+    changed = image.clone()
+    changed[..., :, 200:] = 0.0
+    with torch.inference_mode():
+        (m0, d0), (m1, d1) = street.forward_logits(image), street.forward_logits(changed)
+    cell = (12, 12)  # pixel column ~100: 100 px left of the change
+    assert not torch.allclose(m0[..., cell[0], cell[1]], m1[..., cell[0], cell[1]])
+    torch.testing.assert_close(d0[..., : 2 * 12, : 2 * 13], d1[..., : 2 * 12, : 2 * 13])
+    torch.testing.assert_close(fused_for_inference(street)(image)[0], street(image)[0], atol=1e-5, rtol=1e-4)
 
 
 def test_width_multiplier_shrinks_the_network():

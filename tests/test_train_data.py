@@ -71,7 +71,7 @@ def test_extra_data_folders_read_cityscapes_layout_and_reject_others(tmp_path):
     ((gray, labels),) = frames
     assert gray.shape == labels.shape == (64, 128)  # 0.5 x (128, 256), already a multiple of the stride
     assert set(np.unique(labels)) <= {0, 1, 2, 255}
-    with pytest.raises(InputError, match="neither a Cityscapes layout"):
+    with pytest.raises(InputError, match="not a labelled layout"):
         folder_frames(tmp_path, 0.5)
 
 

@@ -12,6 +12,7 @@ from frontend.hardnet import HardNetDense, load_hardnet
 from frontend.train.config import get_config
 from frontend.train.pipeline import run_training
 from frontend.weights import load_mdnet
+from tests.conftest import shared_path
 from vio.errors import InputError
 
 
@@ -56,3 +57,18 @@ def test_teacher_mines_at_its_own_scale_when_set():
     assert input_scale(hires) == PRESETS["cpu-hires"].input_scale == 0.75
     assert teacher_scale(hires) == teacher_scale(get_config("fine")) == 0.5
     assert teacher_scale(quick) == input_scale(quick) == PRESETS["cpu"].input_scale
+
+
+def test_quick_street_config_learns_real_streets(tmp_path):
+    """`vio train --config quick-street`: a few CamVid frames train both heads; CamVid's val frames (never
+    trained on) score above answering "static" everywhere."""
+    shared_path("camvid")
+    torch.set_num_threads(2)
+    cfg = get_config("quick-street")
+    report = run_training(cfg, tmp_path, hpatches=None, log=lambda _: None)
+    losses = [h["loss"] for h in report["training"]["history"]]
+    assert np.mean(losses[-2:]) < losses[0], losses
+    camvid = report["evaluation"]["real_heldout"]["camvid"]
+    assert camvid["frames"] == cfg.frames_per_folder
+    assert camvid["iou"]["mean"] > camvid["static_baseline_iou"]["mean"] + 10.0, camvid
+    assert load_mdnet(tmp_path / "mdnet.pt").config.motion_dilations == (2, 4, 8)

@@ -1,5 +1,6 @@
 """Augmentation of grayscale training frames: cell-aligned crops (labels and teacher targets follow) and
-photometric changes (brightness, contrast, gamma, blur, noise) applied to the student's input only.
+photometric changes (brightness, contrast, gamma, blur, vignetting, lower resolution, noise) applied to the
+student's input only: real cameras differ from each other and from the renders in all of these.
 
 The teacher's targets come from the clean frame, so the student learns descriptors that survive the changes.
 Scale augmentation is done when frames are prepared (`data.prepare_frames`), since the teacher must see the
@@ -26,6 +27,10 @@ class PhotometricConfig:
     blur_prob: float = 0.3
     blur_sigma_px: tuple[float, float] = (0.5, 1.5)
     noise_std: tuple[float, float] = (0.0, 6.0)  # grey levels
+    vignette_prob: float = 0.3  # lens fall-off: brightness x (1 - k r^2), r = 1 at the crop's corner
+    vignette_k: tuple[float, float] = (0.1, 0.5)
+    lowres_prob: float = 0.2  # a cheaper camera: down-sampled by a factor, then back up (bilinear)
+    lowres_factor: tuple[float, float] = (0.4, 0.8)
 
 
 def random_cell_crop(rng: np.random.Generator, frame_hw: tuple[int, int], crop_hw: tuple[int, int]) -> tuple[int, int]:
@@ -46,5 +51,15 @@ def photometric(rng: np.random.Generator, gray: np.ndarray, cfg: PhotometricConf
     img = (img - mean) * rng.uniform(*cfg.gain) + mean + rng.uniform(*cfg.bias)
     if rng.random() < cfg.blur_prob:
         img = cv2.GaussianBlur(img, (0, 0), rng.uniform(*cfg.blur_sigma_px))
+    if rng.random() < cfg.lowres_prob:
+        f = rng.uniform(*cfg.lowres_factor)
+        h, w = img.shape
+        small = cv2.resize(img, (max(1, round(w * f)), max(1, round(h * f))), interpolation=cv2.INTER_AREA)
+        img = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+    if rng.random() < cfg.vignette_prob:
+        h, w = img.shape
+        v, u = np.mgrid[0:h, 0:w].astype(np.float32)
+        r2 = ((u - (w - 1) / 2) ** 2 + (v - (h - 1) / 2) ** 2) / (((w - 1) / 2) ** 2 + ((h - 1) / 2) ** 2)
+        img = img * (1.0 - rng.uniform(*cfg.vignette_k) * r2)
     img = img + rng.standard_normal(img.shape).astype(np.float32) * rng.uniform(*cfg.noise_std)
     return np.clip(img, 0.0, 255.0)

@@ -1,20 +1,29 @@
-"""The named training configurations: `quick` (the test suite, < 2 min), `hires` (the shipped default weights,
-the cpu-hires network, <= 60 min on 2 cores), `default` and `fine` (the cpu and cpu-fine networks, the same
-budget; `default` made the default weights until cpu-hires) and `paper` (the paper's network and schedule, for a
-GPU).
+"""The named training configurations: `street` (the shipped default weights: real CamVid streets, the EuRoC
+excerpt and synthetic streets, the cpu-street network, <= 90 min on 2 cores), `quick` and `quick-street` (the
+test suite, synthetic and real, < 2 min each), `hires`, `default` and `fine` (the synthetic-only cpu-hires, cpu and
+cpu-fine networks, <= 60 min; they made the earlier defaults) and `paper` (the paper's network and schedule, for
+a GPU).
 
 Every value can be overridden from `vio train` flags through `dataclasses.replace`.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import TypeVar
 
 from frontend.train.synthetic_source import SequenceSpec
 from vio.errors import InvalidValueError, MdvioError
 
 _STYLES = ("handheld", "car", "mav")
+
+
+def shared_data(*parts: str) -> str:
+    """A path under the project's shared data (`$MDVIO_SHARED_DATA`, default `../shared/data` beside the repo)."""
+    root = Path(os.environ.get("MDVIO_SHARED_DATA", Path(__file__).resolve().parents[3] / "shared" / "data"))
+    return str(root.joinpath(*parts))
 
 
 def _specs(worlds: tuple[str, ...], seeds: range, duration_s: float) -> tuple[SequenceSpec, ...]:
@@ -45,6 +54,10 @@ class TeacherConfig:
     seed: int = 0
     max_minutes: float | None = None  # wall-clock cap on the optimisation; the lr decay follows time then
     input_scale: float | None = None  # image resize before mining patches; None = the student preset's
+    real_folders: tuple[str, ...] = ()  # real frames for homography pairs (`real_patches.image_paths`)
+    real_views_per_folder: int = 0  # frames warped per folder
+    real_pairs_per_view: int = 120
+    real_warp: tuple[float, float, float] = (25.0, 0.4, 0.12)  # max rotation deg, log2 scale, perspective share
 
 
 @dataclass(frozen=True)
@@ -73,7 +86,11 @@ class TrainConfig:
     reweight_power: float = 1.0  # w_j ~ N_j^-p: 1 the paper's, 0.5 its square root (`losses.class_weights`)
     seed: int = 0
     max_minutes: float | None = None  # wall-clock cap: the lr schedule follows the clock and stops at its end
-    extra_data: tuple[str, ...] = field(default=())  # Cityscapes-layout or labelled EuRoC folders
+    extra_data: tuple[str, ...] = field(default=())  # labelled folders (`datasets.labelled_images`), split train
+    extra_scales: tuple[float, ...] = (1.0,)  # their scale augmentation, on top of the preset's input scale
+    heldout_data: tuple[str, ...] = field(default=())  # labelled folders scored on their val split, never trained on
+    distil_data: tuple[str, ...] = field(default=())  # unlabelled real frames: descriptor targets only (void labels)
+    frames_per_folder: int | None = None  # cap per extra / held-out / distil folder, evenly spaced (None: all)
 
     def __post_init__(self) -> None:
         if self.reweight_scale not in ("paper", "unit-mean"):
@@ -186,9 +203,59 @@ def _hires() -> TrainConfig:
     return replace(base, name="hires", preset="cpu-hires", max_minutes=30.0, lr0=3e-3, teacher=teacher)
 
 
+def _street() -> TrainConfig:
+    """Real streets and the synthetic ones: CamVid's train split (480x360 street video) at three scales for
+    both heads, the EuRoC excerpt's frames for the descriptor head only, `hires`'s synthetic streets for exact
+    labels and EuRoC's 752x480 geometry; the teacher also learns from homographic pairs of those real frames.
+    The cpu-street network (dilated context), larger crops for that context, half-strength class weights
+    (w^0.5: the paper's full weights lost on the smallest class in the synthetic ablation). CamVid's val split
+    is scored, never trained on."""
+    base = _hires()
+    real = (shared_data("camvid"), shared_data("euroc_v101_micro"))
+    teacher = replace(base.teacher, real_folders=real, real_views_per_folder=80)
+    return replace(
+        base,
+        name="street",
+        preset="cpu-street",
+        teacher=teacher,
+        extra_data=(shared_data("camvid"),),
+        extra_scales=(0.75, 1.0, 4.0 / 3.0),
+        heldout_data=(shared_data("camvid"),),
+        distil_data=(shared_data("euroc_v101_micro"),),
+        reweight_power=0.5,
+        crop_hw=(160, 224),
+        batch_size=8,
+        epochs=400,
+        max_minutes=40.0,
+    )
+
+
+def _quick_street() -> TrainConfig:
+    """`quick` on a few CamVid frames (train for both heads, val scored) and the cpu-street network: the test
+    suite's check that real-data training runs end to end and learns."""
+    base = _quick()
+    return replace(
+        base,
+        name="quick-street",
+        preset="cpu-street",
+        extra_data=(shared_data("camvid"),),
+        heldout_data=(shared_data("camvid"),),
+        frames_per_folder=12,
+        reweight_power=0.5,
+    )
+
+
 Config = TypeVar("Config", TrainConfig, TeacherConfig)
 
-CONFIGS = {"quick": _quick, "default": _default, "fine": _fine, "hires": _hires, "paper": _paper}
+CONFIGS = {
+    "quick": _quick,
+    "quick-street": _quick_street,
+    "default": _default,
+    "fine": _fine,
+    "hires": _hires,
+    "street": _street,
+    "paper": _paper,
+}
 
 
 def override(cfg: Config, **values: object) -> Config:
@@ -197,7 +264,7 @@ def override(cfg: Config, **values: object) -> Config:
 
 
 def get_config(name: str) -> TrainConfig:
-    """The configuration called `name` (quick, default, fine, hires, paper)."""
+    """The configuration called `name` (`CONFIGS`)."""
     if name not in CONFIGS:
         raise MdvioError(f"--config {name!r}: not one of {', '.join(CONFIGS)}")
     return CONFIGS[name]()

@@ -11,17 +11,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 
-from datasets.cityscapes import CityscapesMotion
+from datasets.labelled_images import open_labelled, read_gray
+from datasets.motion_labels import VOID
 from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from frontend.mdnet import DESCRIPTOR_DIM, NUM_CLASSES, STRIDE, cell_offset_px
 from frontend.sampling import sample_descriptors
 from frontend.train.augment import PhotometricConfig, photometric, random_cell_crop
+from frontend.train.real_patches import image_paths
 from frontend.train.synthetic_source import SequenceSpec, render_labelled, resize_pair
-from vio.errors import InputError
 
 DEFAULT_PHOTOMETRIC = PhotometricConfig()
 
@@ -43,37 +43,35 @@ def synthetic_frames(specs: list[SequenceSpec], frames_per_sequence: int, scales
     return frames
 
 
-def _euroc_labelled(root: Path, scale: float) -> list[Frame]:
-    cam = root / "mav0" / "cam0"
-    frames = []
-    for label_path in sorted((cam / "labels").glob("*.png")):
-        image_path = cam / "data" / label_path.name
-        gray = cv2.imread(str(image_path), cv2.IMREAD_GRAYSCALE)
-        labels = cv2.imread(str(label_path), cv2.IMREAD_UNCHANGED)
-        if gray is None or labels is None or labels.shape != gray.shape:
-            raise InputError(f"{image_path}: missing, undecodable, or a size different from {label_path}")
-        frames.append(resize_pair(gray, labels, scale))
-    return frames
+def evenly_spaced(n_items: int, limit: int | None) -> list[int]:
+    """Indices of at most `limit` items spread evenly over `n_items` (all of them when `limit` is None)."""
+    if limit is None or limit >= n_items:
+        return list(range(n_items))
+    return sorted(set(np.linspace(0, n_items - 1, max(limit, 1)).round().astype(int).tolist()))
 
 
-def folder_frames(root: str | Path, scale: float, split: str = "train") -> list[Frame]:
-    """Frames of a Cityscapes-layout folder (`leftImg8bit/<split>`) or an EuRoC folder with motion labels
-    (`mav0/cam0/labels/<t_ns>.png`), resized by `scale` and cropped to the stride.
+def folder_frames(root: str | Path, scale: float, split: str = "train", limit: int | None = None) -> list[Frame]:
+    """Labelled frames of a folder in any layout `datasets.labelled_images.open_labelled` reads (Cityscapes,
+    CamVid-style list files, EuRoC with motion labels), at most `limit` of them evenly spaced, resized by `scale`
+    and cropped to the stride.
 
     Raises:
-        InputError: when the folder is neither layout or holds no labelled frame.
+        InputError: when the folder is none of these layouts or holds no labelled frame.
     """
-    root = Path(root)
-    if (root / "leftImg8bit").is_dir():
-        ds = CityscapesMotion(root, split, scale)
-        frames = [ds[i] for i in range(len(ds))]
-    elif (root / "mav0" / "cam0" / "labels").is_dir():
-        frames = _euroc_labelled(root, scale)
-    else:
-        raise InputError(f"{root}: neither a Cityscapes layout (leftImg8bit/) nor EuRoC with mav0/cam0/labels/")
-    if not frames:
-        raise InputError(f"{root}: no labelled frames found")
-    return [crop_to_stride(*f) for f in frames]
+    ds = open_labelled(root, split, scale)
+    return [crop_to_stride(*ds[i]) for i in evenly_spaced(len(ds), limit)]
+
+
+def distil_frames(root: str | Path, scale: float, limit: int | None = None) -> list[Frame]:
+    """Unlabelled real frames (`real_patches.image_paths`) with every label void: they train the descriptor
+    head on real texture and leave the motion head alone."""
+    paths = image_paths(root)
+    frames = []
+    for i in evenly_spaced(len(paths), limit):
+        gray = read_gray(paths[i])
+        gray, _ = resize_pair(gray, gray, scale)
+        frames.append(crop_to_stride(gray, np.full_like(gray, VOID)))
+    return frames
 
 
 def to_tensor(gray: np.ndarray) -> torch.Tensor:

@@ -18,7 +18,7 @@ import torch
 from frontend.hardnet import HardNetDense, load_hardnet
 from frontend.mdnet import PRESETS, MDNet
 from frontend.train.config import TrainConfig
-from frontend.train.data import PreparedSet, folder_frames, prepare, synthetic_frames
+from frontend.train.data import PreparedSet, distil_frames, folder_frames, prepare, synthetic_frames
 from frontend.train.evaluate import (
     corner_cosine,
     iou_from_confusion,
@@ -78,7 +78,10 @@ def get_data(cfg: TrainConfig, out_dir: Path, teacher: HardNetDense, log) -> tup
     log(f"rendering {len(cfg.sequences)} x {cfg.frames_per_sequence} training frames at scales {cfg.scales}")
     frames = synthetic_frames(list(cfg.sequences), cfg.frames_per_sequence, tuple(s * k for k in cfg.scales))
     for folder in cfg.extra_data:
-        frames += folder_frames(folder, s)
+        for k in cfg.extra_scales:
+            frames += folder_frames(folder, s * k, "train", cfg.frames_per_folder)
+    for folder in cfg.distil_data:
+        frames += distil_frames(folder, s, cfg.frames_per_folder)
     heldout_frames = synthetic_frames(list(cfg.heldout_sequences), cfg.heldout_frames_per_sequence, (s,))
     log(f"teacher targets for {len(frames)} training and {len(heldout_frames)} held-out frames")
     train, heldout = prepare(frames, teacher, stride), prepare(heldout_frames, teacher, stride)
@@ -87,8 +90,29 @@ def get_data(cfg: TrainConfig, out_dir: Path, teacher: HardNetDense, log) -> tup
     return train, heldout
 
 
-def evaluate_all(net: MDNet, teacher: HardNetDense, train: PreparedSet, heldout: PreparedSet, hpatches) -> dict:
-    """IoU (and the majority baseline), student-teacher cosine, and HPatches MMA when a folder is given."""
+def real_heldout(cfg: TrainConfig, net: MDNet, teacher: HardNetDense) -> dict:
+    """Per `cfg.heldout_data` folder (its val split, at the preset's input scale): IoU over pixels and at
+    FAST corners, the answer-static baseline, and the student-teacher cosine."""
+    out = {}
+    for folder in cfg.heldout_data:
+        frames = folder_frames(folder, input_scale(cfg), "val", cfg.frames_per_folder)
+        conf, corner_conf = segmentation_confusions(net, frames)
+        out[Path(folder).name] = {
+            "frames": len(frames),
+            "iou": iou_from_confusion(conf),
+            **recall_precision_from_confusion(conf),
+            "corner_iou": iou_from_confusion(corner_conf),
+            "static_baseline_iou": majority_iou(frames, 2),
+            "corner_cosine": corner_cosine(net, teacher, frames),
+        }
+    return out
+
+
+def evaluate_all(
+    net: MDNet, teacher: HardNetDense, train: PreparedSet, heldout: PreparedSet, hpatches, cfg: TrainConfig
+) -> dict:
+    """IoU (and the majority baseline), student-teacher cosine, the real held-out folders, and HPatches MMA
+    when a folder is given."""
     frames = list(zip(heldout.images, heldout.labels, strict=True))
     majority = int(np.argmax(train.class_counts()))
     conf, corner_conf = segmentation_confusions(net, frames)
@@ -100,6 +124,7 @@ def evaluate_all(net: MDNet, teacher: HardNetDense, train: PreparedSet, heldout:
         "majority_baseline_iou": majority_iou(frames, majority),
         "heldout_corner_cosine": corner_cosine(net, teacher, frames),
         "train_class_fraction": (train.class_counts() / train.class_counts().sum()).tolist(),
+        "real_heldout": real_heldout(cfg, net, teacher),
     }
     if hpatches is not None and Path(hpatches).is_dir():
         report["hpatches"] = {"folder": str(hpatches), **sequence_accuracy(hpatches, net, teacher)}
@@ -143,7 +168,7 @@ def run_training(
             "class_weights": result.weights,
             "student_wall_s": result.wall_s,
         }
-    report["evaluation"] = evaluate_all(net, teacher, train, heldout, hpatches)
+    report["evaluation"] = evaluate_all(net, teacher, train, heldout, hpatches, cfg)
     report["total_wall_s"] = report.get("total_wall_s", 0.0) + time.perf_counter() - t0
     if not eval_only:
         save_mdnet(out_dir / "mdnet.pt", net, {"config": cfg.name, "seed": cfg.seed, "reweight": cfg.reweight})

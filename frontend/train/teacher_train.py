@@ -15,6 +15,7 @@ from tqdm import tqdm
 from frontend.hardnet import HardNetPatch, save_official_checkpoint
 from frontend.train.config import TeacherConfig
 from frontend.train.patches import mine_pairs
+from frontend.train.real_patches import mine_real_pairs
 
 _SAME_PATCH_DIST = 0.008  # HardNet: negatives this close are duplicates of the anchor, not negatives
 
@@ -74,11 +75,15 @@ class TeacherResult:
 def train_teacher(
     cfg: TeacherConfig, scale: float, out_path: str | Path | None = None, device: str = "cpu", progress: bool = True
 ) -> TeacherResult:
-    """Mine pairs at network resolution `scale`, train HardNet for `cfg.steps` steps, save (official layout)."""
+    """Mine pairs at network resolution `scale` (synthetic view pairs, and homographic pairs of real frames
+    when `cfg.real_folders` are given), train HardNet for `cfg.steps` steps, save (official layout)."""
     t0 = time.perf_counter()
     mine = (cfg.views_per_sequence, cfg.pairs_per_view, cfg.seed, scale, cfg.max_rot_deg, cfg.max_trans_m)
     warp = (cfg.warp_rot_deg, cfg.warp_log2_scale)
     train = mine_pairs(cfg.sequences, *mine, warp)
+    if cfg.real_folders and cfg.real_views_per_folder > 0:
+        real = (cfg.real_views_per_folder, cfg.real_pairs_per_view, cfg.seed, scale, cfg.real_warp)
+        train = np.concatenate([train, mine_real_pairs(cfg.real_folders, *real)])
     heldout = mine_pairs(cfg.heldout_sequences, *mine, warp)
     torch.manual_seed(cfg.seed)
     net = HardNetPatch().to(device)

@@ -7,16 +7,19 @@ import json
 
 from frontend.train.config import CONFIGS, TrainConfig, get_config, override
 
-HELP = "Train MD-Net on synthetic (and Cityscapes-layout) data, distilling a HardNet teacher; evaluate it."
+HELP = "Train MD-Net on real (CamVid, Cityscapes layouts) and synthetic streets, distilling a HardNet teacher."
 DEFAULT_HPATCHES = "../shared/data/acceptance/hpatches_v_churchill"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of `vio train` (every schedule value of the named config can be overridden)."""
     parser.add_argument(
-        "--config", choices=sorted(CONFIGS), default="hires", help="named configuration (hires: the shipped default)"
+        "--config", choices=sorted(CONFIGS), default="street", help="named configuration (street: the shipped default)"
     )
-    parser.add_argument("--data", action="append", default=None, help="extra Cityscapes-layout or EuRoC+labels folder")
+    parser.add_argument(
+        "--data", action="append", default=None, help="labelled folder (CamVid list files, Cityscapes, EuRoC+labels)"
+    )
+    parser.add_argument("--heldout-data", action="append", default=None, help="labelled folder scored on its val split")
     parser.add_argument("--teacher", default=None, help="HardNet checkpoint (official layout); default: train one")
     parser.add_argument("--no-reweight", action="store_true", help="plain cross-entropy (paper Table II ablation)")
     parser.add_argument(
@@ -56,6 +59,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         reweight_scale=args.reweight_scale,
         reweight_power=args.reweight_power,
         extra_data=tuple(args.data) if args.data else None,
+        heldout_data=tuple(args.heldout_data) if args.heldout_data else None,
     )
 
 
