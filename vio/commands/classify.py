@@ -1,0 +1,60 @@
+"""`vio classify`: MD-Net's motion classes for every image of a folder or sequence, as class-id PNGs and overlays."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from vio.errors import InputError
+
+HELP = "Classify images with MD-Net: <name>.png class ids (0 unstable, 1 moving, 2 static) and <name>_overlay.png."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags of `vio classify`."""
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--images", help="folder of images (png, jpg, ...; colour is converted to gray)")
+    source.add_argument("--sequence", help="EuRoC/ASL folder: its cam0 frames, named by timestamp")
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--weights", default=None, help="MD-Net weights file (default: the packaged one)")
+    parser.add_argument("--labels", default=None, help="folder of <name>.png label images: score IoU against them")
+    parser.add_argument(
+        "--class-map",
+        choices=("camvid", "cityscapes", "motion"),
+        default="motion",
+        help="what the label images hold: CamVid or Cityscapes ids, or motion ids 0/1/2/255 (default)",
+    )
+    parser.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    """List the images, classify them, print the one-line summary."""
+    from tqdm import tqdm
+
+    from frontend.classifiers import MDNetClassifier
+    from frontend.weights import load_mdnet
+    from vio.classify_images import classify_images, list_images
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
+    if args.labels is not None and not Path(args.labels).is_dir():
+        raise InputError(f"--labels {args.labels}: folder not found")
+    if args.threads < 1:
+        raise InputError(f"--threads {args.threads}: must be >= 1")
+    if args.images:
+        images = list_images(args.images)
+    else:
+        from datasets.euroc import open_euroc
+
+        images = [(str(f.t_ns), Path(f.path)) for f in open_euroc(args.sequence).frames(0)]
+    classifier = MDNetClassifier(load_mdnet(args.weights), args.threads)
+    bar = None if args.no_progress else (lambda items: tqdm(items, desc="vio classify", unit="image", leave=False))
+    class_map = None if args.class_map == "motion" else args.class_map
+    try:
+        totals = classify_images(images, out, classifier, labels_dir=args.labels, class_map=class_map, progress=bar)
+    except OSError as err:
+        raise InputError(f"--out {out}: cannot write ({err})") from err
+    print(f"vio classify: {totals.summary_line(len(images) - len(totals.skipped))} -> {out}")
+    return 0
