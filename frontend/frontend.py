@@ -46,6 +46,7 @@ class FrameStats:
     classified: bool = False  # the classifier (MD-Net / oracle) ran on this frame
     detected: int = 0  # new FAST corners before the motion filter
     new_kept: int = 0  # new corners that became tracks
+    kept_uv: np.ndarray | None = None  # (new_kept, 2) their pixels, for scoring against labels
     filter: FilterCounts = field(default_factory=FilterCounts)  # new corners and re-checked tracks
     desc_rejected: int = 0  # tracks dropped by descriptor verification
     n_tracks: int = 0  # tracks output for this frame
@@ -336,6 +337,7 @@ class Frontend:
         new.ids = np.arange(self.next_id, self.next_id + len(new.uv), dtype=np.int64)
         self.next_id += len(new.uv)
         stats.new_kept = len(new.uv)
+        stats.kept_uv = new.uv
         self.tracks.append(new)
 
 

@@ -34,6 +34,17 @@ def test_motion_filter_off_keeps_moving_corners(synthetic_dynamic_3s, tmp_path):
     assert main([*argv, *ORACLE]) == 0
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["motion_filter"] is False and sum(report["frontend"]["filter_dropped"].values()) == 0
+    assert report["frontend"]["kept_true_class"]["moving"] > 0.02
+
+
+def test_kept_corners_are_scored_against_the_labels(synthetic_dynamic_3s, tmp_path):
+    assert main(["run", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), *ORACLE]) == 0
+    frontend = json.loads((tmp_path / "report.json").read_text())["frontend"]
+    kept = frontend["kept_true_class"]
+    assert kept["corners_labelled"] + kept["corners_void"] == frontend["corners_kept"]
+    assert kept["unstable"] + kept["moving"] + kept["static"] == pytest.approx(1.0, abs=1e-3)
+    # the oracle reads the same labels (a 5x5 window): only corners next to a silhouette slip through
+    assert kept["static"] > 0.97
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -26,6 +26,7 @@ from vio.config import PipelineConfig
 from vio.errors import InputError, MdvioError
 from vio.filter_watch import FilterWatch
 from vio.gyro_prior import body_rotation, camera_rotation
+from vio.kept_true_class import KeptTrueClass
 from vio.prefetch import Prefetcher, load_pair
 from vio.run_output import RunOutput
 from vio.stage_times import StageTimes
@@ -96,6 +97,8 @@ class _Loop:
         self.frame_stats: list[FrameStats] = []
         self.track_lengths = TrackLengths()
         self.filter_watch = FilterWatch()
+        labels_dir = seq.mav0 / "cam0" / "labels"
+        self.kept_true_class = KeptTrueClass(labels_dir) if labels_dir.is_dir() else None
         self.counts: Counter = Counter()
         self.prev_t_ns: int | None = None
         self.bias_gyro = np.zeros(3)
@@ -123,6 +126,8 @@ class _Loop:
             self.times.add(_STAGE_NAMES.get(name, name), ms)
         self.frame_stats.append(stats)
         self.track_lengths.add(obs.track_ids)
+        if self.kept_true_class is not None:
+            self.kept_true_class.add(frame.t_ns, stats.kept_uv)
         warning = self.filter_watch.check(stats.filter)
         if warning:
             log.warning(warning)
@@ -185,6 +190,8 @@ class _Loop:
         frontend.pop("times_ms", None)
         frontend["filter_dropped_share"] = round(self.filter_watch.dropped_share, 4)
         frontend["track_length_frames"] = self.track_lengths.summary()
+        if self.kept_true_class is not None:
+            frontend["kept_true_class"] = self.kept_true_class.summary()
         return {
             "frames_processed": self.counts["frames_processed"],
             "undecodable_images": self.counts["undecodable_image"],
