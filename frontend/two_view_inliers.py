@@ -1,0 +1,84 @@
+"""The paper's Table III measure: the two-view RANSAC inlier ratio of descriptor matches between consecutive
+frames, every method on the same FAST corners (the pipeline's detector).
+
+Matches are mutual nearest neighbours of the descriptors; the inlier ratio is the share of them that a
+fundamental matrix from RANSAC (1 px, uncalibrated: real street folders carry no intrinsics) explains. With the
+motion filter on, only corners MD-Net calls static in their frame are matched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from frontend.classifiers import MDNetClassifier
+from frontend.config import FrontendConfig
+from frontend.descriptors import make_descriptor
+from frontend.fast import detect_fast
+from frontend.motion_filter import static_mask
+
+METHODS = ("mdnet-on", "mdnet-off", "orb", "freak")
+RANSAC_PX = 1.0
+RANSAC_CONFIDENCE = 0.999
+MIN_MATCHES = 8  # the fundamental matrix's 8-point minimum
+
+
+@dataclass
+class FrameFeatures:
+    """One frame's corners `(N, 2)` and their descriptors `(N, D)` for one method."""
+
+    uv: np.ndarray
+    desc: np.ndarray
+
+
+def frame_features(
+    method: str, gray: np.ndarray, net: MDNetClassifier, config: FrontendConfig, n_corners: int
+) -> FrameFeatures:
+    """FAST corners of `gray` described by `method` (`METHODS`); `mdnet-on` keeps the static ones only."""
+    grid = (config.grid_rows, config.grid_cols)
+    uv = detect_fast(gray, config.fast_threshold, n_corners, grid, config.border_px)
+    if method.startswith("mdnet"):
+        analysis = net.analyse(gray)
+        if method == "mdnet-on":
+            uv = uv[static_mask(analysis.class_probs_at(uv), config.static_threshold)]
+        return FrameFeatures(uv, analysis.descriptors_at(uv))
+    extractor = make_descriptor(method)
+    desc, valid = extractor.compute(gray, uv, None)
+    return FrameFeatures(uv[valid], desc[valid])
+
+
+def inlier_ratio(a: FrameFeatures, b: FrameFeatures, binary: bool) -> tuple[float | None, int]:
+    """RANSAC inlier share of the mutual matches of `a` and `b`, and the match count (None below 8 matches)."""
+    if len(a.uv) < MIN_MATCHES or len(b.uv) < MIN_MATCHES:
+        return None, 0
+    matcher = cv2.BFMatcher(cv2.NORM_HAMMING if binary else cv2.NORM_L2, crossCheck=True)
+    matches = matcher.match(np.ascontiguousarray(a.desc), np.ascontiguousarray(b.desc))
+    if len(matches) < MIN_MATCHES:
+        return None, len(matches)
+    pa = np.float64([a.uv[m.queryIdx] for m in matches])
+    pb = np.float64([b.uv[m.trainIdx] for m in matches])
+    _, mask = cv2.findFundamentalMat(pa, pb, cv2.FM_RANSAC, RANSAC_PX, RANSAC_CONFIDENCE)
+    return (float(mask.mean()) if mask is not None else 0.0), len(matches)
+
+
+def sequence_inlier_ratios(
+    frames: list[np.ndarray], net: MDNetClassifier, config: FrontendConfig | None = None, n_corners: int = 500
+) -> dict[str, dict[str, float]]:
+    """Per method: the mean inlier ratio over consecutive pairs of `frames`, the mean match count, and the
+    pairs scored (a pair with under 8 matches is not)."""
+    config = config or FrontendConfig()
+    cv2.setRNGSeed(0)  # findFundamentalMat's RANSAC draws from OpenCV's generator
+    out = {}
+    for method in METHODS:
+        binary = not method.startswith("mdnet")
+        feats = [frame_features(method, gray, net, config, n_corners) for gray in frames]
+        scored = [inlier_ratio(a, b, binary) for a, b in zip(feats[:-1], feats[1:], strict=True)]
+        ratios = [r for r, _ in scored if r is not None]
+        out[method] = {
+            "inlier_ratio": float(np.mean(ratios)) if ratios else float("nan"),
+            "matches": float(np.mean([n for _, n in scored])) if scored else 0.0,
+            "pairs": len(ratios),
+        }
+    return out
