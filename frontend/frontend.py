@@ -353,7 +353,8 @@ def make_classifier(
     """`mdnet` (weights file, packaged default, or seeded random init), `oracle` (label folder) or `none`.
 
     `input_scale` overrides the scale MD-Net's weights were made to see images at (fully convolutional, it runs
-    at any: `cpu-fine`, trained at 0.5, matches HPatches better at 0.75; MODEL_CARD.md)."""
+    at any: `cpu-fine`, trained at 0.5, matches HPatches better at 0.75;
+    docs/experiments/mdnet_synthetic_studies.md)."""
     if name == "none":
         return None
     if name == "oracle":

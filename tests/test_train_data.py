@@ -8,7 +8,7 @@ import torch
 
 from frontend.hardnet import HardNetDense
 from frontend.train.augment import photometric, random_cell_crop
-from frontend.train.data import folder_frames, prepare, sample_batch, teacher_targets
+from frontend.train.data import PreparedSet, folder_frames, prepare, sample_batch, teacher_targets
 from frontend.train.patches import cut_patches, mine_sequence
 from frontend.train.synthetic_source import SequenceSpec
 from tests.conftest import shared_path
@@ -84,3 +84,15 @@ def test_warped_patches_rotate_and_scale_about_the_centre_pixel(rng):
     np.testing.assert_allclose(turned[:, 1:, 1:], plain[:, 1:, 1:][:, ::-1, ::-1], atol=1e-2)
     zoomed = cut_patches(img, uv[1:], np.zeros(1), np.full(1, 2.0))  # integer centre: pixel 16 + d shows 16 + d/2
     np.testing.assert_allclose(zoomed[0, 16::2, 16::2], plain[1, 16:24, 16:24], atol=1e-2)
+
+
+def test_prepared_sets_round_trip_through_their_file(tmp_path, rng):
+    images = [rng.integers(0, 255, (16, 24)).astype(np.uint8), rng.integers(0, 255, (24, 16)).astype(np.uint8)]
+    labels = [np.full((16, 24), 2, np.uint8), np.full((24, 16), 255, np.uint8)]
+    targets = [rng.standard_normal((128, 4, 6)).astype(np.float16), rng.standard_normal((128, 6, 4)).astype(np.float16)]
+    PreparedSet(images, labels, targets[:1] + [targets[1][:, :, ::-1]]).save(tmp_path / "set.pt")  # a strided view
+    back = PreparedSet.load(tmp_path / "set.pt")
+    for a, b in zip(images + labels, back.images + back.labels, strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(back.targets[1], targets[1][:, :, ::-1])
+    assert back.targets[0].dtype == np.float16 and back.class_counts().tolist() == [0, 0, 16 * 24]

@@ -182,11 +182,9 @@ def _paper() -> TrainConfig:
 
 
 def _fine() -> TrainConfig:
-    """`default` on the cpu-fine network (8 px descriptor grid), trained longer: 60 epochs took 8.3 of the 20
-    student minutes on two free cores, the loss flat as the learning rate decayed. Its teacher trains 3x longer
-    and on second patches also rotated (+-20 deg) and scaled (2^+-0.3); teacher alone at the cpu input scale,
-    HPatches 3 px over all pairs (one run each, seed 0; MODEL_CARD.md): 400 steps 54.3 %, 1200 steps 56.9 %,
-    1200 + warp 59.0 % (ORB 55.2 %)."""
+    """`default` on the cpu-fine network (8 px descriptor grid), trained longer (the loss was still falling at 60
+    epochs); its teacher trains 3x longer, on second patches also rotated (+-20 deg) and scaled (2^+-0.3), which
+    raised its HPatches accuracy (docs/experiments/mdnet_synthetic_studies.md)."""
     base = _default()
     teacher = replace(base.teacher, steps=1200, max_minutes=12.0, warp_rot_deg=20.0, warp_log2_scale=0.3)
     return replace(base, name="fine", preset="cpu-fine", epochs=140, teacher=teacher)
@@ -194,10 +192,8 @@ def _fine() -> TrainConfig:
 
 def _hires() -> TrainConfig:
     """`fine` on the cpu-hires network: 0.75 of the image size for the student's frames, the full-resolution stem
-    thinned to 16 channels; the teacher as `fine`'s, patches mined at 0.5. The student gets 30 minutes instead of
-    20 (140 epochs took 25-27 min here) and l_0 3e-3: it is short of steps, not of data (its train and held-out
-    descriptor errors are alike), and on 60-epoch runs 3e-3 held the descriptor loss 10-14 % below 1e-3's from
-    epoch 20 to 35 (where that run was stopped). One run here: 47.7 min in all (MODEL_CARD.md)."""
+    thinned to 16 channels; the teacher as `fine`'s, patches mined at 0.5. The student gets 30 minutes and
+    l_0 3e-3: it is short of steps, not of data (docs/experiments/mdnet_synthetic_studies.md)."""
     base = _fine()
     teacher = replace(base.teacher, input_scale=0.5)
     return replace(base, name="hires", preset="cpu-hires", max_minutes=30.0, lr0=3e-3, teacher=teacher)

@@ -111,14 +111,25 @@ class PreparedSet:
         return sum(np.bincount(lab[lab < NUM_CLASSES], minlength=NUM_CLASSES) for lab in self.labels)
 
     def save(self, path: str | Path) -> None:
-        """Write the set to one `.pt` file."""
-        torch.save({"images": self.images, "labels": self.labels, "targets": self.targets}, path)
+        """Write the set to one `.pt` file, every array as a tensor: torch writes tensor storages straight to the
+        file, where pickled numpy arrays were copied in memory several times over (a 4 GB set needed > 24 GB)."""
+        as_tensors = {k: [torch.from_numpy(np.ascontiguousarray(a)) for a in v] for k, v in self._fields().items()}
+        torch.save(as_tensors, path)
 
     @staticmethod
     def load(path: str | Path) -> PreparedSet:
-        """Read a set written by `save`."""
-        d = torch.load(path, weights_only=False)
-        return PreparedSet(d["images"], d["labels"], d["targets"])
+        """Read a set written by `save` (memory-mapped; sets written as numpy pickles by older versions too)."""
+        try:
+            d = torch.load(path, weights_only=True, mmap=True)
+        except Exception:  # an older cache: numpy arrays in a pickle
+            d = torch.load(path, weights_only=False)
+        arrays = {
+            k: [t.numpy() if isinstance(t, torch.Tensor) else t for t in d[k]] for k in ("images", "labels", "targets")
+        }
+        return PreparedSet(arrays["images"], arrays["labels"], arrays["targets"])
+
+    def _fields(self) -> dict[str, list[np.ndarray]]:
+        return {"images": self.images, "labels": self.labels, "targets": self.targets}
 
 
 def prepare(frames: list[Frame], teacher: HardNetDense, desc_stride: int = STRIDE) -> PreparedSet:
