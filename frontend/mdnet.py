@@ -75,11 +75,9 @@ PRESETS: dict[str, MDNetConfig] = {
         width=0.5, input_scale=0.75, desc_upsample=2, stem_width=0.25, motion_dilations=(2, 4, 8)
     ),
 }
-# The preset whose packaged weights `vio run` uses: cpu-hires meets every issue-6 target (IoU 91, cosine 0.91,
-# HPatches above ORB and within 10 % of its teacher), where cpu missed the cosine and ORB ones; in the pipeline
-# the two are about even (ten 60 s streets 0.125 vs 0.119 m mean, five won; loop drift 0.43 vs 0.56 m; the demo
-# lost) and cpu-hires costs ~15-20 % of the real-time factor (frontend/weights/MODEL_CARD.md).
-DEFAULT_PRESET = "cpu-hires"
+# The preset whose packaged weights `vio run` uses: cpu-street, the first trained on real streets as well
+# (frontend/weights/MODEL_CARD.md; bench/mdnet_real_checks.py measures it on real data).
+DEFAULT_PRESET = "cpu-street"
 
 
 def conv_bn_relu(c_in: int, c_out: int, kernel: int = 3) -> nn.Sequential:

@@ -3,6 +3,7 @@
 import logging
 
 from frontend.motion_filter import FilterCounts
+from frontend.weights import default_weights_path
 from tests.conftest import shared_path
 from vio.config import PipelineConfig
 from vio.filter_watch import FilterWatch
@@ -29,10 +30,23 @@ def test_a_busy_but_plausible_street_does_not_warn():
     assert all(watch.check(_counts(1000, 300)) is None for _ in range(5))  # 30 %: the dynamic preset drops 27 %
 
 
-def test_shipped_mdnet_on_the_real_room_warns(tmp_path, caplog):
+def _real_room(tmp_path, weights: str | None) -> dict:
     config = PipelineConfig()
-    config.run.progress = False
+    config.run.progress, config.run.weights = False, weights
+    return run_sequence(shared_path("euroc_v101_micro"), tmp_path, config)
+
+
+def test_shipped_mdnet_keeps_the_real_room_and_does_not_warn(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="vio.pipeline"):
-        report = run_sequence(shared_path("euroc_v101_micro"), tmp_path, config)
-    assert report["frontend"]["filter_dropped_share"] > 0.75  # 0.90 measured: synthetic-only training
+        report = _real_room(tmp_path, None)
+    frontend = report["frontend"]
+    assert frontend["filter_dropped_share"] < 0.25  # nothing in the room moves
+    assert frontend["tracks_per_frame_mean"] >= 120 and frontend["classified_frames"] <= frontend["frames"] / 3
+    assert not any("the motion filter dropped" in r.message for r in caplog.records)
+
+
+def test_synthetic_only_weights_on_the_real_room_warn(tmp_path, caplog):
+    with caplog.at_level(logging.WARNING, logger="vio.pipeline"):
+        report = _real_room(tmp_path, str(default_weights_path("cpu-hires")))
+    assert report["frontend"]["filter_dropped_share"] > 0.75  # out of their domain: nearly all called moving
     assert sum("the motion filter dropped" in r.message for r in caplog.records) == 1

@@ -26,7 +26,7 @@ class RunConfig:
 
     classifier: str = "mdnet"  # mdnet | oracle (synthetic label images) | none
     weights: str | None = None  # MD-Net weights file; None = the packaged default
-    preset: str = DEFAULT_PRESET  # MD-Net preset of the packaged default weights: cpu-hires | cpu | cpu-fine | paper
+    preset: str = DEFAULT_PRESET  # MD-Net preset of the packaged weights: cpu-street | cpu-hires | cpu | cpu-fine
     mdnet_input_scale: float | None = None  # image scale MD-Net runs at; None = its weights' own
     stereo: bool = False  # also track into cam1 (EuRoC stereo): the right rays give tracks their depth
     max_frames: int | None = None  # stop after this many camera frames; None = whole sequence
