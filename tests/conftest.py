@@ -21,6 +21,15 @@ def shared_path(*parts: str) -> Path:
     return path
 
 
+def patch_ncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Normalised cross-correlation of each pair of patches `(N, h, w), (N, h, w) -> (N,)`."""
+    a = a.reshape(len(a), -1).astype(float)
+    b = b.reshape(len(b), -1).astype(float)
+    a = (a - a.mean(1, keepdims=True)) / (a.std(1, keepdims=True) + 1e-6)
+    b = (b - b.mean(1, keepdims=True)) / (b.std(1, keepdims=True) + 1e-6)
+    return (a * b).mean(1)
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     """A seeded generator, so every test is repeatable."""

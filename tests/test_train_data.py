@@ -11,23 +11,15 @@ from frontend.train.augment import photometric, random_cell_crop
 from frontend.train.data import PreparedSet, folder_frames, prepare, sample_batch, teacher_targets
 from frontend.train.patches import cut_patches, mine_sequence
 from frontend.train.synthetic_source import SequenceSpec
-from tests.conftest import shared_path
+from tests.conftest import patch_ncc, shared_path
 from vio.errors import InputError
-
-
-def _ncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a = a.reshape(len(a), -1).astype(float)
-    b = b.reshape(len(b), -1).astype(float)
-    a = (a - a.mean(1, keepdims=True)) / (a.std(1, keepdims=True) + 1e-6)
-    b = (b - b.mean(1, keepdims=True)) / (b.std(1, keepdims=True) + 1e-6)
-    return (a * b).mean(1)
 
 
 def test_mined_pairs_show_the_same_surface(rng):
     pairs = mine_sequence(SequenceSpec("dynamic", 5, "car", 10.0), 2, 40, rng, 0.5, 8.0, 0.4)
     assert pairs.shape[1:] == (2, 32, 32) and len(pairs) >= 40
-    true = np.median(_ncc(pairs[:, 0], pairs[:, 1]))
-    shuffled = np.median(_ncc(pairs[:, 0], np.roll(pairs[:, 1], 7, axis=0)))
+    true = np.median(patch_ncc(pairs[:, 0], pairs[:, 1]))
+    shuffled = np.median(patch_ncc(pairs[:, 0], np.roll(pairs[:, 1], 7, axis=0)))
     assert true > 0.5 and true > shuffled + 0.3, (true, shuffled)
 
 

@@ -7,24 +7,16 @@ import numpy as np
 import pytest
 
 from frontend.train.real_patches import homography_pairs, image_paths, mine_real_pairs, random_homography
-from tests.conftest import shared_path
+from tests.conftest import patch_ncc, shared_path
 from vio.errors import InputError
-
-
-def _ncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a = a.reshape(len(a), -1).astype(float)
-    b = b.reshape(len(b), -1).astype(float)
-    a = (a - a.mean(1, keepdims=True)) / (a.std(1, keepdims=True) + 1e-6)
-    b = (b - b.mean(1, keepdims=True)) / (b.std(1, keepdims=True) + 1e-6)
-    return (a * b).mean(1)
 
 
 def test_pairs_of_a_shifted_view_match_and_others_do_not(rng):
     texture = cv2.GaussianBlur(rng.integers(0, 255, (240, 320)).astype(np.uint8), (0, 0), 2.0)
     pairs = homography_pairs(texture, 60, rng, (0.0, 0.0, 0.0))  # a pure shift: the patches are the same pixels
     assert pairs.shape[1:] == (2, 32, 32) and len(pairs) > 20 and pairs.dtype == np.uint8
-    same = _ncc(pairs[:, 0], pairs[:, 1])
-    other = _ncc(pairs[:, 0], np.roll(pairs[:, 1], 1, axis=0))
+    same = patch_ncc(pairs[:, 0], pairs[:, 1])
+    other = patch_ncc(pairs[:, 0], np.roll(pairs[:, 1], 1, axis=0))
     assert np.median(same) > 0.8 and np.median(other) < 0.3
 
 
