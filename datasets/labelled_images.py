@@ -14,8 +14,9 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from datasets.motion_labels import MOTION_CLASS_NAMES
 from vio.errors import InputError
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm")  # what an image folder may hold
 
 
 class LabelledSplit(Protocol):
@@ -117,6 +118,3 @@ def open_labelled(root: str | Path, split: str = "train", scale: float = 1.0) ->
     if len(ds) == 0:
         raise InputError(f"{root}: no labelled frames found")
     return ds
-
-
-__all__ = ["MOTION_CLASS_NAMES", "LabelledSplit", "PairListSplit", "open_labelled", "read_gray", "read_pair"]

@@ -16,7 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from datasets.labelled_images import read_gray
+from datasets.labelled_images import IMAGE_SUFFIXES, read_gray
 from datasets.motion_labels import MOTION_CLASS_NAMES, class_map_lut
 from frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from frontend.config import FrontendConfig
@@ -27,7 +27,6 @@ from vio.errors import InputError
 
 log = logging.getLogger(__name__)
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm")
 CLASS_COLOURS_BGR = np.array([[255, 160, 0], [0, 0, 255], [0, 200, 0]], np.float32)  # unstable, moving, static
 TINT = 0.4  # weight of the class colour in the overlay
 

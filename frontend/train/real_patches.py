@@ -15,13 +15,11 @@ import numpy as np
 
 from datasets.camvid import read_pair_list
 from datasets.cityscapes import list_cityscapes
-from datasets.labelled_images import read_gray
+from datasets.labelled_images import IMAGE_SUFFIXES, read_gray
 from frontend.hardnet import PATCH_SIZE
 from frontend.train.augment import photometric
 from frontend.train.patches import cut_patches, strongest_corners
 from vio.errors import InputError
-
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".pgm")
 
 
 def image_paths(folder: str | Path, split: str = "train") -> list[Path]:
