@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from frontend.classifiers import MDNetClassifier
+from frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from frontend.config import FrontendConfig
-from frontend.descriptors import make_descriptor
+from frontend.descriptors import DescriptorExtractor, make_descriptor
 from frontend.fast import detect_fast
 from frontend.motion_filter import static_mask
 
@@ -34,18 +34,22 @@ class FrameFeatures:
 
 
 def frame_features(
-    method: str, gray: np.ndarray, net: MDNetClassifier, config: FrontendConfig, n_corners: int
+    method: str,
+    gray: np.ndarray,
+    analysis: MDNetAnalysis | None,
+    config: FrontendConfig,
+    n_corners: int,
+    extractor: DescriptorExtractor | None = None,
 ) -> FrameFeatures:
-    """FAST corners of `gray` described by `method` (`METHODS`); `mdnet-on` keeps the static ones only."""
+    """FAST corners of `gray` described by `method` (`METHODS`): the MD-Net ones from `analysis` of this frame
+    (`mdnet-on` keeps the static corners only), ORB / FREAK by `extractor` (made here when None)."""
     grid = (config.grid_rows, config.grid_cols)
     uv = detect_fast(gray, config.fast_threshold, n_corners, grid, config.border_px)
     if method.startswith("mdnet"):
-        analysis = net.analyse(gray)
         if method == "mdnet-on":
             uv = uv[static_mask(analysis.class_probs_at(uv), config.static_threshold)]
         return FrameFeatures(uv, analysis.descriptors_at(uv))
-    extractor = make_descriptor(method)
-    desc, valid = extractor.compute(gray, uv, None)
+    desc, valid = (extractor or make_descriptor(method)).compute(gray, uv, None)
     return FrameFeatures(uv[valid], desc[valid])
 
 
@@ -70,10 +74,15 @@ def sequence_inlier_ratios(
     pairs scored (a pair with under 8 matches is not)."""
     config = config or FrontendConfig()
     cv2.setRNGSeed(0)  # findFundamentalMat's RANSAC draws from OpenCV's generator
+    analyses = [net.analyse(gray) for gray in frames]  # one pass a frame serves the filter-on and -off rows
     out = {}
     for method in METHODS:
         binary = not method.startswith("mdnet")
-        feats = [frame_features(method, gray, net, config, n_corners) for gray in frames]
+        extractor = None if not binary else make_descriptor(method)
+        feats = [
+            frame_features(method, gray, analysis if not binary else None, config, n_corners, extractor)
+            for gray, analysis in zip(frames, analyses, strict=True)
+        ]
         scored = [inlier_ratio(a, b, binary) for a, b in zip(feats[:-1], feats[1:], strict=True)]
         ratios = [r for r, _ in scored if r is not None]
         out[method] = {

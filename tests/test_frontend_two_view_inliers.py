@@ -23,7 +23,7 @@ def test_every_method_scores_consecutive_frames_and_unrelated_ones_score_lower()
         assert row["pairs"] == 2 and 0.0 < row["inlier_ratio"] <= 1.0 and row["matches"] >= 8
     other = read_gray(root / "train" / "0001TP_006690.png")  # another street, another day
     cfg = FrontendConfig()
-    a, b = (frame_features("orb", g, net, cfg, 500) for g in (frames[0], other))
+    a, b = (frame_features("orb", g, None, cfg, 500) for g in (frames[0], other))
     unrelated, _ = inlier_ratio(a, b, binary=True)
     assert unrelated < result["orb"]["inlier_ratio"] - 0.2
     assert np.isfinite(unrelated)
