@@ -47,7 +47,8 @@ def main(argv: list[str]) -> int:
     result: dict = {"weights": args.weights or "packaged default"}
     labels = ["--labels", f"{camvid}/valannot", "--class-map", "camvid"]
     _vio(["classify", "--images", f"{camvid}/val", "--out", str(out / "camvid_val"), *labels, *weights])
-    result["camvid_val_iou"] = json.loads((out / "camvid_val" / "summary.json").read_text())["iou"]
+    camvid_summary = json.loads((out / "camvid_val" / "summary.json").read_text())
+    result["camvid_val_iou"] = {"filter": camvid_summary["iou"], "argmax": camvid_summary["iou_argmax"]}
     _vio(["classify", "--sequence", euroc, "--out", str(out / "euroc_classes"), *weights])
     euroc_summary = json.loads((out / "euroc_classes" / "summary.json").read_text())
     result["euroc_corners_static_share"] = euroc_summary["corners_kept_share"]

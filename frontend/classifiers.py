@@ -39,6 +39,9 @@ class Classifier(Protocol):
     """Anything that turns an image into an `ImageAnalysis`."""
 
     name: str
+    # True when `class_probs_at` gives calibrated probabilities, which the filter's drop thresholds are set for;
+    # label shares (the oracle) go by argmax
+    probabilistic: bool
 
     def analyse(self, image: np.ndarray, t_ns: int) -> ImageAnalysis:
         """Analyse the `(H, W)` uint8 image taken at `t_ns`."""
@@ -71,6 +74,7 @@ class MDNetClassifier:
     """
 
     name = "mdnet"
+    probabilistic = True
 
     def __init__(self, net: MDNet, num_threads: int | None = 2) -> None:
         # channels-last lets oneDNN's CPU convolutions skip layout reorders: ~40 -> ~25 ms at 376x240 on 2 cores
@@ -137,6 +141,7 @@ class LabelOracle:
     """
 
     name = "oracle"
+    probabilistic = False
 
     def __init__(self, labels_dir: str | Path, radius_px: int = 2) -> None:
         self.labels_dir = Path(labels_dir)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from frontend.motion_filter import DropRule
+
 VERIFY_REFERENCES = ("last", "first")
 
 
@@ -39,7 +41,10 @@ class FrontendConfig:
     # classification (MD-Net or the label oracle) and the motion filter
     classify_every_n: int = 5  # also classify on every n-th frame (re-check tracks); 0 = only when detecting
     motion_filter: bool = True  # drop corners not classified static (False = ablation "off")
-    static_threshold: float | None = None  # None: argmax rule; else minimum P(static) to keep
+    # drop a corner whose P(unstable) / P(moving) reaches these (both None: the paper's argmax rule); picked on
+    # half of CamVid val by bench/filter_rule_sweep.py, see frontend/motion_filter.py for why two bounds
+    drop_unstable_at: float | None = 0.75
+    drop_moving_at: float | None = 0.25
     prob_smoothing: float = 0.5  # weight of the newest class probabilities when a track is re-classified (0-1]
 
     # descriptors, for track verification on classified frames
@@ -53,3 +58,14 @@ class FrontendConfig:
 
     # inference
     torch_threads: int = 2  # torch.set_num_threads for MD-Net
+
+    @property
+    def drop_rule(self) -> DropRule | None:
+        """The motion filter's threshold rule, or None for argmax (a bound left None never drops its class)."""
+        if self.drop_unstable_at is None and self.drop_moving_at is None:
+            return None
+        never = float("inf")
+        return DropRule(
+            never if self.drop_unstable_at is None else self.drop_unstable_at,
+            never if self.drop_moving_at is None else self.drop_moving_at,
+        )

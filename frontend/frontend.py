@@ -137,6 +137,7 @@ class Frontend:
         needs_net = descriptor is not None and descriptor.name == "mdnet"
         if needs_net and not isinstance(classifier, MDNetClassifier) and descriptor_net is None:
             raise MdvioError("--descriptor mdnet needs MD-Net: use the mdnet classifier or give descriptor_net")
+        self.drop_rule = self.config.drop_rule if classifier is not None and classifier.probabilistic else None
         self.tracks = _Tracks()
         self.next_id = 0
         self.frame_index = 0
@@ -299,7 +300,7 @@ class Frontend:
         if analysis is not None and self.tracks.probs is not None:
             a = cfg.prob_smoothing
             self.tracks.probs = (1 - a) * self.tracks.probs + a * analysis.class_probs_at(self.tracks.uv)
-            keep, counts = apply_motion_filter(self.tracks.probs, cfg.motion_filter, cfg.static_threshold)
+            keep, counts = apply_motion_filter(self.tracks.probs, cfg.motion_filter, self.drop_rule)
             stats.filter.add(counts)
             self.tracks.select(keep)
         if self.descriptor is None or not len(self.tracks):
@@ -329,7 +330,7 @@ class Frontend:
         new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64))
         if analysis is not None:
             new.probs = analysis.class_probs_at(uv)
-            keep, counts = apply_motion_filter(new.probs, cfg.motion_filter, cfg.static_threshold)
+            keep, counts = apply_motion_filter(new.probs, cfg.motion_filter, self.drop_rule)
             stats.filter.add(counts)
             new.uv, new.probs, new.age = uv[keep], new.probs[keep], new.age[keep]
         if self.descriptor is not None:

@@ -47,7 +47,7 @@ def frame_features(
     uv = detect_fast(gray, config.fast_threshold, n_corners, grid, config.border_px)
     if method.startswith("mdnet"):
         if method == "mdnet-on":
-            uv = uv[static_mask(analysis.class_probs_at(uv), config.static_threshold)]
+            uv = uv[static_mask(analysis.class_probs_at(uv), config.drop_rule)]
         return FrameFeatures(uv, analysis.descriptors_at(uv))
     desc, valid = (extractor or make_descriptor(method)).compute(gray, uv, None)
     return FrameFeatures(uv[valid], desc[valid])

@@ -1,10 +1,11 @@
-"""The motion filter: static-only, argmax or threshold rule, on/off, counts per class."""
+"""The motion filter: static-only, argmax or per-class drop thresholds, on/off, counts per class."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from frontend.motion_filter import apply_motion_filter, predicted_class
+from frontend.config import FrontendConfig
+from frontend.motion_filter import DropRule, apply_motion_filter, predicted_class
 
 PROBS = np.array(
     [
@@ -24,10 +25,17 @@ def test_argmax_rule_keeps_static_and_counts_the_rest():
     assert counts.dropped == {"unstable": 1, "moving": 1, "static": 0, "uncertain": 1}
 
 
-def test_threshold_rule_is_stricter_and_drops_low_confidence_static():
-    keep, counts = apply_motion_filter(PROBS, static_threshold=0.5)
-    assert keep.tolist() == [False, False, True, False, False]
-    assert counts.dropped["static"] == 1
+def test_drop_rule_keeps_unsure_unstable_and_drops_likely_moving():
+    probs = np.array([[0.7, 0.2, 0.1], [0.1, 0.35, 0.55], [0.8, 0.1, 0.1], [0.2, 0.2, 0.6]])
+    keep, counts = apply_motion_filter(probs, rule=DropRule(unstable_at=0.75, moving_at=0.3))
+    assert keep.tolist() == [True, False, False, True]
+    assert counts.dropped == {"unstable": 1, "moving": 1, "static": 0, "uncertain": 0}
+
+
+def test_config_without_bounds_is_the_argmax_rule_and_one_bound_never_drops_its_class():
+    assert FrontendConfig(drop_unstable_at=None, drop_moving_at=None).drop_rule is None
+    rule = FrontendConfig(drop_unstable_at=None, drop_moving_at=0.5).drop_rule
+    assert apply_motion_filter(np.array([[1.0, 0.0, 0.0]]), rule=rule)[0].tolist() == [True]
 
 
 def test_filter_off_keeps_everything():

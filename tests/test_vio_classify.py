@@ -40,6 +40,7 @@ def test_writes_class_ids_and_overlays_at_full_size_and_scores_labels(tmp_path, 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["images"] == 3 and abs(sum(summary["pixel_share"].values()) - 1.0) < 1e-3
     assert 0.0 <= summary["iou"]["mean"] <= 100.0 and len(summary["confusion_true_by_predicted"]) == 3
+    assert 0.0 <= summary["iou_argmax"]["mean"] <= 100.0
     for name in NAMES:
         classes = cv2.imread(str(out / f"{name}.png"), cv2.IMREAD_UNCHANGED)
         overlay = cv2.imread(str(out / f"{name}_overlay.png"), cv2.IMREAD_COLOR)
@@ -49,7 +50,7 @@ def test_writes_class_ids_and_overlays_at_full_size_and_scores_labels(tmp_path, 
     gray = cv2.imread(str(images / f"{NAMES[0]}.png"), cv2.IMREAD_GRAYSCALE)
     cfg = FrontendConfig()
     uv = detect_fast(gray, cfg.fast_threshold, cfg.max_features, (cfg.grid_rows, cfg.grid_cols), cfg.border_px)
-    kept = uv[static_mask(MDNetClassifier(load_mdnet()).analyse(gray).class_probs_at(uv))]
+    kept = uv[static_mask(MDNetClassifier(load_mdnet()).analyse(gray).class_probs_at(uv), FrontendConfig().drop_rule)]
     classes = cv2.imread(str(out / f"{NAMES[0]}.png"), cv2.IMREAD_UNCHANGED)
     cols, rows = np.rint(kept).astype(int).T
     assert len(kept) == summary["per_image"][NAMES[0]]["kept"] and np.all(classes[rows, cols] == 2)

@@ -1,9 +1,10 @@
 """`vio classify`: MD-Net's motion classes for a folder of images, as the static-only filter sees them.
 
-For each image it writes `<name>.png` (class ids 0 unstable, 1 moving, 2 static at the image's full
-resolution, from the same bilinear up-sampling the filter samples corners with) and `<name>_overlay.png` (the
-image tinted by class, the FAST corners the filter keeps drawn on it); `summary.json` holds the class shares
-per image and, when label images are given, the confusion and IoU against them.
+For each image it writes `<name>.png` (the filter's verdict as class ids 0 unstable, 1 moving, 2 static at the
+image's full resolution, from the same bilinear up-sampling the filter samples corners with) and
+`<name>_overlay.png` (the image tinted by class, the FAST corners the filter keeps drawn on it); `summary.json`
+holds the class shares per image and, when label images are given, the confusion and IoU against them, of the
+verdict (`iou`) and of the network's argmax (`iou_argmax`, the segmentation score).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from datasets.motion_labels import MOTION_CLASS_NAMES, class_map_lut
 from frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from frontend.config import FrontendConfig
 from frontend.fast import detect_fast
-from frontend.motion_filter import apply_motion_filter
+from frontend.motion_filter import DropRule, apply_motion_filter, decided_class
 from frontend.train.evaluate import confusion, iou_from_confusion
 from vio.errors import InputError
 
@@ -46,12 +47,16 @@ def list_images(folder: str | Path) -> list[tuple[str, Path]]:
     return [(p.stem, p) for p in paths]
 
 
-def class_image(analysis: MDNetAnalysis, shape: tuple[int, int]) -> np.ndarray:
-    """Argmax class ids `(H, W)` uint8 at every pixel of an image of `shape`, sampled as corners are."""
+def class_images(
+    analysis: MDNetAnalysis, shape: tuple[int, int], rule: DropRule | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Class ids `(H, W)` uint8 at every pixel of an image of `shape`, sampled as corners are: the filter's
+    verdict under `rule`, and the network's argmax (its segmentation)."""
     h, w = shape
     v, u = np.mgrid[0:h, 0:w]
     probs = analysis.class_probs_at(np.column_stack([u.ravel(), v.ravel()]))
-    return probs.argmax(axis=1).astype(np.uint8).reshape(h, w)
+    verdict = decided_class(probs, rule).astype(np.uint8).reshape(h, w)
+    return verdict, probs.argmax(axis=1).astype(np.uint8).reshape(h, w)
 
 
 def overlay(gray: np.ndarray, classes: np.ndarray, kept_uv: np.ndarray) -> np.ndarray:
@@ -71,7 +76,8 @@ class ClassifyTotals:
     pixels: np.ndarray = field(default_factory=lambda: np.zeros(3, np.int64))
     corners: int = 0
     kept: int = 0
-    confusion: np.ndarray | None = None
+    confusion: np.ndarray | None = None  # of the filter's verdict
+    confusion_argmax: np.ndarray | None = None  # of the network's argmax
     per_image: dict[str, dict] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)
 
@@ -115,7 +121,9 @@ def classify_images(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     lut = class_map_lut(class_map) if class_map else None
-    totals = ClassifyTotals(confusion=None if labels_dir is None else np.zeros((3, 3), np.int64))
+    totals = ClassifyTotals()
+    if labels_dir is not None:
+        totals.confusion, totals.confusion_argmax = np.zeros((3, 3), np.int64), np.zeros((3, 3), np.int64)
     for name, path in progress(images) if progress else images:
         try:
             gray = read_gray(path)
@@ -124,10 +132,10 @@ def classify_images(
             totals.skipped.append(name)
             continue
         analysis = classifier.analyse(gray)
-        classes = class_image(analysis, gray.shape)
+        classes, argmax = class_images(analysis, gray.shape, config.drop_rule)
         grid = (config.grid_rows, config.grid_cols)
         uv = detect_fast(gray, config.fast_threshold, config.max_features, grid, config.border_px)
-        keep, _ = apply_motion_filter(analysis.class_probs_at(uv), True, config.static_threshold)
+        keep, _ = apply_motion_filter(analysis.class_probs_at(uv), True, config.drop_rule)
         cv2.imwrite(str(out_dir / f"{name}.png"), classes)
         cv2.imwrite(str(out_dir / f"{name}_overlay.png"), overlay(gray, classes, uv[keep]))
         counts = np.bincount(classes.ravel(), minlength=3)
@@ -136,8 +144,10 @@ def classify_images(
         totals.kept += int(keep.sum())
         entry = {"pixel_share": (counts / counts.sum()).round(4).tolist(), "corners": len(uv), "kept": int(keep.sum())}
         if labels_dir is not None:
-            conf = confusion(classes, _label_image(Path(labels_dir), name, lut, gray.shape))
+            truth = _label_image(Path(labels_dir), name, lut, gray.shape)
+            conf = confusion(classes, truth)
             totals.confusion += conf
+            totals.confusion_argmax += confusion(argmax, truth)
             entry["iou"] = {k: round(v, 2) for k, v in iou_from_confusion(conf).items()}
         totals.per_image[name] = entry
     shares = (totals.pixels / max(totals.pixels.sum(), 1)).round(4).tolist()
@@ -152,5 +162,6 @@ def classify_images(
     if totals.confusion is not None:
         summary["iou"] = {k: round(v, 2) for k, v in iou_from_confusion(totals.confusion).items()}
         summary["confusion_true_by_predicted"] = totals.confusion.tolist()
+        summary["iou_argmax"] = {k: round(v, 2) for k, v in iou_from_confusion(totals.confusion_argmax).items()}
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return totals
