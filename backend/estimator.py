@@ -18,15 +18,15 @@ import time
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import B, V, X
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
+from mdvio.backend.initialization import Initializer, InitResult, anchored, imu_spread_within_noise
+from mdvio.backend.keyframes import KeyframePolicy, median_flow_px
+from mdvio.backend.recovery import FailureLog, divergence_reason
+from mdvio.backend.smart_factor_book import SmartFactorBook
+from mdvio.calib.imu_noise import ImuNoise
 
-from backend.config import BackendConfig
-from backend.imu_preintegration import integrate, make_pim, preintegration_params
-from backend.initialization import Initializer, InitResult, anchored, imu_spread_within_noise
-from backend.keyframes import KeyframePolicy, median_flow_px
-from backend.recovery import FailureLog, divergence_reason
-from backend.smart_factor_book import SmartFactorBook
-from calib.imu_noise import ImuNoise
-from vio.types import FrameObservations, ImuBatch, StateEstimate
+from mdvio.types import FrameObservations, ImuBatch, StateEstimate
 
 
 def _sigmas(rot: float, pos: float) -> gtsam.noiseModel.Base:

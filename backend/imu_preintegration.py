@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import gtsam
 import numpy as np
+from mdvio.calib.imu_noise import ImuNoise
 
-from calib.imu_noise import ImuNoise
-from vio.types import ImuBatch
+from mdvio.types import ImuBatch
 
 
 def preintegration_params(noise: ImuNoise, scale: float = 1.0, integration_sigma: float = 1e-4):

@@ -10,10 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from mdvio.backend.gyro_rotation_factor import GyroRotation
 from scipy.spatial.transform import Rotation
 
-from backend.gyro_rotation_factor import GyroRotation
-from vio.types import ImuBatch
+from mdvio.types import ImuBatch
 
 
 @dataclass

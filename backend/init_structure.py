@@ -12,11 +12,11 @@ import cv2
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_factor
 from scipy.spatial.transform import Rotation
 
-from backend.config import BackendConfig
-from backend.gyro_rotation_factor import GyroRotation, gyro_rotation_factor
-from vio.types import FrameObservations
+from mdvio.types import FrameObservations
 
 MIN_SHARED_TRACKS = 15  # tracks the first alignment frame must share with its two-view partner
 

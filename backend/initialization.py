@@ -12,18 +12,18 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
-from backend.config import BackendConfig
-from backend.init_alignment import (
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.init_alignment import (
     gyro_rotations,
     held_samples,
     preintegrate,
     solve_scale_gravity_velocity,
 )
-from backend.init_structure import MIN_SHARED_TRACKS, bundle_adjust, shared_tracks, up_to_scale_structure
-from backend.keyframes import median_flow_px
-from vio.types import FrameObservations, ImuBatch
+from mdvio.backend.init_structure import MIN_SHARED_TRACKS, bundle_adjust, shared_tracks, up_to_scale_structure
+from mdvio.backend.keyframes import median_flow_px
+from scipy.spatial.transform import Rotation
+
+from mdvio.types import FrameObservations, ImuBatch
 
 log = logging.getLogger(__name__)
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from mdvio.backend.config import BackendConfig
 
-from backend.config import BackendConfig
-from vio.types import FrameObservations
+from mdvio.types import FrameObservations
 
 
 def median_flow_px(a: FrameObservations, b: FrameObservations, focal_px: float) -> tuple[float, int]:

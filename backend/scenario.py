@@ -9,17 +9,17 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.estimator import VioEstimator
+from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0, EUROC_T_B_C1
+from mdvio.datasets.synthetic.imu_sim import simulate_imu
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
+from mdvio.datasets.synthetic.world import make_world
+from mdvio.eval.evaluate import evaluate
+from mdvio.eval.trajectory import Trajectory
 
-from backend.config import BackendConfig
-from backend.estimator import VioEstimator
-from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0, EUROC_T_B_C1
-from datasets.synthetic.imu_sim import simulate_imu
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
-from datasets.synthetic.world import make_world
-from eval.evaluate import evaluate
-from eval.trajectory import Trajectory
-from vio.types import FrameObservations, StateEstimate
+from mdvio.types import FrameObservations, StateEstimate
 
 # The simulation's noise is known exactly: 1 px per axis on every observation (also frame to frame, unlike a
 # KLT tracker's sub-pixel jitter) and the IMU datasheet densities (no motor vibration), so the backend is told so.

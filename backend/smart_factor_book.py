@@ -32,9 +32,8 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
-
-from backend.config import BackendConfig
-from backend.triangulation import parallax_rad, reprojection_errors, triangulate_dlt
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.triangulation import parallax_rad, reprojection_errors, triangulate_dlt
 
 Slot = tuple[int, int]  # (keyframe index, camera: 0 left / mono, 1 right)
 

@@ -14,15 +14,13 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from backend.config import BackendConfig  # noqa: E402
-from backend.estimator import VioEstimator  # noqa: E402
-from backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_frames, run_synthetic, states_trajectory  # noqa: E402
-from calib.euroc_defaults import EUROC_IMU_NOISE  # noqa: E402
-from datasets.track_file import bundled_eqvio_path, read_track_file  # noqa: E402
-from eval.evaluate import evaluate  # noqa: E402
-from eval.trajectory_io import read_trajectory  # noqa: E402
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.estimator import VioEstimator
+from mdvio.backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_frames, run_synthetic, states_trajectory
+from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
+from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
+from mdvio.eval.evaluate import evaluate
+from mdvio.eval.trajectory_io import read_trajectory
 
 GT_V101 = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "euroc_v101_gt.txt"
 

@@ -17,14 +17,10 @@ import argparse
 import json
 import sys
 from dataclasses import fields, replace
-from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from backend.config import BackendConfig  # noqa: E402
-from backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic  # noqa: E402
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic
 
 STARTS = {"static": 1.5, "moving": 0.0}  # seconds standing still before the motion
 

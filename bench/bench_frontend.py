@@ -18,14 +18,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
-
-from calib.camera import make_camera
-from calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
-from calib.euroc_yaml import read_euroc_camera_yaml
-from frontend.config import FrontendConfig
-from frontend.frontend import build_frontend, summarize
-from frontend.hardnet import HardNetDense, HardNetPatch
-from frontend.mdnet import PRESETS, MDNet
+from mdvio.calib.camera import make_camera
+from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
+from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.frontend import build_frontend, summarize
+from mdvio.frontend.hardnet import HardNetDense, HardNetPatch
+from mdvio.frontend.mdnet import PRESETS, MDNet
 
 SIZES = ((752, 480), (376, 240))
 EUROC_MICRO = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro" / "mav0" / "cam0"

@@ -16,12 +16,11 @@ import tempfile
 from pathlib import Path
 
 import torch
-
-from datasets.euroc import open_euroc
-from datasets.synthetic.sequence import SynthConfig, generate_sequence
-from vio.config import PipelineConfig
-from vio.pipeline import run_sequence
-from vio.run_scoring import score_run
+from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.vio.config import PipelineConfig
+from mdvio.vio.pipeline import run_sequence
+from mdvio.vio.run_scoring import score_run
 
 REAL_EXCERPT = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro"
 

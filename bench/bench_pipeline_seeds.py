@@ -17,14 +17,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from datasets.euroc import open_euroc  # noqa: E402
-from datasets.synthetic.sequence import SynthConfig, generate_sequence  # noqa: E402
-from vio.config import PipelineConfig, load_config  # noqa: E402
-from vio.pipeline import run_sequence  # noqa: E402
-from vio.run_scoring import score_run  # noqa: E402
+from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.vio.config import PipelineConfig, load_config
+from mdvio.vio.pipeline import run_sequence
+from mdvio.vio.run_scoring import score_run
 
 
 def street(cache: Path, seed: int, duration_s: float) -> Path:

@@ -13,13 +13,12 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
-from calib.euroc_defaults import EUROC_T_B_C0
-from datasets.motion_labels import MOVING
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.scene import SyntheticScene
-from datasets.synthetic.sequence import SynthConfig, euroc_camera, generate_sequence
-from datasets.synthetic.world import make_world
+from mdvio.calib.euroc_defaults import EUROC_T_B_C0
+from mdvio.datasets.motion_labels import MOVING
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.scene import SyntheticScene
+from mdvio.datasets.synthetic.sequence import SynthConfig, euroc_camera, generate_sequence
+from mdvio.datasets.synthetic.world import make_world
 
 # BGR colours of the motion ids in the figure: unstable green, moving red, static blue, void black.
 MOTION_COLOURS = {0: (60, 200, 60), 1: (40, 40, 230), 2: (200, 120, 40), 255: (0, 0, 0)}

@@ -14,18 +14,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
+from mdvio.datasets.synthetic.scene import SyntheticScene
+from mdvio.datasets.synthetic.sequence import SynthConfig, camera_stamps_ns, make_scene
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.frontend import Frontend, build_frontend
 from scipy.stats import rankdata
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from datasets.synthetic.scene import SyntheticScene  # noqa: E402
-from datasets.synthetic.sequence import SynthConfig, camera_stamps_ns, make_scene  # noqa: E402
-from frontend.config import FrontendConfig  # noqa: E402
-from frontend.frontend import Frontend, build_frontend  # noqa: E402
 
 STATIC_LABEL = 2
 BAD_ERROR_PX = 2.0

@@ -16,16 +16,15 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
-from datasets.camvid import read_pair_list
-from datasets.labelled_images import read_gray
-from datasets.motion_labels import MOVING, STATIC, UNSTABLE, class_map_lut
-from frontend.classifiers import MDNetClassifier
-from frontend.config import FrontendConfig
-from frontend.fast import detect_fast
-from frontend.motion_filter import DropRule, static_mask
-from frontend.train.config import shared_data
-from frontend.weights import load_mdnet
+from mdvio.datasets.camvid import read_pair_list
+from mdvio.datasets.labelled_images import read_gray
+from mdvio.datasets.motion_labels import MOVING, STATIC, UNSTABLE, class_map_lut
+from mdvio.frontend.classifiers import MDNetClassifier
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.motion_filter import DropRule, static_mask
+from mdvio.frontend.train.config import shared_data
+from mdvio.frontend.weights import load_mdnet
 
 GRID = np.round(np.arange(0.05, 1.0, 0.05), 2)
 

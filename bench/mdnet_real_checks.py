@@ -13,8 +13,8 @@ import json
 import sys
 from pathlib import Path
 
-from frontend.train.config import shared_data
-from vio.cli import main as vio
+from mdvio.frontend.train.config import shared_data
+from mdvio.vio.cli import main as vio
 
 
 def _vio(argv: list[str]) -> None:

@@ -12,11 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-from frontend.hardnet import load_hardnet
-from frontend.train.data import PreparedSet
-from frontend.train.evaluate import corner_cosine, majority_iou, segmentation_iou
-from frontend.weights import load_mdnet
+from mdvio.frontend.hardnet import load_hardnet
+from mdvio.frontend.train.data import PreparedSet
+from mdvio.frontend.train.evaluate import corner_cosine, majority_iou, segmentation_iou
+from mdvio.frontend.weights import load_mdnet
 
 
 def _row(iou: dict[str, float]) -> str:

@@ -16,15 +16,12 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from frontend.hardnet import load_hardnet  # noqa: E402
-from frontend.train.config import CONFIGS, get_config  # noqa: E402
-from frontend.train.data import synthetic_frames  # noqa: E402
-from frontend.train.evaluate import corner_cosine, segmentation_iou  # noqa: E402
-from frontend.train.matching import sequence_accuracy  # noqa: E402
-from frontend.weights import load_mdnet  # noqa: E402
+from mdvio.frontend.hardnet import load_hardnet
+from mdvio.frontend.train.config import CONFIGS, get_config
+from mdvio.frontend.train.data import synthetic_frames
+from mdvio.frontend.train.evaluate import corner_cosine, segmentation_iou
+from mdvio.frontend.train.matching import sequence_accuracy
+from mdvio.frontend.weights import load_mdnet
 
 HPATCHES = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "hpatches_v_churchill"
 

@@ -20,11 +20,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-from datasets.motion_labels import MOTION_CLASS_NAMES
-from frontend.mdnet import MDNet
-from frontend.train.data import Frame, PreparedSet
-from frontend.train.evaluate import (
+from mdvio.datasets.motion_labels import MOTION_CLASS_NAMES
+from mdvio.frontend.mdnet import MDNet
+from mdvio.frontend.train.data import Frame, PreparedSet
+from mdvio.frontend.train.evaluate import (
     confusion,
     corner_confusion,
     corner_pixels,
@@ -33,7 +32,7 @@ from frontend.train.evaluate import (
     pixel_logits,
     recall_precision_from_confusion,
 )
-from frontend.weights import load_mdnet
+from mdvio.frontend.weights import load_mdnet
 
 
 def log_weights(run_dir: Path) -> np.ndarray:

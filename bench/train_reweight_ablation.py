@@ -25,11 +25,10 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
-
-from datasets.synthetic.world import PRESETS as WORLD_PRESETS
-from frontend.train.config import CONFIGS, TrainConfig, get_config, override
-from frontend.train.pipeline import run_training
-from frontend.train.synthetic_source import SequenceSpec
+from mdvio.datasets.synthetic.world import PRESETS as WORLD_PRESETS
+from mdvio.frontend.train.config import CONFIGS, TrainConfig, get_config, override
+from mdvio.frontend.train.pipeline import run_training
+from mdvio.frontend.train.synthetic_source import SequenceSpec
 
 SHARED = ("teacher.pth", "trainset.pt", "heldout.pt")
 ROWS = {

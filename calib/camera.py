@@ -12,9 +12,9 @@ from typing import ClassVar
 
 import cv2
 import numpy as np
+from mdvio.calib.yaml_fields import require_numbers, require_str
 
-from calib.yaml_fields import require_numbers, require_str
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 NEWTON_MAX_ITERS = 50
 NEWTON_STEP_TOL = 1e-15  # stop once every Newton step is below this (normalised units)

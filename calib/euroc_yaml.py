@@ -9,19 +9,19 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
-from calib.camera import read_pinhole_camera
-from calib.imu_noise import DEFAULT_GRAVITY, read_imu_noise
-from calib.sensors import CameraSensor, ImuSensor
-from calib.transform import validate_T
-from calib.yaml_fields import (
+from mdvio.calib.camera import read_pinhole_camera
+from mdvio.calib.imu_noise import DEFAULT_GRAVITY, read_imu_noise
+from mdvio.calib.sensors import CameraSensor, ImuSensor
+from mdvio.calib.transform import validate_T
+from mdvio.calib.yaml_fields import (
     fmt_float,
     fmt_list,
     load_yaml,
     require_float,
     require_matrix,
 )
-from vio.errors import InputError
+
+from mdvio.errors import InputError
 
 
 def _check_sensor_type(doc: dict, expected: str, path: Path) -> None:

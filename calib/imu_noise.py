@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from calib.yaml_fields import require_float
+from mdvio.calib.yaml_fields import require_float
 
 DEFAULT_GRAVITY = 9.81  # m/s^2, used only when a calibration gives none
 

@@ -10,13 +10,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
-from calib.camera import read_pinhole_camera
-from calib.euroc_defaults import EUROC_CAM0_RATE_HZ
-from calib.imu_noise import DEFAULT_GRAVITY, read_imu_noise
-from calib.sensors import CameraSensor, ImuSensor
-from calib.transform import inv_T, validate_T
-from calib.yaml_fields import (
+from mdvio.calib.camera import read_pinhole_camera
+from mdvio.calib.euroc_defaults import EUROC_CAM0_RATE_HZ
+from mdvio.calib.imu_noise import DEFAULT_GRAVITY, read_imu_noise
+from mdvio.calib.sensors import CameraSensor, ImuSensor
+from mdvio.calib.transform import inv_T, validate_T
+from mdvio.calib.yaml_fields import (
     fmt_float,
     fmt_list,
     load_yaml,
@@ -24,7 +23,8 @@ from calib.yaml_fields import (
     require_float,
     require_matrix,
 )
-from vio.errors import InputError
+
+from mdvio.errors import InputError
 
 
 def _read_kalibr_camera(entry: object, where: str, name: str, default_rate_hz: float) -> CameraSensor:

@@ -5,10 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from calib.camera import CameraModel
-from calib.imu_noise import ImuNoise
-from calib.transform import inv_T
+from mdvio.calib.camera import CameraModel
+from mdvio.calib.imu_noise import ImuNoise
+from mdvio.calib.transform import inv_T
 
 
 @dataclass(eq=False)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 ROTATION_TOL = 1e-5  # max |R^T R - I|, |det R - 1| accepted: hand-edited files print ~6 digits
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 # OpenCV's FileStorage writes "%YAML:1.0", which is not a valid YAML 1.1 directive for PyYAML.
 _OPENCV_DIRECTIVE = re.compile(r"^%YAML[: ]?1\.\d\s*$", re.MULTILINE)

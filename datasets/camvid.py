@@ -7,9 +7,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from datasets.labelled_images import PairListSplit
-from datasets.motion_labels import class_map_lut
-from vio.errors import InputError
+from mdvio.datasets.labelled_images import PairListSplit
+from mdvio.datasets.motion_labels import class_map_lut
+
+from mdvio.errors import InputError
 
 
 def read_pair_list(root: Path, split: str) -> list[tuple[Path, Path]]:

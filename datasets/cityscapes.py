@@ -12,10 +12,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from mdvio.datasets.labelled_images import read_pair
+from mdvio.datasets.motion_labels import MOTION_LUT
 
-from datasets.labelled_images import read_pair
-from datasets.motion_labels import MOTION_LUT
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 IMAGE_SUFFIX = "_leftImg8bit.png"
 LABEL_SUFFIX = "_gtFine_labelIds.png"

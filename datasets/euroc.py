@@ -21,13 +21,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from mdvio.calib.euroc_yaml import read_euroc_camera_yaml, read_euroc_imu_yaml
+from mdvio.calib.sensors import CameraSensor, ImuSensor
+from mdvio.datasets.euroc_csv import count, monotonic_mask, parse_numbers, read_rows
+from mdvio.datasets.euroc_groundtruth import GroundTruth, read_groundtruth
 
-from calib.euroc_yaml import read_euroc_camera_yaml, read_euroc_imu_yaml
-from calib.sensors import CameraSensor, ImuSensor
-from datasets.euroc_csv import count, monotonic_mask, parse_numbers, read_rows
-from datasets.euroc_groundtruth import GroundTruth, read_groundtruth
-from vio.errors import InputError
-from vio.types import Frame, ImuBatch
+from mdvio.errors import InputError
+from mdvio.types import Frame, ImuBatch
 
 logger = logging.getLogger(__name__)
 

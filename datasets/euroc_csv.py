@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 
 def count(warnings: Counter, key: str, n: int) -> None:

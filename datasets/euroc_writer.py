@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from vio.errors import MdvioError
-from vio.types import ImuBatch
+from mdvio.errors import MdvioError
+from mdvio.types import ImuBatch
 
 CAM_HEADER = "#timestamp [ns],filename\n"
 IMU_HEADER = (

@@ -14,7 +14,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm")  # what an image folder may hold
 
@@ -100,8 +100,8 @@ def open_labelled(root: str | Path, split: str = "train", scale: float = 1.0) ->
     Raises:
         InputError: when the folder is none of these layouts or holds no labelled frame.
     """
-    from datasets.camvid import CamVidMotion  # the layouts import this module's helpers
-    from datasets.cityscapes import CityscapesMotion
+    from mdvio.datasets.camvid import CamVidMotion  # the layouts import this module's helpers
+    from mdvio.datasets.cityscapes import CityscapesMotion
 
     root = Path(root)
     if (root / "leftImg8bit").is_dir():

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from vio.errors import InputError
-from vio.types import FrameObservations, ImuBatch
+from mdvio.errors import InputError
+from mdvio.types import FrameObservations, ImuBatch
 
 _IMU_COLUMNS = ("gx", "gy", "gz", "ax", "ay", "az")
 _FEATURE_COLUMNS = ("frame_idx", "landmark_id", "u_norm", "v_norm")

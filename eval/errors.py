@@ -1,6 +1,6 @@
 """Errors raised by the evaluation package: user-facing (bad file, no overlap, degenerate alignment)."""
 
-from vio.errors import InputError, MdvioError
+from mdvio.errors import InputError, MdvioError
 
 
 class TrajectoryFileError(InputError):

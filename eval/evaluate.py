@@ -5,12 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from eval import metrics
-from eval.align import alignment
-from eval.associate import associate
-from eval.errors import EvaluationError
-from eval.trajectory import Trajectory
+from mdvio.eval import metrics
+from mdvio.eval.align import alignment
+from mdvio.eval.associate import associate
+from mdvio.eval.errors import EvaluationError
+from mdvio.eval.trajectory import Trajectory
 
 
 @dataclass

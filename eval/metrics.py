@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+from mdvio.eval.trajectory import Trajectory
 from scipy.spatial.transform import Rotation
-
-from eval.trajectory import Trajectory
 
 
 def error_stats(errors: np.ndarray) -> dict[str, float]:

@@ -8,9 +8,8 @@ import matplotlib
 
 matplotlib.use("Agg")  # files only: works on machines without a display
 import matplotlib.pyplot as plt  # noqa: E402
-
-from eval.evaluate import Comparison  # noqa: E402
-from eval.trajectory import Trajectory  # noqa: E402
+from mdvio.eval.evaluate import Comparison  # noqa: E402
+from mdvio.eval.trajectory import Trajectory  # noqa: E402
 
 
 def finish_top_view(fig: plt.Figure, ax: plt.Axes, path: Path, title: str) -> Path:

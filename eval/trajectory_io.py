@@ -12,11 +12,10 @@ from pathlib import Path
 from typing import TextIO
 
 import numpy as np
+from mdvio.eval.errors import TrajectoryFileError
+from mdvio.eval.geodesy import geodetic_to_enu
+from mdvio.eval.trajectory import Trajectory
 from scipy.spatial.transform import Rotation
-
-from eval.errors import TrajectoryFileError
-from eval.geodesy import geodetic_to_enu
-from eval.trajectory import Trajectory
 
 FORMATS = ("auto", "tum", "euroc", "kitti", "rtk")
 _SPLIT = re.compile(r"[,\s]+")

@@ -14,10 +14,10 @@ from typing import Protocol
 import cv2
 import numpy as np
 import torch
+from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px, fused_for_inference
+from mdvio.frontend.sampling import sample_descriptors, sample_map
 
-from frontend.mdnet import STRIDE, MDNet, cell_offset_px, fused_for_inference
-from frontend.sampling import sample_descriptors, sample_map
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 VOID = 255
 NUM_CLASSES = 3

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from frontend.motion_filter import DropRule
+from mdvio.frontend.motion_filter import DropRule
 
 VERIFY_REFERENCES = ("last", "first")
 

@@ -9,8 +9,7 @@ from typing import Protocol
 
 import cv2
 import numpy as np
-
-from frontend.classifiers import ImageAnalysis
+from mdvio.frontend.classifiers import ImageAnalysis
 
 DESCRIPTOR_NAMES = ("mdnet", "orb", "freak", "none")
 KEYPOINT_SIZE_PX = 31.0  # ORB's default patch size; FREAK ignores it at scale 1

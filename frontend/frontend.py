@@ -18,20 +18,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
+from mdvio.frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
+from mdvio.frontend.config import VERIFY_REFERENCES, FrontendConfig
+from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
+from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet
+from mdvio.frontend.motion_filter import FilterCounts, apply_motion_filter
+from mdvio.frontend.ransac import ransac_essential
+from mdvio.frontend.stereo import StereoRig, match_stereo
+from mdvio.frontend.tracker import track_klt
+from mdvio.frontend.undistort import PointUndistorter
+from mdvio.frontend.weights import load_mdnet
 
-from frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
-from frontend.config import VERIFY_REFERENCES, FrontendConfig
-from frontend.descriptors import DescriptorExtractor, make_descriptor
-from frontend.fast import detect_fast
-from frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet
-from frontend.motion_filter import FilterCounts, apply_motion_filter
-from frontend.ransac import ransac_essential
-from frontend.stereo import StereoRig, match_stereo
-from frontend.tracker import track_klt
-from frontend.undistort import PointUndistorter
-from frontend.weights import load_mdnet
-from vio.errors import InputError, MdvioError
-from vio.types import FrameObservations
+from mdvio.errors import InputError, MdvioError
+from mdvio.types import FrameObservations
 
 
 @dataclass

@@ -14,7 +14,7 @@ import torch
 import torch.nn.functional as F  # noqa: N812 (the PyTorch idiom)
 from torch import nn
 
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 PATCH_SIZE = 32
 DESCRIPTOR_DIM = 128

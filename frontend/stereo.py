@@ -8,9 +8,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-
-from calib.camera import CameraModel
-from frontend.tracker import track_klt
+from mdvio.calib.camera import CameraModel
+from mdvio.frontend.tracker import track_klt
 
 
 @dataclass(frozen=True)

@@ -12,12 +12,11 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-
-from frontend.classifiers import MDNetAnalysis, MDNetClassifier
-from frontend.config import FrontendConfig
-from frontend.descriptors import DescriptorExtractor, make_descriptor
-from frontend.fast import detect_fast
-from frontend.motion_filter import static_mask
+from mdvio.frontend.classifiers import MDNetAnalysis, MDNetClassifier
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
+from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.motion_filter import static_mask
 
 METHODS = ("mdnet-on", "mdnet-off", "orb", "freak")
 RANSAC_PX = 1.0

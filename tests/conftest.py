@@ -39,7 +39,7 @@ def rng() -> np.random.Generator:
 @pytest.fixture(scope="session")
 def synthetic_dynamic_3s(tmp_path_factory) -> Path:
     """A 3 s `dynamic` street sequence (seed 11, EuRoC layout with labels), made once per test session."""
-    from datasets.synthetic.sequence import SynthConfig, generate_sequence
+    from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 
     out = tmp_path_factory.mktemp("synthetic") / "dynamic_3s"
     return generate_sequence(SynthConfig("dynamic", seed=11, duration_s=3.0, cityscapes_every=0), out, progress=False)
@@ -60,7 +60,7 @@ def synthetic_pair(tmp_path, rng) -> tuple[Path, Path]:
     T_world = np.eye(4)
     T_world[:3, :3], T_world[:3, 3] = Rotation.from_euler("z", 1.2).as_matrix(), [1.0, 2.0, 0.0]
     T_est = T_world @ T_est
-    from eval.trajectory_io import write_tum
+    from mdvio.eval.trajectory_io import write_tum
 
     write_tum(tmp_path / "gt.txt", t_gt, T_gt)
     write_tum(tmp_path / "est.txt", t_est, T_est)

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from mdvio.backend.estimator import VioEstimator
+from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
+from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
+from mdvio.eval.evaluate import evaluate
+from mdvio.eval.trajectory import Trajectory
+from mdvio.eval.trajectory_io import read_trajectory
 
-from backend.estimator import VioEstimator
-from calib.euroc_defaults import EUROC_IMU_NOISE
-from datasets.track_file import bundled_eqvio_path, read_track_file
-from eval.evaluate import evaluate
-from eval.trajectory import Trajectory
-from eval.trajectory_io import read_trajectory
 from tests.conftest import shared_path
 
 

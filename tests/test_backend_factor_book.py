@@ -5,9 +5,8 @@ from dataclasses import replace
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
-
-from backend.config import BackendConfig
-from backend.smart_factor_book import SmartFactorBook
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.smart_factor_book import SmartFactorBook
 
 P_W = np.array([0.5, -0.2, 5.0])  # one point 5 m ahead of a camera sliding sideways
 

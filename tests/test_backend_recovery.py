@@ -4,16 +4,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
-from backend.config import BackendConfig
-from backend.estimator import VioEstimator
-from backend.initialization import WARN_EVERY_ATTEMPTS
-from backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_frames
-from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
-from datasets.synthetic.imu_sim import simulate_imu
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
-from datasets.synthetic.world import make_world
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.estimator import VioEstimator
+from mdvio.backend.initialization import WARN_EVERY_ATTEMPTS
+from mdvio.backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_frames
+from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
+from mdvio.datasets.synthetic.imu_sim import simulate_imu
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
+from mdvio.datasets.synthetic.world import make_world
 
 
 def _moving_walk(
@@ -77,7 +76,7 @@ def test_a_start_that_cannot_succeed_is_said_not_silent(caplog):
     # A frontend that delivers 10 tracks per frame: the alignment's two-view structure needs 15 shared ones, so
     # no moving start can ever succeed (one try per frame from 1.5 s on: 150 tries in 9 s).
     est, frames = _moving_walk(9.0, SYNTHETIC_CONFIG, TrackSimConfig(max_tracks=10))
-    with caplog.at_level("WARNING", logger="backend.initialization"):
+    with caplog.at_level("WARNING", logger="mdvio.backend.initialization"):
         states = [s for f in frames for s in est.add_frame(f)]
     assert states == [] and est.report()["init_attempts_moving"] >= WARN_EVERY_ATTEMPTS
     said = [r.getMessage() for r in caplog.records if "no start yet" in r.getMessage()]

@@ -6,11 +6,10 @@ import json
 
 import numpy as np
 import pytest
-
-from datasets.track_file import bundled_eqvio_path
-from eval.trajectory_io import read_trajectory
-from vio.cli import main
-from vio.run_tracks import run_track_file
+from mdvio.datasets.track_file import bundled_eqvio_path
+from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.vio.cli import main
+from mdvio.vio.run_tracks import run_track_file
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,10 @@
 """Static-start detection: a still IMU is not enough when the image says the body moves."""
 
 import numpy as np
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.initialization import is_static
 
-from backend.config import BackendConfig
-from backend.initialization import is_static
-from vio.types import FrameObservations, ImuBatch
+from mdvio.types import FrameObservations, ImuBatch
 
 
 def _still_imu(rng: np.random.Generator, n: int = 100) -> ImuBatch:

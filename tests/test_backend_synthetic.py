@@ -9,14 +9,14 @@ from dataclasses import replace
 import gtsam
 import numpy as np
 import pytest
+from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
+from mdvio.backend.scenario import DEFAULT_TRACKS, FRONTEND_TRACKS, FULL_RATE_CONFIG, SYNTHETIC_CONFIG, run_synthetic
+from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
+from mdvio.datasets.synthetic.imu_sim import simulate_imu
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.tracks import TrackSimConfig
 
-from backend.imu_preintegration import integrate, make_pim, preintegration_params
-from backend.scenario import DEFAULT_TRACKS, FRONTEND_TRACKS, FULL_RATE_CONFIG, SYNTHETIC_CONFIG, run_synthetic
-from calib.euroc_defaults import EUROC_IMU_NOISE
-from datasets.synthetic.imu_sim import simulate_imu
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.tracks import TrackSimConfig
-from vio.types import ImuBatch
+from mdvio.types import ImuBatch
 
 
 def _preintegration_errors(imu: ImuBatch, traj, zero_order_hold: bool) -> tuple[float, float]:

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-
-from calib.euroc_defaults import EUROC_T_B_C0
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
+from mdvio.calib.euroc_defaults import EUROC_T_B_C0
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
 
 
 def _points(rng: np.random.Generator, traj) -> np.ndarray:

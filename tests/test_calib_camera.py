@@ -5,10 +5,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from mdvio.calib.camera import PinholeEquidistant, PinholeRadtan, make_camera
+from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
 
-from calib.camera import PinholeEquidistant, PinholeRadtan, make_camera
-from calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 # TUM-VI cam0 (Kalibr equidistant), a real ~190 degree fisheye: its corners look beyond 90 degrees.
 TUMVI_INTRINSICS = (190.97847715128717, 190.9733070521226, 254.93170605935475, 256.8974428996504)

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from mdvio.calib.euroc_defaults import EUROC_T_B_C0
+from mdvio.calib.transform import inv_T, make_T, transform_points, validate_T
 from scipy.spatial.transform import Rotation
 
-from calib.euroc_defaults import EUROC_T_B_C0
-from calib.transform import inv_T, make_T, transform_points, validate_T
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 
 def test_inverse_and_points(rng):

@@ -7,28 +7,28 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from scipy.spatial.transform import Rotation
-
-from calib.camera import make_camera
-from calib.euroc_defaults import (
+from mdvio.calib.camera import make_camera
+from mdvio.calib.euroc_defaults import (
     EUROC_CAM0_INTRINSICS,
     EUROC_CAM0_RADTAN,
     EUROC_CAM0_RESOLUTION,
     EUROC_IMU_NOISE,
     EUROC_T_B_C0,
 )
-from calib.euroc_yaml import (
+from mdvio.calib.euroc_yaml import (
     read_euroc_camera_yaml,
     read_euroc_imu_yaml,
     write_euroc_camera_yaml,
     write_euroc_imu_yaml,
 )
-from calib.imu_noise import ImuNoise
-from calib.kalibr_yaml import read_kalibr_camchain, read_kalibr_imu, write_kalibr_camchain, write_kalibr_imu
-from calib.sensors import CameraSensor, ImuSensor
-from calib.transform import inv_T, make_T
+from mdvio.calib.imu_noise import ImuNoise
+from mdvio.calib.kalibr_yaml import read_kalibr_camchain, read_kalibr_imu, write_kalibr_camchain, write_kalibr_imu
+from mdvio.calib.sensors import CameraSensor, ImuSensor
+from mdvio.calib.transform import inv_T, make_T
+from scipy.spatial.transform import Rotation
+
+from mdvio.errors import InputError
 from tests.conftest import shared_path
-from vio.errors import InputError
 
 
 def random_T(rng: np.random.Generator) -> np.ndarray:

@@ -5,12 +5,12 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from mdvio.datasets.camvid import CamVidMotion, read_pair_list
+from mdvio.datasets.labelled_images import open_labelled
+from mdvio.datasets.motion_labels import class_map_lut, lut_from_map
 
-from datasets.camvid import CamVidMotion, read_pair_list
-from datasets.labelled_images import open_labelled
-from datasets.motion_labels import class_map_lut, lut_from_map
+from mdvio.errors import InputError
 from tests.conftest import shared_path
-from vio.errors import InputError
 
 
 def test_camvid_map_groups_the_eleven_classes_as_table_one():

@@ -7,10 +7,10 @@ import shutil
 import cv2
 import numpy as np
 import pytest
+from mdvio.datasets.cityscapes import CityscapesMotion, list_cityscapes, read_item
 
-from datasets.cityscapes import CityscapesMotion, list_cityscapes, read_item
+from mdvio.errors import InputError
 from tests.conftest import shared_path
-from vio.errors import InputError
 
 SAMPLE = ("cityscapes_sample",)
 LABEL_FILE = "gtFine/val/frankfurt/frankfurt_000000_000294_gtFine_labelIds.png"

@@ -5,16 +5,16 @@ import subprocess
 import sys
 
 import pytest
+from mdvio.eval.geodesy import enu_to_geodetic
+from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.vio.cli import main
 
-from eval.geodesy import enu_to_geodetic
-from eval.trajectory_io import read_trajectory
 from tests.conftest import shared_path
 from tests.test_eval_vs_evo import _evo_ape
-from vio.cli import main
 
 
 def _vio(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "vio.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "mdvio.vio.cli", *args], capture_output=True, text=True, timeout=120)
 
 
 @pytest.mark.parametrize("seq", ["V1_02", "MH_04"])

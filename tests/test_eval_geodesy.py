@@ -2,8 +2,7 @@
 
 import numpy as np
 import pytest
-
-from eval.geodesy import WGS84_A, enu_to_geodetic, geodetic_to_ecef, geodetic_to_enu
+from mdvio.eval.geodesy import WGS84_A, enu_to_geodetic, geodetic_to_ecef, geodetic_to_enu
 
 
 def test_ecef_reference_points():

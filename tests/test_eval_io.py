@@ -2,12 +2,11 @@
 
 import numpy as np
 import pytest
+from mdvio.eval.errors import TrajectoryFileError
+from mdvio.eval.evaluate import compare
+from mdvio.eval.geodesy import enu_to_geodetic
+from mdvio.eval.trajectory_io import TumWriter, read_trajectory, write_tum
 from scipy.spatial.transform import Rotation
-
-from eval.errors import TrajectoryFileError
-from eval.evaluate import compare
-from eval.geodesy import enu_to_geodetic
-from eval.trajectory_io import TumWriter, read_trajectory, write_tum
 
 
 @pytest.fixture

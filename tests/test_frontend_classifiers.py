@@ -6,12 +6,12 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from mdvio.frontend.classifiers import LabelOracle, MDNetAnalysis, MDNetClassifier
+from mdvio.frontend.frontend import make_classifier
+from mdvio.frontend.mdnet import PRESETS, MDNet
 
-from frontend.classifiers import LabelOracle, MDNetAnalysis, MDNetClassifier
-from frontend.frontend import make_classifier
-from frontend.mdnet import PRESETS, MDNet
+from mdvio.errors import InputError
 from tests.conftest import shared_path
-from vio.errors import InputError
 
 
 def _write_labels(folder, t_ns: int, shape=(60, 80)) -> np.ndarray:

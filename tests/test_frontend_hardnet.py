@@ -6,9 +6,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
-from torch import nn
-
-from frontend.hardnet import (
+from mdvio.frontend.hardnet import (
     HardNetDense,
     HardNetPatch,
     dense_cell_to_pixel,
@@ -16,9 +14,11 @@ from frontend.hardnet import (
     local_normalize,
     save_official_checkpoint,
 )
-from frontend.sampling import sample_descriptors
+from mdvio.frontend.sampling import sample_descriptors
+from torch import nn
+
+from mdvio.errors import InputError
 from tests.conftest import shared_path
-from vio.errors import InputError
 
 EUROC_FRAME = "1403715273262142976.png"
 

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-
-from frontend.config import FrontendConfig
-from frontend.motion_filter import DropRule, apply_motion_filter, predicted_class
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.motion_filter import DropRule, apply_motion_filter, predicted_class
 
 PROBS = np.array(
     [

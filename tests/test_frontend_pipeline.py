@@ -9,16 +9,16 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from mdvio.calib.camera import make_camera
+from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
+from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.frontend import build_frontend, summarize
+from mdvio.frontend.undistort import OpenCvRadtan
+from mdvio.vio.cli import main as vio_main
 
-from calib.camera import make_camera
-from calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
-from calib.euroc_yaml import read_euroc_camera_yaml
-from frontend.config import FrontendConfig
-from frontend.frontend import build_frontend, summarize
-from frontend.undistort import OpenCvRadtan
+from mdvio.errors import InputError, MdvioError
 from tests.conftest import shared_path
-from vio.cli import main as vio_main
-from vio.errors import InputError, MdvioError
 
 
 def _euroc_frames(n: int) -> list[tuple[int, np.ndarray]]:

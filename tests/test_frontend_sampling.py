@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-
-from frontend.sampling import sample_descriptors, sample_map
+from mdvio.frontend.sampling import sample_descriptors, sample_map
 
 
 def _ramp_map(h: int, w: int) -> torch.Tensor:

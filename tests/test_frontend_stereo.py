@@ -1,11 +1,11 @@
 """Stereo matching: the rig's epipolar geometry on exact points, and KLT left -> right on a real EuRoC pair."""
 
 import numpy as np
+from mdvio.calib.euroc_defaults import EUROC_T_B_C0, EUROC_T_B_C1
+from mdvio.datasets.euroc import open_euroc
+from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.stereo import StereoRig, depths_in_both, epipolar_error_px, match_stereo
 
-from calib.euroc_defaults import EUROC_T_B_C0, EUROC_T_B_C1
-from datasets.euroc import open_euroc
-from frontend.fast import detect_fast
-from frontend.stereo import StereoRig, depths_in_both, epipolar_error_px, match_stereo
 from tests.conftest import shared_path
 
 T_C1_C0 = np.linalg.inv(EUROC_T_B_C1) @ EUROC_T_B_C0

@@ -2,8 +2,7 @@
 
 import numpy as np
 import pytest
-
-from frontend.track_lengths import TrackLengths
+from mdvio.frontend.track_lengths import TrackLengths
 
 
 def test_lengths_count_frames_per_track_id():

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-
-from frontend.fast import detect_fast
-from frontend.tracker import track_klt
+from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.tracker import track_klt
 
 
 def _texture(rng, h=240, w=320) -> np.ndarray:

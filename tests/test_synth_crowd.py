@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from calib.euroc_defaults import EUROC_T_B_C0
-from datasets.motion_labels import MOVING
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.scene import SyntheticScene
-from datasets.synthetic.sequence import euroc_camera
-from datasets.synthetic.world import PERSON, Mover, make_world
+from mdvio.calib.euroc_defaults import EUROC_T_B_C0
+from mdvio.datasets.motion_labels import MOVING
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.scene import SyntheticScene
+from mdvio.datasets.synthetic.sequence import euroc_camera
+from mdvio.datasets.synthetic.world import PERSON, Mover, make_world
 
 SEED = 5
 WALKING_MPS = (0.4, 2.2)  # what counts as walking pace in the checks

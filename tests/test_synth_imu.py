@@ -5,11 +5,10 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 import pytest
-
-from calib.euroc_defaults import EUROC_IMU_NOISE
-from calib.imu_noise import ImuNoise
-from datasets.synthetic.imu_sim import simulate_imu
-from datasets.synthetic.motion import make_trajectory
+from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
+from mdvio.calib.imu_noise import ImuNoise
+from mdvio.datasets.synthetic.imu_sim import simulate_imu
+from mdvio.datasets.synthetic.motion import make_trajectory
 
 HORIZON_S = 2.0
 

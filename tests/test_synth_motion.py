@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from mdvio.datasets.synthetic.motion import STYLES, make_trajectory
 
-from datasets.synthetic.motion import STYLES, make_trajectory
-from vio.errors import MdvioError
+from mdvio.errors import MdvioError
 
 STEP_S = 1e-4
 

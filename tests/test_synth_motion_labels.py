@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-
-from datasets.motion_labels import MOTION_LUT, MOVING, STATIC, UNSTABLE, VOID, cityscapes_to_motion
+from mdvio.datasets.motion_labels import MOTION_LUT, MOVING, STATIC, UNSTABLE, VOID, cityscapes_to_motion
 
 
 def test_table_one_classes() -> None:

@@ -7,16 +7,15 @@ import time
 import cv2
 import numpy as np
 import pytest
-
-from calib.euroc_defaults import EUROC_T_B_C0
-from calib.euroc_yaml import read_euroc_camera_yaml
-from datasets.euroc import open_euroc
-from datasets.motion_labels import MOVING, STATIC, UNSTABLE
-from datasets.synthetic import textures
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.scene import SyntheticScene
-from datasets.synthetic.sequence import SynthConfig, euroc_camera, generate_sequence
-from datasets.synthetic.world import BUILDING, Quad, make_world
+from mdvio.calib.euroc_defaults import EUROC_T_B_C0
+from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
+from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.motion_labels import MOVING, STATIC, UNSTABLE
+from mdvio.datasets.synthetic import textures
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.scene import SyntheticScene
+from mdvio.datasets.synthetic.sequence import SynthConfig, euroc_camera, generate_sequence
+from mdvio.datasets.synthetic.world import BUILDING, Quad, make_world
 
 BOARD_SQUARES = (8, 6)
 SQUARE_M = 0.12

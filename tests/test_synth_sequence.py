@@ -8,13 +8,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
-from calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
-from datasets.euroc import open_euroc
-from datasets.motion_labels import MOTION_LUT
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.sequence import SynthConfig, generate_sequence
-from vio.cli import main
+from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
+from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.motion_labels import MOTION_LUT
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.vio.cli import main
 
 
 def _digest(root: Path) -> dict[str, str]:

@@ -1,8 +1,7 @@
 """The renderer's cross product: numpy's bits, for any 3-vectors."""
 
 import numpy as np
-
-from datasets.synthetic.vec3 import cross3
+from mdvio.datasets.synthetic.vec3 import cross3
 
 
 def test_cross3_is_numpys_cross_bit_for_bit(rng):

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from mdvio.calib.euroc_defaults import EUROC_T_B_C0
+from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
 
-from calib.euroc_defaults import EUROC_T_B_C0
-from datasets.track_file import bundled_eqvio_path, read_track_file
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 
 @pytest.fixture(scope="module")

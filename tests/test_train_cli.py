@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 
 import pytest
-
-from frontend.train.config import get_config
-from vio.commands.train import add_arguments, config_from_args
+from mdvio.frontend.train.config import get_config
+from mdvio.vio.commands.train import add_arguments, config_from_args
 
 
 def _parse(*flags: str) -> argparse.Namespace:

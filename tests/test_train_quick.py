@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 import torch
+from mdvio.frontend.hardnet import HardNetDense, load_hardnet
+from mdvio.frontend.train.config import get_config
+from mdvio.frontend.train.pipeline import run_training
+from mdvio.frontend.weights import load_mdnet
 
-from frontend.hardnet import HardNetDense, load_hardnet
-from frontend.train.config import get_config
-from frontend.train.pipeline import run_training
-from frontend.weights import load_mdnet
+from mdvio.errors import InputError
 from tests.conftest import shared_path
-from vio.errors import InputError
 
 
 def test_quick_config_trains_beats_majority_and_saves(tmp_path):
@@ -50,8 +50,8 @@ def test_eval_only_without_the_runs_teacher_is_an_input_error(tmp_path):
 
 def test_teacher_mines_at_its_own_scale_when_set():
     """hires distils at 0.75 but trains its teacher on patches at 0.5, as the shipped fine teacher was."""
-    from frontend.mdnet import PRESETS
-    from frontend.train.pipeline import input_scale, teacher_scale
+    from mdvio.frontend.mdnet import PRESETS
+    from mdvio.frontend.train.pipeline import input_scale, teacher_scale
 
     hires, quick = get_config("hires"), get_config("quick")
     assert input_scale(hires) == PRESETS["cpu-hires"].input_scale == 0.75

@@ -5,10 +5,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from mdvio.frontend.train.real_patches import homography_pairs, image_paths, mine_real_pairs, random_homography
 
-from frontend.train.real_patches import homography_pairs, image_paths, mine_real_pairs, random_homography
+from mdvio.errors import InputError
 from tests.conftest import patch_ncc, shared_path
-from vio.errors import InputError
 
 
 def test_pairs_of_a_shifted_view_match_and_others_do_not(rng):

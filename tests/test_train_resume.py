@@ -6,12 +6,11 @@ from dataclasses import replace
 
 import pytest
 import torch
-
-from frontend.hardnet import HardNetDense
-from frontend.mdnet import PRESETS
-from frontend.train.config import get_config
-from frontend.train.data import prepare, synthetic_frames
-from frontend.train.trainer import train_student
+from mdvio.frontend.hardnet import HardNetDense
+from mdvio.frontend.mdnet import PRESETS
+from mdvio.frontend.train.config import get_config
+from mdvio.frontend.train.data import prepare, synthetic_frames
+from mdvio.frontend.train.trainer import train_student
 
 
 def _tiny_set():

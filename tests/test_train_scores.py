@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 import torch
-
-from frontend.config import FrontendConfig
-from frontend.mdnet import PRESETS, MDNet
-from frontend.train.evaluate import (
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.mdnet import PRESETS, MDNet
+from mdvio.frontend.train.evaluate import (
     confusion,
     corner_confusion,
     corner_pixels,

@@ -2,7 +2,7 @@
 
 import json
 
-from vio.cli import main
+from mdvio.vio.cli import main
 
 
 def test_ablate_two_variants(synthetic_dynamic_3s, tmp_path, capsys):

@@ -2,8 +2,8 @@
 
 import json
 
-from eval.trajectory_io import read_trajectory
-from vio.cli import main
+from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.vio.cli import main
 
 
 def test_demo_runs_the_main_job(tmp_path, capsys):

@@ -4,8 +4,7 @@ import os
 import signal
 
 import pytest
-
-from vio.interrupts import interrupts_deferred, raise_interrupt
+from mdvio.vio.interrupts import interrupts_deferred, raise_interrupt
 
 
 @pytest.fixture

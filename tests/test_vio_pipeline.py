@@ -5,10 +5,9 @@ import shutil
 
 import numpy as np
 import pytest
-
-from eval.trajectory_io import read_trajectory
-from vio.config import PipelineConfig
-from vio.pipeline import run_sequence
+from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.vio.config import PipelineConfig
+from mdvio.vio.pipeline import run_sequence
 
 
 @pytest.fixture

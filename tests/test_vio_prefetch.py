@@ -3,9 +3,9 @@
 import threading
 
 import numpy as np
+from mdvio.vio.prefetch import Prefetcher
 
-from vio.prefetch import Prefetcher
-from vio.types import Frame
+from mdvio.types import Frame
 
 
 def test_frames_come_in_order_with_few_decoded_ahead():

@@ -7,12 +7,11 @@ trajectory. Bounds sit about twice above what was measured when they were set, s
 from pathlib import Path
 
 import pytest
-
-from datasets.euroc import open_euroc
-from datasets.synthetic.sequence import SynthConfig, generate_sequence
-from vio.config import PipelineConfig
-from vio.pipeline import run_sequence
-from vio.run_scoring import score_run
+from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.vio.config import PipelineConfig
+from mdvio.vio.pipeline import run_sequence
+from mdvio.vio.run_scoring import score_run
 
 
 def _run(tmp_path: Path, synth: SynthConfig, classifier: str = "none", motion_filter: bool = True) -> tuple[dict, dict]:

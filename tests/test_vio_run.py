@@ -9,10 +9,10 @@ import time
 
 import numpy as np
 import pytest
+from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.vio.cli import main
 
-from eval.trajectory_io import read_trajectory
 from tests.conftest import shared_path
-from vio.cli import main
 
 ORACLE = ["--classifier", "oracle", "--descriptor", "orb", "--quiet"]
 
@@ -52,7 +52,7 @@ def test_interrupted_run_keeps_poses_and_report(synthetic_dynamic_3s, tmp_path, 
     cmd = [
         sys.executable,
         "-m",
-        "vio.cli",
+        "mdvio.vio.cli",
         "run",
         "--sequence",
         str(synthetic_dynamic_3s),

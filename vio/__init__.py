@@ -1,3 +1,1 @@
-"""mdvio: sliding-window visual-inertial odometry with MD-Net motion-attribute features."""
-
-__version__ = "0.1.0"
+"""The pipeline and the `vio` command: the top layer, which wires the others together."""

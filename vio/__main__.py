@@ -1,7 +1,7 @@
-"""`python -m vio` runs the `vio` command."""
+"""`python -m mdvio.vio` runs the `vio` command."""
 
 import sys
 
-from vio.cli import main
+from mdvio.vio.cli import main
 
 sys.exit(main())

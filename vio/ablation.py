@@ -6,13 +6,13 @@ import copy
 from dataclasses import dataclass
 from pathlib import Path
 
-from eval.errors import MdvioError
-from eval.evaluate import Comparison, compare
-from eval.trajectory import Trajectory
-from eval.trajectory_io import read_trajectory
-from vio.config import PipelineConfig
-from vio.pipeline import run_sequence
-from vio.run_output import write_json_atomic
+from mdvio.eval.errors import MdvioError
+from mdvio.eval.evaluate import Comparison, compare
+from mdvio.eval.trajectory import Trajectory
+from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.vio.config import PipelineConfig
+from mdvio.vio.pipeline import run_sequence
+from mdvio.vio.run_output import write_json_atomic
 
 
 @dataclass(frozen=True)
@@ -128,7 +128,7 @@ def format_markdown(rows: list[dict], sequence: str, align: str) -> str:
 
 def plot_ablation(comparisons: dict[str, Comparison], path: Path) -> Path:
     """Top view of the ground truth and every variant's aligned trajectory."""
-    from eval.plots import finish_top_view, plt
+    from mdvio.eval.plots import finish_top_view, plt
 
     fig, ax = plt.subplots(figsize=(7, 6))
     first = next(iter(comparisons.values()))

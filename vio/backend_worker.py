@@ -18,13 +18,13 @@ from collections import deque
 from multiprocessing.connection import Connection
 
 import numpy as np
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.estimator import VioEstimator
+from mdvio.calib.imu_noise import ImuNoise
+from mdvio.vio.interrupts import interrupts_deferred
 
-from backend.config import BackendConfig
-from backend.estimator import VioEstimator
-from calib.imu_noise import ImuNoise
-from vio.errors import MdvioError
-from vio.interrupts import interrupts_deferred
-from vio.types import FrameObservations, ImuBatch, StateEstimate
+from mdvio.errors import MdvioError
+from mdvio.types import FrameObservations, ImuBatch, StateEstimate
 
 log = logging.getLogger(__name__)
 _ALIVE_CHECK_S = 1.0  # while waiting for the child, check this often that it still lives, s

@@ -16,15 +16,15 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from mdvio.datasets.labelled_images import IMAGE_SUFFIXES, read_gray
+from mdvio.datasets.motion_labels import MOTION_CLASS_NAMES, class_map_lut
+from mdvio.frontend.classifiers import MDNetAnalysis, MDNetClassifier
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.motion_filter import DropRule, apply_motion_filter, decided_class
+from mdvio.frontend.train.evaluate import confusion, iou_from_confusion
 
-from datasets.labelled_images import IMAGE_SUFFIXES, read_gray
-from datasets.motion_labels import MOTION_CLASS_NAMES, class_map_lut
-from frontend.classifiers import MDNetAnalysis, MDNetClassifier
-from frontend.config import FrontendConfig
-from frontend.fast import detect_fast
-from frontend.motion_filter import DropRule, apply_motion_filter, decided_class
-from frontend.train.evaluate import confusion, iou_from_confusion
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 log = logging.getLogger(__name__)
 

@@ -9,10 +9,11 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from vio import __version__
-from vio import commands as _commands
-from vio.errors import MdvioError
-from vio.interrupts import raise_interrupt
+from mdvio.vio import commands as _commands
+from mdvio.vio.interrupts import raise_interrupt
+
+from mdvio import __version__
+from mdvio.errors import MdvioError
 
 
 def _command_modules() -> dict[str, object]:
@@ -21,7 +22,7 @@ def _command_modules() -> dict[str, object]:
     for info in sorted(pkgutil.iter_modules(_commands.__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
             continue
-        found[info.name.replace("_", "-")] = importlib.import_module(f"vio.commands.{info.name}")
+        found[info.name.replace("_", "-")] = importlib.import_module(f"mdvio.vio.commands.{info.name}")
     return found
 
 

@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from mdvio.backend.config import BackendConfig
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.mdnet import DEFAULT_PRESET
 
-from backend.config import BackendConfig
-from frontend.config import FrontendConfig
-from frontend.mdnet import DEFAULT_PRESET
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 
 @dataclass

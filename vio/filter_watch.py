@@ -8,7 +8,7 @@ dynamic, so past 75 % the run says so once, with what to do.
 
 from __future__ import annotations
 
-from frontend.motion_filter import FilterCounts
+from mdvio.frontend.motion_filter import FilterCounts
 
 
 class FilterWatch:

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from mdvio.backend.init_alignment import gyro_rotation, held_samples
 
-from backend.init_alignment import gyro_rotation, held_samples
-from vio.types import ImuBatch
+from mdvio.types import ImuBatch
 
 
 def body_rotation(imu: ImuBatch, t0_ns: int, t1_ns: int, bias_gyro: np.ndarray | None = None) -> np.ndarray:

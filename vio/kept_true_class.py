@@ -10,8 +10,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
-from datasets.motion_labels import MOTION_CLASS_NAMES
+from mdvio.datasets.motion_labels import MOTION_CLASS_NAMES
 
 
 class KeptTrueClass:

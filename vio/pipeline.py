@@ -15,21 +15,21 @@ from collections import Counter, deque
 from pathlib import Path
 
 import numpy as np
+from mdvio.datasets.euroc import EurocSequence, open_euroc
+from mdvio.frontend.frontend import FrameStats, Frontend, build_frontend, summarize
+from mdvio.frontend.stereo import StereoRig
+from mdvio.frontend.track_lengths import TrackLengths
+from mdvio.vio.backend_worker import REPLY_TIMEOUT_S, BackendResult, BackendWorker
+from mdvio.vio.config import PipelineConfig
+from mdvio.vio.filter_watch import FilterWatch
+from mdvio.vio.gyro_prior import body_rotation, camera_rotation
+from mdvio.vio.kept_true_class import KeptTrueClass
+from mdvio.vio.prefetch import Prefetcher, load_pair
+from mdvio.vio.run_output import RunOutput
+from mdvio.vio.stage_times import StageTimes
 from tqdm import tqdm
 
-from datasets.euroc import EurocSequence, open_euroc
-from frontend.frontend import FrameStats, Frontend, build_frontend, summarize
-from frontend.stereo import StereoRig
-from frontend.track_lengths import TrackLengths
-from vio.backend_worker import REPLY_TIMEOUT_S, BackendResult, BackendWorker
-from vio.config import PipelineConfig
-from vio.errors import InputError, MdvioError
-from vio.filter_watch import FilterWatch
-from vio.gyro_prior import body_rotation, camera_rotation
-from vio.kept_true_class import KeptTrueClass
-from vio.prefetch import Prefetcher, load_pair
-from vio.run_output import RunOutput
-from vio.stage_times import StageTimes
+from mdvio.errors import InputError, MdvioError
 
 log = logging.getLogger(__name__)
 

@@ -9,7 +9,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
-from vio.types import Frame
+from mdvio.types import Frame
 
 
 def load_pair(frames: tuple[Frame, Frame | None]) -> tuple[np.ndarray | None, np.ndarray | None]:

@@ -14,10 +14,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mdvio.eval.trajectory_io import TumWriter
+from mdvio.vio.interrupts import raise_interrupt
 
-from eval.trajectory_io import TumWriter
-from vio.interrupts import raise_interrupt
-from vio.types import StateEstimate
+from mdvio.types import StateEstimate
 
 
 def write_json_atomic(path: Path, data: dict) -> None:

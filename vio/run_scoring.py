@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from datasets.euroc_groundtruth import GroundTruth
-from eval.errors import MdvioError
-from eval.evaluate import compare
-from eval.trajectory import Trajectory
-from eval.trajectory_io import read_trajectory
+from mdvio.datasets.euroc_groundtruth import GroundTruth
+from mdvio.eval.errors import MdvioError
+from mdvio.eval.evaluate import compare
+from mdvio.eval.trajectory import Trajectory
+from mdvio.eval.trajectory_io import read_trajectory
 
 
 def score_run(trajectory_path: Path, groundtruth: GroundTruth | None, plot_path: Path | None = None) -> dict | None:
@@ -34,7 +34,7 @@ def score_run(trajectory_path: Path, groundtruth: GroundTruth | None, plot_path:
                 "path_length_m": s["path_length_m"],
             }
         if plot_path is not None:
-            from eval.plots import plot_top_view
+            from mdvio.eval.plots import plot_top_view
 
             plot_top_view(cmp, plot_path, title=f"posyaw-aligned ATE RMSE {scores['posyaw']['ate_rmse_m']:.3f} m")
         return scores

@@ -12,15 +12,15 @@ import logging
 from collections.abc import Callable
 from pathlib import Path
 
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.estimator import VioEstimator
+from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
+from mdvio.calib.imu_noise import ImuNoise
+from mdvio.datasets.track_file import read_track_file
+from mdvio.vio.run_output import RunOutput
 from tqdm import tqdm
 
-from backend.config import BackendConfig
-from backend.estimator import VioEstimator
-from calib.euroc_defaults import EUROC_IMU_NOISE
-from calib.imu_noise import ImuNoise
-from datasets.track_file import read_track_file
-from vio.run_output import RunOutput
-from vio.types import StateEstimate
+from mdvio.types import StateEstimate
 
 log = logging.getLogger(__name__)
 

@@ -15,10 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from mdvio.calib.imu_noise import ImuNoise
+from mdvio.datasets.synthetic.motion import Trajectory
 
-from calib.imu_noise import ImuNoise
-from datasets.synthetic.motion import Trajectory
-from vio.types import ImuBatch
+from mdvio.types import ImuBatch
 
 # Spread of the constant part of the biases at t = 0 (EuRoC-like magnitudes).
 INITIAL_BIAS_GYRO_STD = 0.005  # rad/s

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vio.errors import MdvioError
+from mdvio.errors import MdvioError
 
 # The street ring's centre line (metres); datasets/synthetic/world.py builds the block around it.
 RING_SEMI_AXIS_X = 30.0

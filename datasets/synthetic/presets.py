@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from datasets.synthetic.world import PRESETS as WORLD_PRESETS
-from vio.errors import MdvioError
+from mdvio.datasets.synthetic.world import PRESETS as WORLD_PRESETS
+
+from mdvio.errors import MdvioError
 
 
 @dataclass(frozen=True)

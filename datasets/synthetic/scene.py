@@ -13,13 +13,12 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-
-from calib.camera import CameraModel
-from datasets.motion_labels import MOTION_LUT
-from datasets.synthetic import textures
-from datasets.synthetic.motion import Trajectory
-from datasets.synthetic.vec3 import cross3
-from datasets.synthetic.world import SKY, Quad, World
+from mdvio.calib.camera import CameraModel
+from mdvio.datasets.motion_labels import MOTION_LUT
+from mdvio.datasets.synthetic import textures
+from mdvio.datasets.synthetic.motion import Trajectory
+from mdvio.datasets.synthetic.vec3 import cross3
+from mdvio.datasets.synthetic.world import SKY, Quad, World
 
 NEAR_M = 0.05
 FAR_M = 150.0

@@ -14,10 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
-
-from calib.camera import CameraModel, make_camera
-from calib.euroc_defaults import (
+from mdvio.calib.camera import CameraModel, make_camera
+from mdvio.calib.euroc_defaults import (
     EUROC_CAM0_INTRINSICS,
     EUROC_CAM0_RADTAN,
     EUROC_CAM0_RATE_HZ,
@@ -25,16 +23,18 @@ from calib.euroc_defaults import (
     EUROC_IMU_NOISE,
     EUROC_T_B_C0,
 )
-from calib.euroc_yaml import write_euroc_camera_yaml, write_euroc_imu_yaml
-from calib.imu_noise import ImuNoise
-from calib.sensors import CameraSensor, ImuSensor
-from datasets.euroc_writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png, write_tum
-from datasets.synthetic.imu_sim import simulate_imu
-from datasets.synthetic.motion import make_trajectory
-from datasets.synthetic.presets import get_preset
-from datasets.synthetic.scene import SyntheticScene
-from datasets.synthetic.world import World, make_world
-from vio.errors import MdvioError
+from mdvio.calib.euroc_yaml import write_euroc_camera_yaml, write_euroc_imu_yaml
+from mdvio.calib.imu_noise import ImuNoise
+from mdvio.calib.sensors import CameraSensor, ImuSensor
+from mdvio.datasets.euroc_writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png, write_tum
+from mdvio.datasets.synthetic.imu_sim import simulate_imu
+from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.presets import get_preset
+from mdvio.datasets.synthetic.scene import SyntheticScene
+from mdvio.datasets.synthetic.world import World, make_world
+from tqdm import tqdm
+
+from mdvio.errors import MdvioError
 
 DEFAULT_T0_NS = 1_600_000_000_000_000_000  # first stamp; any large epoch-like value
 

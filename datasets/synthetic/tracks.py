@@ -12,9 +12,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RESOLUTION
 
-from calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RESOLUTION
-from vio.types import FrameObservations
+from mdvio.types import FrameObservations
 
 
 @dataclass(frozen=True)

@@ -13,11 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from mdvio.datasets.synthetic import textures
+from mdvio.datasets.synthetic.motion import RING_MEAN_RADIUS, RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
+from mdvio.datasets.synthetic.vec3 import cross3
 
-from datasets.synthetic import textures
-from datasets.synthetic.motion import RING_MEAN_RADIUS, RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
-from datasets.synthetic.vec3 import cross3
-from vio.errors import MdvioError
+from mdvio.errors import MdvioError
 
 # Cityscapes label ids the generator renders.
 ROAD, SIDEWALK, BUILDING, WALL, POLE, TRAFFIC_SIGN, VEGETATION, SKY, PERSON, CAR, BUS = (
@@ -175,7 +175,7 @@ class World:
 
     def sample_static_points(self, n: int, seed: int) -> np.ndarray:
         """`(n, 3)` random points on static surfaces (not unstable, not moving), area-weighted."""
-        from datasets.motion_labels import MOTION_LUT, STATIC
+        from mdvio.datasets.motion_labels import MOTION_LUT, STATIC
 
         quads = [q for q in self.static_quads if MOTION_LUT[q.label_id] == STATIC and not q.variants]
         corners = np.stack([q.corners for q in quads])

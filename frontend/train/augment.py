@@ -13,8 +13,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-
-from frontend.mdnet import STRIDE
+from mdvio.frontend.mdnet import STRIDE
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TypeVar
 
-from frontend.train.synthetic_source import SequenceSpec
-from vio.errors import InvalidValueError, MdvioError
+from mdvio.frontend.train.synthetic_source import SequenceSpec
+
+from mdvio.errors import InvalidValueError, MdvioError
 
 _STYLES = ("handheld", "car", "mav")
 

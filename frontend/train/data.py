@@ -13,15 +13,14 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-from datasets.labelled_images import open_labelled, read_gray
-from datasets.motion_labels import VOID
-from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
-from frontend.mdnet import DESCRIPTOR_DIM, NUM_CLASSES, STRIDE, cell_offset_px
-from frontend.sampling import sample_descriptors
-from frontend.train.augment import PhotometricConfig, photometric, random_cell_crop
-from frontend.train.real_patches import image_paths
-from frontend.train.synthetic_source import SequenceSpec, render_labelled, resize_pair
+from mdvio.datasets.labelled_images import open_labelled, read_gray
+from mdvio.datasets.motion_labels import VOID
+from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
+from mdvio.frontend.mdnet import DESCRIPTOR_DIM, NUM_CLASSES, STRIDE, cell_offset_px
+from mdvio.frontend.sampling import sample_descriptors
+from mdvio.frontend.train.augment import PhotometricConfig, photometric, random_cell_crop
+from mdvio.frontend.train.real_patches import image_paths
+from mdvio.frontend.train.synthetic_source import SequenceSpec, render_labelled, resize_pair
 
 DEFAULT_PHOTOMETRIC = PhotometricConfig()
 

@@ -5,16 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-
-from datasets.motion_labels import MOTION_CLASS_NAMES
-from frontend.config import FrontendConfig
-from frontend.fast import detect_fast
-from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
-from frontend.mdnet import NUM_CLASSES, MDNet, cell_offset_px
-from frontend.sampling import sample_descriptors
-from frontend.train.data import Frame, to_tensor
-from frontend.train.losses import upsample_logits
-from frontend.train.patches import strongest_corners
+from mdvio.datasets.motion_labels import MOTION_CLASS_NAMES
+from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
+from mdvio.frontend.mdnet import NUM_CLASSES, MDNet, cell_offset_px
+from mdvio.frontend.sampling import sample_descriptors
+from mdvio.frontend.train.data import Frame, to_tensor
+from mdvio.frontend.train.losses import upsample_logits
+from mdvio.frontend.train.patches import strongest_corners
 
 CORNERS_PER_FRAME = 300
 

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F  # noqa: N812 (the PyTorch idiom)
-
-from frontend.mdnet import NUM_CLASSES
+from mdvio.frontend.mdnet import NUM_CLASSES
 
 IGNORE_INDEX = 255
 

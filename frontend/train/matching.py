@@ -13,13 +13,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
+from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
+from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px
+from mdvio.frontend.sampling import sample_descriptors
+from mdvio.frontend.train.data import to_tensor
 
-from frontend.fast import detect_fast
-from frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
-from frontend.mdnet import STRIDE, MDNet, cell_offset_px
-from frontend.sampling import sample_descriptors
-from frontend.train.data import to_tensor
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 THRESHOLDS_PX = (1, 3, 5)
 N_CORNERS = 500

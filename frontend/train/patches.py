@@ -12,10 +12,15 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-
-from frontend.hardnet import PATCH_SIZE
-from frontend.train.augment import photometric
-from frontend.train.synthetic_source import SequenceSpec, correspondences, frame_times, make_scene, render_view_pair
+from mdvio.frontend.hardnet import PATCH_SIZE
+from mdvio.frontend.train.augment import photometric
+from mdvio.frontend.train.synthetic_source import (
+    SequenceSpec,
+    correspondences,
+    frame_times,
+    make_scene,
+    render_view_pair,
+)
 
 FAST_THRESHOLD = 12
 

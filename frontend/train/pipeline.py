@@ -14,23 +14,23 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-from frontend.hardnet import HardNetDense, load_hardnet
-from frontend.mdnet import PRESETS, MDNet
-from frontend.train.config import TrainConfig
-from frontend.train.data import PreparedSet, distil_frames, folder_frames, prepare, synthetic_frames
-from frontend.train.evaluate import (
+from mdvio.frontend.hardnet import HardNetDense, load_hardnet
+from mdvio.frontend.mdnet import PRESETS, MDNet
+from mdvio.frontend.train.config import TrainConfig
+from mdvio.frontend.train.data import PreparedSet, distil_frames, folder_frames, prepare, synthetic_frames
+from mdvio.frontend.train.evaluate import (
     corner_cosine,
     iou_from_confusion,
     majority_iou,
     recall_precision_from_confusion,
     segmentation_confusions,
 )
-from frontend.train.matching import sequence_accuracy
-from frontend.train.teacher_train import train_teacher
-from frontend.train.trainer import train_student
-from frontend.weights import load_mdnet, save_mdnet
-from vio.errors import InputError
+from mdvio.frontend.train.matching import sequence_accuracy
+from mdvio.frontend.train.teacher_train import train_teacher
+from mdvio.frontend.train.trainer import train_student
+from mdvio.frontend.weights import load_mdnet, save_mdnet
+
+from mdvio.errors import InputError
 
 
 def input_scale(cfg: TrainConfig) -> float:

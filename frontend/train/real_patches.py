@@ -12,14 +12,14 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from mdvio.datasets.camvid import read_pair_list
+from mdvio.datasets.cityscapes import list_cityscapes
+from mdvio.datasets.labelled_images import IMAGE_SUFFIXES, read_gray
+from mdvio.frontend.hardnet import PATCH_SIZE
+from mdvio.frontend.train.augment import photometric
+from mdvio.frontend.train.patches import cut_patches, strongest_corners
 
-from datasets.camvid import read_pair_list
-from datasets.cityscapes import list_cityscapes
-from datasets.labelled_images import IMAGE_SUFFIXES, read_gray
-from frontend.hardnet import PATCH_SIZE
-from frontend.train.augment import photometric
-from frontend.train.patches import cut_patches, strongest_corners
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 
 def image_paths(folder: str | Path, split: str = "train") -> list[Path]:

@@ -10,12 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from mdvio.frontend.hardnet import HardNetPatch, save_official_checkpoint
+from mdvio.frontend.train.config import TeacherConfig
+from mdvio.frontend.train.patches import mine_pairs
+from mdvio.frontend.train.real_patches import mine_real_pairs
 from tqdm import tqdm
-
-from frontend.hardnet import HardNetPatch, save_official_checkpoint
-from frontend.train.config import TeacherConfig
-from frontend.train.patches import mine_pairs
-from frontend.train.real_patches import mine_real_pairs
 
 _SAME_PATCH_DIST = 0.008  # HardNet: negatives this close are duplicates of the anchor, not negatives
 

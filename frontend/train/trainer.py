@@ -12,14 +12,14 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from mdvio.frontend.mdnet import PRESETS, MDNet
+from mdvio.frontend.train.config import TrainConfig
+from mdvio.frontend.train.data import PreparedSet, sample_batch
+from mdvio.frontend.train.losses import class_weights, multitask_loss
+from mdvio.frontend.train.schedule import make_optimizer, set_lr
 from tqdm import tqdm
 
-from frontend.mdnet import PRESETS, MDNet
-from frontend.train.config import TrainConfig
-from frontend.train.data import PreparedSet, sample_batch
-from frontend.train.losses import class_weights, multitask_loss
-from frontend.train.schedule import make_optimizer, set_lr
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 CHECKPOINT_NAME = "checkpoint.pt"
 

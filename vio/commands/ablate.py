@@ -29,11 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the variants, print the table and where the files are."""
-    from datasets.euroc import open_euroc
-    from eval.trajectory import Trajectory
-    from eval.trajectory_io import read_trajectory
-    from vio.ablation import VARIANTS, format_markdown, parse_variant, run_ablation
-    from vio.config import load_config
+    from mdvio.datasets.euroc import open_euroc
+    from mdvio.eval.trajectory import Trajectory
+    from mdvio.eval.trajectory_io import read_trajectory
+    from mdvio.vio.ablation import VARIANTS, format_markdown, parse_variant, run_ablation
+    from mdvio.vio.config import load_config
 
     config = load_config(args.config)
     if args.classifier:

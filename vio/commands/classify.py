@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from vio.errors import InputError
+from mdvio.errors import InputError
 
 HELP = "Classify images with MD-Net: <name>.png class ids (0 unstable, 1 moving, 2 static) and <name>_overlay.png."
 
@@ -30,11 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """List the images, classify them, print the one-line summary."""
+    from mdvio.frontend.classifiers import MDNetClassifier
+    from mdvio.frontend.weights import load_mdnet
+    from mdvio.vio.classify_images import classify_images, list_images
     from tqdm import tqdm
-
-    from frontend.classifiers import MDNetClassifier
-    from frontend.weights import load_mdnet
-    from vio.classify_images import classify_images, list_images
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -46,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     if args.images:
         images = list_images(args.images)
     else:
-        from datasets.euroc import open_euroc
+        from mdvio.datasets.euroc import open_euroc
 
         images = [(str(f.t_ns), Path(f.path)) for f in open_euroc(args.sequence).frames(0)]
     classifier = MDNetClassifier(load_mdnet(args.weights), args.threads)

@@ -15,7 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the effective configuration."""
-    from vio.config import config_to_yaml, load_config  # the sub-packages' configs load only when asked for
+    from mdvio.vio.config import config_to_yaml, load_config  # the sub-packages' configs load only when asked for
 
     print(config_to_yaml(load_config(args.config)), end="")
     return 0

@@ -19,8 +19,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _use_packaged_or_oracle(config) -> None:
     """MD-Net when trained weights are packaged; otherwise the synthetic label oracle and ORB (said on stdout)."""
-    from frontend.weights import default_weights_path
-    from vio.errors import MdvioError
+    from mdvio.frontend.weights import default_weights_path
+
+    from mdvio.errors import MdvioError
 
     try:
         default_weights_path(config.run.preset)
@@ -31,15 +32,15 @@ def _use_packaged_or_oracle(config) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Synthesise, run, evaluate; print the ATE and where the files are."""
-    from datasets.euroc import open_euroc
-    from datasets.synthetic.sequence import SynthConfig, generate_sequence
-    from eval.evaluate import compare
-    from eval.plots import write_plots
-    from eval.report import format_table
-    from eval.trajectory import Trajectory
-    from eval.trajectory_io import read_trajectory
-    from vio.config import PipelineConfig
-    from vio.pipeline import run_sequence
+    from mdvio.datasets.euroc import open_euroc
+    from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+    from mdvio.eval.evaluate import compare
+    from mdvio.eval.plots import write_plots
+    from mdvio.eval.report import format_table
+    from mdvio.eval.trajectory import Trajectory
+    from mdvio.eval.trajectory_io import read_trajectory
+    from mdvio.vio.config import PipelineConfig
+    from mdvio.vio.pipeline import run_sequence
 
     out = Path(args.out)
     # Recordings usually start standing still; the static start initialises gravity and gyro bias cleanly.

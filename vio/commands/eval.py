@@ -6,10 +6,10 @@ import argparse
 import json
 from pathlib import Path
 
-from eval.align import ALIGN_MODES
-from eval.evaluate import compare
-from eval.report import format_table
-from eval.trajectory_io import FORMATS, read_trajectory
+from mdvio.eval.align import ALIGN_MODES
+from mdvio.eval.evaluate import compare
+from mdvio.eval.report import format_table
+from mdvio.eval.trajectory_io import FORMATS, read_trajectory
 
 HELP = "Evaluate a trajectory against ground truth (TUM, EuRoC CSV, KITTI, RTK lat/lon/alt or x/y/z CSV)."
 
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     cmp = compare(gt, est, args.align, args.n_align, args.max_dt, args.rpe_delta, args.rpe_unit)
     summary = dict(cmp.summary, gt=str(args.gt), est=str(args.est))
     if args.out:
-        from eval.plots import write_plots  # matplotlib only when plots are asked for
+        from mdvio.eval.plots import write_plots  # matplotlib only when plots are asked for
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from vio.errors import MdvioError
+from mdvio.errors import MdvioError
 
 HELP = "Run visual-inertial odometry on a sequence; writes DIR/trajectory.txt (TUM) and DIR/report.json."
 
@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace):
-    from vio.config import load_config
+    from mdvio.vio.config import load_config
 
     config = load_config(args.config)
     if args.motion_filter is not None:
@@ -58,18 +58,18 @@ def _config(args: argparse.Namespace):
 
 
 def _run_folder(sequence: Path, out: Path, config, plot: bool) -> dict:
-    from datasets.euroc import open_euroc
-    from vio.pipeline import run_sequence
-    from vio.run_output import write_json_atomic
-    from vio.run_scoring import score_run
+    from mdvio.datasets.euroc import open_euroc
+    from mdvio.vio.pipeline import run_sequence
+    from mdvio.vio.run_output import write_json_atomic
+    from mdvio.vio.run_scoring import score_run
 
     report = run_sequence(sequence, out, config)
     truth = open_euroc(sequence).groundtruth
     report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
     report["eval_smoothed"] = score_run(out / "trajectory_smoothed.txt", truth)
     if plot and truth is None:
-        from eval.plots import plot_trajectory
-        from eval.trajectory_io import read_trajectory
+        from mdvio.eval.plots import plot_trajectory
+        from mdvio.eval.trajectory_io import read_trajectory
 
         plot_trajectory(read_trajectory(out / "trajectory.txt", "tum"), out / "trajectory.png")
     write_json_atomic(out / "report.json", report)
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     if sequence.is_dir():
         report = _run_folder(sequence, out, config, args.plot)
     else:
-        from vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
+        from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
 
         report = run_track_file(sequence, out, config.backend, progress=config.run.progress)
     backend = report["backend"]
