@@ -26,26 +26,26 @@ class BackendConfig:
     min_parallax_px: float = 3.0  # ... and once its observations spread over this many px
     landmark_max_distance_m: float = 40.0  # triangulated points farther than this are degenerate, m
     keep_leaving_tracks: bool = True  # a factor losing a keyframe to the window edge lives on as a landmark
-    keep_min_parallax_px: float = 40.0  # ... if its rays spread over this many px (low-parallax tracks have a
-    # poorly known depth: all kept as linearisations, an 8 s forward walk went unstable, 0.39 m instead of 0.09 m)
-    keep_max_chi2_per_obs: float = 0.3  # ... and if it is settled: whitened squared error per observation below
-    # this at the current poses (~1.1 px RMS at 2 px sigma). Unsettled ones dragged the window: as linearisations,
-    # 0.5-0.9 m jumps in busy streets (with the check, dynamic seed 1 20 s / 60 s 0.24 / 0.175 -> 0.042 / 0.093 m,
-    # loop drift 0.42 -> 0.29 %); as landmarks, eqvio 0.029 m without the check, 0.0185 m with it
+    keep_min_parallax_px: float = 40.0  # ... if its rays spread over this many px
+    # (a low-parallax track's depth is too poorly known to start a landmark from)
+    keep_max_chi2_per_obs: float = 0.3  # ... and if settled: whitened squared error per observation below this
+    # at the current poses (~1.1 px RMS at 2 px sigma). An unsettled landmark drags the window's poses
+    # (`bench/bench_pipeline_seeds.py`, `bench/bench_backend.py --quick` on the eqvio file)
     max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
     max_tracks_per_keyframe: int = 0  # a keyframe's observations the backend takes, oldest tracks first; 0 = all.
-    # Five 60 s dynamic streets (`vio run`, 130-250 tracks a frame): all 0.135 / 0.114 m mean / median ATE, 150
-    # 0.134 / 0.118, 100 0.169 / 0.154: a cap for speed, not accuracy
+    # A cap for speed, not accuracy (`bench/bench_pipeline_seeds.py --config` compares caps)
     # --- IMU
-    imu_noise_scale: float = 5.0  # inflate the datasheet densities (motor vibration, unmodelled effects); 20 was
-    # needed while marginalisation dropped the visual information (eqvio 0.050 m); with it kept, 5 gives 0.022 m
-    integration_sigma: float = 1e-3  # preintegration position noise density, m/sqrt(s): decorrelates p from v in
-    # the preintegrated covariance; at 1e-4 the datasheet-tight synthetic IMU made Cholesky fail (resets)
+    imu_noise_scale: float = 5.0  # inflate the datasheet densities (motor vibration, unmodelled effects)
+    # tuned on the real eqvio file (`bench/bench_backend.py --quick`)
+    integration_sigma: float = 1e-3  # preintegration position noise density, m/sqrt(s)
+    # It decorrelates p from v in the preintegrated covariance; much smaller, a datasheet-tight IMU's covariance
+    # is too near singular for Cholesky (resets in `bench/bench_backend_seeds.py`)
     # --- priors
     prior_yaw_sigma_rad: float = 1e-3  # first pose's yaw (gauge), rad
     prior_tilt_sigma_rad: float = 1e-3  # first pose's roll/pitch after a static start (gravity from the accel), rad
-    init_tilt_sigma_rad: float = 0.05  # ... after a visual-inertial alignment, rad (its gravity is off by
-    # up to 3 deg on the synthetic hand-held start; a tight prior kept that tilt and biased the accel instead)
+    init_tilt_sigma_rad: float = 0.05  # ... after a visual-inertial alignment, rad
+    # (its gravity is off by degrees; a tight prior would keep that tilt and bias the accel instead:
+    # `bench/bench_backend_seeds.py --starts moving`)
     prior_pose_pos_sigma_m: float = 1e-3  # first pose (gauge), m
     prior_velocity_sigma_mps: float = 0.05  # first velocity, m/s (moving starts use `init_velocity_sigma_mps`)
     init_velocity_sigma_mps: float = 0.3  # velocity prior after a visual-inertial alignment, m/s
@@ -70,12 +70,11 @@ class BackendConfig:
     init_refine_iterations: int = 5  # smoother iterations over the aligned frames' tracks before they go out
     init_min_parallax_px: float = 10.0  # parallax between the first alignment frame and its two-view partner, px
     init_max_rotation_gap_deg: float = 20.0  # the two-view rotation may differ this much from the gyro's at zero
-    # bias, deg (bias up to 0.1 rad/s over 1.5 s: 9 deg, bas-relief: up to 6 deg); a 15-track essential matrix
-    # that decomposed into nonsense (a 1969 px "parallax") was 77 deg off
+    # bias, deg (bias up to 0.1 rad/s over 1.5 s: 9 deg, plus bas-relief); an essential matrix that decomposed
+    # into nonsense is off by far more
     init_bias_gyro_sigma: float = 0.1  # gyro bias prior of the start's bundle adjustment, rad/s (EuRoC: 0.077)
     init_max_bias_gyro_sigma: float = 0.004  # a start whose window leaves the gyro bias less certain waits, rad/s:
-    # the eqvio file cut at 9 s started at 0.006 and diverged (57 m); good synthetic starts 0.0013-0.0025, the
-    # real ones that then worked 0.0037-0.0040 (an overconfident bound: one synthetic start at 0.0021 was 30 mrad/s off)
+    # a start on an uncertain bias diverges (`pytest tests/test_backend_eqvio.py -k in_flight` cuts the eqvio file)
     # --- health
     max_bias_gyro: float = 0.3  # |b_g| above this means divergence, rad/s
     max_bias_accel: float = 1.5  # |b_a| above this means divergence, m/s^2

@@ -7,8 +7,11 @@ state; poses already returned are never revised.
 
 Besides those causal poses, `pop_smoothed` hands out each keyframe's fixed-lag smoothed estimate: its value when
 it leaves the window (`lag_s` later, after every track that saw it had its say), and `finish` the window's at the
-end. On the synthetic 60 s benchmark (140 tracks, seeds 1-10) they score 0.054 m mean ATE from static starts,
-the causal poses 0.058; from moving starts 0.049 and 0.056.
+end. Having heard those later tracks, they are the more accurate ones; `bench/bench_backend_seeds.py` scores both.
+
+`VioEstimator` runs the smoother and its keyframes; it composes the concerns around them: stillness
+(`stillness.StillnessDetector`), priors (`window_priors.WindowPriors`), the smoothed-output queue
+(`smoothed_output.SmoothedOutput`) and the report's run statistics (`estimator_stats.EstimatorStats`).
 """
 
 from __future__ import annotations
@@ -18,29 +21,19 @@ import time
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import B, V, X
+
 from mdvio.backend.config import BackendConfig
+from mdvio.backend.estimator_stats import EstimatorStats
 from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
-from mdvio.backend.initialization import Initializer, InitResult, anchored, imu_spread_within_noise
-from mdvio.backend.keyframes import KeyframePolicy, median_flow_px
+from mdvio.backend.initialization import Initializer, InitResult, anchored
+from mdvio.backend.keyframes import KeyframePolicy
 from mdvio.backend.recovery import FailureLog, divergence_reason
-from mdvio.backend.smart_factor_book import SmartFactorBook
+from mdvio.backend.smart_factor_book import SmartFactorBook, Stamps
+from mdvio.backend.smoothed_output import SmoothedOutput, state_estimate, window_estimate
+from mdvio.backend.stillness import StillnessDetector
+from mdvio.backend.window_priors import WindowPriors
 from mdvio.calib.imu_noise import ImuNoise
-
 from mdvio.types import FrameObservations, ImuBatch, StateEstimate
-
-
-def _sigmas(rot: float, pos: float) -> gtsam.noiseModel.Base:
-    return gtsam.noiseModel.Diagonal.Sigmas(np.r_[np.full(3, rot), np.full(3, pos)])
-
-
-def _first_pose_noise(R_W_B: np.ndarray, tilt_sigma: float, yaw_sigma: float, pos_sigma: float):
-    """Prior noise on the first pose: yaw and position are gauge (tight), roll/pitch only as good as the
-    gravity estimate (`tilt_sigma`). Pose3's rotation tangent is in the body frame, where world yaw is `R^T e_z`."""
-    u = R_W_B.T @ np.array([0.0, 0.0, 1.0])
-    cov = np.zeros((6, 6))
-    cov[:3, :3] = tilt_sigma**2 * np.eye(3) + (yaw_sigma**2 - tilt_sigma**2) * np.outer(u, u)
-    cov[3:, 3:] = pos_sigma**2 * np.eye(3)
-    return gtsam.noiseModel.Gaussian.Covariance(cov)
 
 
 def _bias(bias_gyro: np.ndarray, bias_accel: np.ndarray) -> gtsam.imuBias.ConstantBias:
@@ -49,6 +42,8 @@ def _bias(bias_gyro: np.ndarray, bias_accel: np.ndarray) -> gtsam.imuBias.Consta
 
 class VioEstimator:
     """Feed IMU with `add_imu`, then frames in time order with `add_frame`; read `report()` at the end."""
+
+    pim_t_ns: int  # where `pim`'s integration ends; set with `pim` by `_reset_pim`
 
     def __init__(
         self,
@@ -62,33 +57,28 @@ class VioEstimator:
         self.T_B_C = np.asarray(T_B_C, dtype=float)
         self.gravity = imu_noise.gravity
         self.params = preintegration_params(imu_noise, self.cfg.imu_noise_scale, self.cfg.integration_sigma)
-        # Modelled white noise of one sample (continuous density * sqrt(rate)), for the stillness test.
+        # Modelled white noise of one sample (continuous density * sqrt(rate)): both stillness tests use it.
         scaled = imu_noise.scaled(self.cfg.imu_noise_scale)
-        self.gyro_sigma = scaled.gyro_noise_density * np.sqrt(imu_noise.rate_hz)
-        self.accel_sigma = scaled.accel_noise_density * np.sqrt(imu_noise.rate_hz)
-        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, (self.gyro_sigma, self.accel_sigma))
+        self.imu_sigmas = (
+            scaled.gyro_noise_density * np.sqrt(imu_noise.rate_hz),
+            scaled.accel_noise_density * np.sqrt(imu_noise.rate_hz),
+        )
+        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, self.imu_sigmas)
         self.imu = ImuBatch(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
         self.policy = KeyframePolicy(self.cfg)
         self.T_B_C1 = None if T_B_C1 is None else np.asarray(T_B_C1, dtype=float)
         self.book = SmartFactorBook(self.T_B_C, self.cfg, self.T_B_C1)
         self.failures = FailureLog()
-        self.init_mode: str | None = None
+        self.stillness = StillnessDetector(self.cfg, *self.imu_sigmas)
+        self.priors = WindowPriors(self.cfg)
+        self.output = SmoothedOutput()
+        self.stats = EstimatorStats()
         self.anchor_T_W_B: np.ndarray | None = None  # last trusted pose; a re-initialization continues from it
-        self.init_t_ns: int | None = None
         self.t0_ns: int | None = None
         self.kf = -1
         self.kf_t_s: dict[int, float] = {}
-        self.published_kf_ns: dict[int, int] = {}  # keyframes given out causally, not yet as smoothed -> stamp
-        self.smoothed: list[StateEstimate] = []  # smoothed keyframe estimates not yet popped
-        self.n_smoothed = 0
         self.last_kf_obs: FrameObservations | None = None
-        self.recent_kf_obs: list[FrameObservations] = []  # keyframes of the last zero_velocity_baseline_s
-        self.timings_ms: list[float] = []
-        self.window_sizes: list[int] = []
-        self.factor_counts: list[int] = []
-        self.n_zero_velocity = 0
-        self.zero_velocity_times_s: list[float] = []  # sequence time of each zero-velocity prior, s
-        self.smoother = None
+        self.smoother: gtsam.IncrementalFixedLagSmoother | None = None
 
     # ------------------------------------------------------------------ public API
 
@@ -114,22 +104,22 @@ class VioEstimator:
             return self._start(result) if result is not None else []
         integrate(self.pim, self.imu, self.pim_t_ns, obs.t_ns)
         self.pim_t_ns = obs.t_ns
+        assert self.last_kf_obs is not None, "set by _start with the smoother"
         if self.policy.is_keyframe(obs, self.last_kf_obs):
             state = self._add_keyframe(obs)
             return [] if state is None else [state]
         nav = self.pim.predict(self.nav, self.bias)
-        return [self._estimate(obs.t_ns, nav, self.bias, False)]
+        return [state_estimate(obs.t_ns, nav, self.bias, False)]
 
     def pop_smoothed(self) -> list[StateEstimate]:
         """Keyframe estimates that became final since the last call (time order): each as the window last saw it.
 
         A keyframe lost to a divergence has none: its window's estimate is what diverged."""
-        out, self.smoothed = self.smoothed, []
-        return out
+        return self.output.pop()
 
     def finish(self) -> list[StateEstimate]:
         """At the end of the input: the keyframes still in the window become final too; returns what is left."""
-        self._release(list(self.published_kf_ns))
+        self.output.release_all(self.estimate)
         return self.pop_smoothed()
 
     @property
@@ -137,22 +127,24 @@ class VioEstimator:
         """Whether the estimator has started producing poses."""
         return self.smoother is not None
 
+    @property
+    def zero_velocity_times_s(self) -> list[float]:
+        """Sequence time of each zero-velocity prior, s."""
+        return self.stillness.zero_velocity_times_s
+
     def report(self) -> dict:
         """Summary for report.json: keyframes, window, per-keyframe timing, init, failures."""
-        t = np.array(self.timings_ms) if self.timings_ms else np.zeros(1)
+        stats = self.stats
         return {
             "keyframes": self.kf + 1,
-            "window_keyframes_median": float(np.median(self.window_sizes)) if self.window_sizes else 0.0,
-            "smart_factors_median": float(np.median(self.factor_counts)) if self.factor_counts else 0.0,
-            "backend_ms_median": round(float(np.median(t)), 3),
-            "backend_ms_p95": round(float(np.percentile(t, 95)), 3),
+            **stats.keyframe_summary(),
             "lag_s": self.cfg.lag_s,
-            "init_mode": self.init_mode,
-            "init_t_s": None if self.init_t_ns is None else round((self.init_t_ns - self.t0_ns) * 1e-9, 4),
+            "init_mode": stats.init_mode,
+            "init_t_s": None if stats.init_t_s is None else round(stats.init_t_s, 4),
             "init_attempts_moving": self.initializer.attempts,
-            "zero_velocity_keyframes": self.n_zero_velocity,
+            "zero_velocity_keyframes": self.stillness.n_zero_velocity,
             "outlier_observations": self.book.n_outliers,
-            "smoothed_keyframes": self.n_smoothed,
+            "smoothed_keyframes": self.output.n_smoothed,
             "failures": self.failures.events,
             "resets": self.failures.n_resets,
         }
@@ -160,7 +152,14 @@ class VioEstimator:
     # ------------------------------------------------------------------ start / reset
 
     def _rel_s(self, t_ns: int) -> float:
+        assert self.t0_ns is not None, "t0_ns is set by the first add_frame"
         return (t_ns - self.t0_ns) * 1e-9
+
+    @property
+    def _live(self) -> gtsam.IncrementalFixedLagSmoother:
+        """The smoother: it exists from `_start` until `_reinitialize`, the span its callers run in."""
+        assert self.smoother is not None, "no smoother before initialization"
+        return self.smoother
 
     def _new_smoother(self) -> None:
         isam = gtsam.ISAM2Params()
@@ -168,30 +167,23 @@ class VioEstimator:
         isam.relinearizeSkip = 1
         isam.findUnusedFactorSlots = True
         self.smoother = gtsam.IncrementalFixedLagSmoother(self.cfg.lag_s, isam)
-        self.oldest_prior: tuple[int, int] | None = None  # (keyframe, factor index)
+        self.priors.restart()
         self.estimate = gtsam.Values()
 
     def _start(self, init: InitResult) -> list[StateEstimate]:
         """Insert the initial keyframe(s) with priors, IMU factors between them and their tracks."""
-        cfg = self.cfg
         if self.anchor_T_W_B is not None:
             init = anchored(init, self.anchor_T_W_B)
         self._new_smoother()
         bias = _bias(init.bias_gyro, init.bias_accel)
-        graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
+        graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        stamps: Stamps = {}
         first_kf = self.kf + 1
         static = init.mode == "static"
-        v_sigma = cfg.prior_velocity_sigma_mps if static else cfg.init_velocity_sigma_mps
-        tilt_sigma = cfg.prior_tilt_sigma_rad if static else cfg.init_tilt_sigma_rad
         for i, (frame, T_W_B, v_W) in enumerate(zip(init.frames, init.T_W_B, init.v_W, strict=True)):
             k = self.kf + 1
             if i == 0:
-                yaw_sigma, pos_sigma = cfg.prior_yaw_sigma_rad, cfg.prior_pose_pos_sigma_m
-                noise = _first_pose_noise(T_W_B[:3, :3], tilt_sigma, yaw_sigma, pos_sigma)
-                graph.add(gtsam.PriorFactorPose3(X(k), gtsam.Pose3(T_W_B), noise))
-                graph.add(gtsam.PriorFactorVector(V(k), v_W, gtsam.noiseModel.Isotropic.Sigma(3, v_sigma)))
-                bias_sigmas = np.r_[np.full(3, cfg.prior_bias_accel_sigma), np.full(3, cfg.prior_bias_gyro_sigma)]
-                graph.add(gtsam.PriorFactorConstantBias(B(k), bias, gtsam.noiseModel.Diagonal.Sigmas(bias_sigmas)))
+                self.priors.add_start(graph, k, T_W_B, v_W, bias, static)
             else:
                 pim = make_pim(self.params, bias)
                 integrate(pim, self.imu, init.frames[i - 1].t_ns, frame.t_ns)
@@ -204,65 +196,57 @@ class VioEstimator:
             self.kf = k
             self.estimate.insert(X(k), gtsam.Pose3(T_W_B))
         try:  # priors and IMU only: well posed, yet a loose velocity prior can leave Cholesky short of rank
-            self.smoother.update(graph, values, stamps)
+            self._live.update(graph, values, stamps)
             self._refresh_estimate()
         except RuntimeError as err:
             detail = f"start: {type(err).__name__}: {' '.join(str(err).split())[:100]}"
             self._reinitialize(init.frames[-1], detail, kind="solver")
             return []
-        if self.init_mode is None:
-            self.init_mode, self.init_t_ns = init.mode, init.frames[-1].t_ns
+        self.stats.record_start(init.mode, self._rel_s(init.frames[-1].t_ns))
         if not static:
             self._refine_start(range(first_kf, self.kf + 1), init.frames[-1].t_ns)
         self.last_kf_obs = init.frames[-1]
-        self.recent_kf_obs = list(init.frames)
+        self.stillness.restart(init.frames)
         self._reset_pim(init.frames[-1].t_ns)
         return [
             self._keyframe_estimate(k, f.t_ns) for k, f in zip(range(first_kf, self.kf + 1), init.frames, strict=True)
         ]
 
     def _refine_start(self, keyframes: range, t_ns: int) -> None:
-        """Bundle-adjust a moving start before its poses go out: the alignment's scale is a few % off at 1 px
-        track noise (it was half the truth before the alignment was tied to the first frame); the window's
-        tracks and IMU factors, iterated, fix most of it."""
+        """Bundle-adjust a moving start before its poses go out: the linear alignment's scale is only roughly
+        right at 1 px track noise; the window's tracks and IMU factors, iterated, fix most of it
+        (`bench/bench_backend_seeds.py --starts moving`)."""
         poses = {k: self.estimate.atPose3(X(k)).matrix() for k in keyframes}
         plan = self.book.plan(poses)
         try:
-            self.smoother.update(plan.graph, gtsam.Values(), {}, [])
-            self.book.commit(plan, list(self.smoother.getISAM2Result().getNewFactorsIndices()))
+            self._live.update(plan.graph, gtsam.Values(), {}, [])
+            self.book.commit(plan, list(self._live.getISAM2Result().getNewFactorsIndices()))
             for _ in range(self.cfg.init_refine_iterations):
-                self.smoother.update()
+                self._live.update()
         except RuntimeError as err:  # a poorly posed start: go on with the alignment's states
             self.failures.record(self._rel_s(t_ns), "solver", f"start refinement: {err}"[:120], "skipped")
         self._refresh_estimate()
 
     def _reset(self, obs: FrameObservations, nav: gtsam.NavState, kind: str, detail: str) -> StateEstimate:
         """Restart the smoother at keyframe `self.kf` from `nav` and the last good bias."""
-        cfg = self.cfg
         self.failures.record(self._rel_s(obs.t_ns), kind, detail, "reset")
         bias = self.good_bias
-        self._release(list(self.published_kf_ns))  # the failed update left the last good estimate in place
+        self.output.release_all(self.estimate)  # the failed update left the last good estimate in place
         self._new_smoother()
         k = self.kf
-        graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
+        graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        stamps: Stamps = {}
         pose = nav.pose()
-        graph.add(gtsam.PriorFactorPose3(X(k), pose, _sigmas(cfg.reset_pose_sigma_rad, cfg.reset_pose_sigma_m)))
-        graph.add(
-            gtsam.PriorFactorVector(
-                V(k), nav.velocity(), gtsam.noiseModel.Isotropic.Sigma(3, cfg.reset_velocity_sigma_mps)
-            )
-        )
-        bias_sigmas = np.r_[np.full(3, cfg.prior_bias_accel_sigma), np.full(3, cfg.prior_bias_gyro_sigma)]
-        graph.add(gtsam.PriorFactorConstantBias(B(k), bias, gtsam.noiseModel.Diagonal.Sigmas(bias_sigmas)))
+        self.priors.add_reset(graph, k, pose, nav.velocity(), bias)
         values.insert(X(k), pose)
         values.insert(V(k), nav.velocity())
         values.insert(B(k), bias)
         self._stamp(stamps, k, obs.t_ns)
         self.book.forget_factors(k)
-        self.smoother.update(graph, values, stamps)
+        self._live.update(graph, values, stamps)
         self._refresh_estimate()
         self.last_kf_obs = obs
-        self.recent_kf_obs = [obs]
+        self.stillness.restart([obs])
         self._reset_pim(obs.t_ns)
         return self._keyframe_estimate(k, obs.t_ns)
 
@@ -273,15 +257,15 @@ class VioEstimator:
         self.failures.record(self._rel_s(obs.t_ns), kind, reason, "reinitialize")
         self.smoother = None
         self.kf_t_s.clear()
-        self.published_kf_ns.clear()
+        self.output.forget()
         self.book = SmartFactorBook(self.T_B_C, self.cfg, self.T_B_C1)
-        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, (self.gyro_sigma, self.accel_sigma))
+        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, self.imu_sigmas)
         self.good_bias = gtsam.imuBias.ConstantBias()
         return None
 
     # ------------------------------------------------------------------ keyframes
 
-    def _stamp(self, stamps: dict, k: int, t_ns: int) -> None:
+    def _stamp(self, stamps: Stamps, k: int, t_ns: int) -> None:
         t_s = self._rel_s(t_ns)
         self.kf_t_s[k] = t_s
         for key in (X(k), V(k), B(k)):
@@ -292,7 +276,7 @@ class VioEstimator:
         self.pim_t_ns = t_ns
 
     def _refresh_estimate(self) -> None:
-        self.estimate = self.smoother.calculateEstimate()
+        self.estimate = self._live.calculateEstimate()
         k = self.kf
         self.nav = gtsam.NavState(self.estimate.atPose3(X(k)), self.estimate.atVector(V(k)))
         self.bias = self.estimate.atConstantBias(B(k))
@@ -303,9 +287,11 @@ class VioEstimator:
         cfg = self.cfg
         k_prev, k = self.kf, self.kf + 1
         predicted = self.pim.predict(self.nav, self.bias)
-        graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
+        graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        stamps: Stamps = {}
         graph.add(gtsam.CombinedImuFactor(X(k_prev), V(k_prev), X(k), V(k), B(k_prev), B(k), self.pim))
-        self._add_zero_velocity(graph, obs, k)
+        assert self.last_kf_obs is not None, "set by _start before any keyframe is added"
+        self.stillness.add_zero_velocity(graph, k, obs, self.last_kf_obs, self.imu, self._rel_s(obs.t_ns))
         values.insert(X(k), predicted.pose())
         values.insert(V(k), predicted.velocity())
         values.insert(B(k), self.bias)
@@ -316,7 +302,7 @@ class VioEstimator:
         window = [i for i in self.kf_t_s if self.kf_t_s[i] >= t_cut + 1e-6]
         k_oldest = min(window)
         leaving = [i for i in self.kf_t_s if i < k_oldest]
-        self._release(leaving)
+        self.output.release(leaving, self.estimate)
         for i in leaving:
             del self.kf_t_s[i]
         remove = self.book.landmark_leaving(k_oldest, self.estimate, graph, values, stamps, self.kf_t_s)
@@ -327,93 +313,32 @@ class VioEstimator:
         self.book.extend_landmarks(k, poses[k], self.estimate, values, graph, stamps, self.kf_t_s[k])
         plan = self.book.plan(poses)
         remove += plan.remove_indices
-        prior_added = self._oldest_pose_prior(graph, k_oldest, remove)
+        prior_added = self.priors.add_oldest_pose(graph, k_oldest, self.estimate, remove)
         n_fixed = graph.size()
         for i in range(plan.graph.size()):
             graph.add(plan.graph.at(i))
         try:
-            self.smoother.update(graph, values, stamps, remove)
+            self._live.update(graph, values, stamps, remove)
         except RuntimeError as err:  # IndeterminantLinearSystemException and friends
             detail = f"{type(err).__name__}: {' '.join(str(err).split())[:120] or '(no message)'}"
             return self._reset(obs, predicted, "solver", detail)
-        new_indices = list(self.smoother.getISAM2Result().getNewFactorsIndices())
+        new_indices = list(self._live.getISAM2Result().getNewFactorsIndices())
         if prior_added:
-            self.oldest_prior = (k_oldest, int(new_indices[n_fixed - 1]))
+            self.priors.oldest_added(k_oldest, int(new_indices[n_fixed - 1]))
         self.book.commit(plan, new_indices[n_fixed:])
         self._refresh_estimate()
         reason = divergence_reason(self.nav.velocity(), self.bias.gyroscope(), self.bias.accelerometer(), cfg)
         if reason:
-            return self._reinitialize(obs, reason)
+            self._reinitialize(obs, reason)
+            return None
         self.anchor_T_W_B = self.nav.pose().matrix()
         self.last_kf_obs = obs
         self._reset_pim(obs.t_ns)
-        self.timings_ms.append((time.perf_counter() - tic) * 1e3)
-        self.window_sizes.append(len(window))
-        self.factor_counts.append(self.book.n_factors)
+        self.stats.record_keyframe((time.perf_counter() - tic) * 1e3, len(window), self.book.n_factors)
         return self._keyframe_estimate(k, obs.t_ns)
-
-    def _add_zero_velocity(self, graph: gtsam.NonlinearFactorGraph, obs: FrameObservations, k: int) -> None:
-        """While the image does not move, velocity and accel bias are barely observable: pin velocity to zero."""
-        cfg = self.cfg
-        self.recent_kf_obs = [
-            o for o in self.recent_kf_obs if (obs.t_ns - o.t_ns) * 1e-9 <= cfg.zero_velocity_baseline_s
-        ]
-        flows = [
-            median_flow_px(obs, o, cfg.focal_px)
-            for o in ((self.recent_kf_obs or [self.last_kf_obs])[0], self.last_kf_obs)
-        ]
-        self.recent_kf_obs.append(obs)
-        flow_still = all(shared >= 5 and flow < cfg.still_flow_px for flow, shared in flows)
-        if flow_still and self._imu_still(obs.t_ns):
-            sigma = cfg.zero_velocity_sigma_mps
-            graph.add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
-            self.n_zero_velocity += 1
-            self.zero_velocity_times_s.append(self._rel_s(obs.t_ns))
-
-    def _imu_still(self, t_ns: int) -> bool:
-        """IMU spread over the stillness baseline within its modelled noise (see `imu_spread_within_noise`)."""
-        cfg = self.cfg
-        window = self.imu.between(t_ns - int(cfg.zero_velocity_baseline_s * 1e9), t_ns + 1)
-        return imu_spread_within_noise(window, self.gyro_sigma, self.accel_sigma, cfg.zero_velocity_imu_sigmas)
-
-    def _oldest_pose_prior(self, graph: gtsam.NonlinearFactorGraph, k_oldest: int, remove: list[int]) -> bool:
-        """Keep one weak prior on the oldest pose in the window, at its current estimate (conditioning)."""
-        if self.oldest_prior is not None and self.oldest_prior[0] == k_oldest:
-            return False
-        if not self.estimate.exists(X(k_oldest)):
-            return False
-        if self.oldest_prior is not None:
-            remove.append(self.oldest_prior[1])
-        cfg = self.cfg
-        noise = _sigmas(cfg.oldest_pose_rot_sigma_rad, cfg.oldest_pose_pos_sigma_m)
-        graph.add(gtsam.PriorFactorPose3(X(k_oldest), self.estimate.atPose3(X(k_oldest)), noise))
-        return True
 
     # ------------------------------------------------------------------ outputs
 
     def _keyframe_estimate(self, k: int, t_ns: int) -> StateEstimate:
-        self.published_kf_ns[k] = t_ns
-        return self._window_estimate(k, t_ns)
-
-    def _window_estimate(self, k: int, t_ns: int) -> StateEstimate:
-        nav = gtsam.NavState(self.estimate.atPose3(X(k)), self.estimate.atVector(V(k)))
-        return self._estimate(t_ns, nav, self.estimate.atConstantBias(B(k)), True)
-
-    def _release(self, keyframes: list[int]) -> None:
-        """Queue the current estimates of these published keyframes as their smoothed ones (once each)."""
-        for k in sorted(keyframes):
-            t_ns = self.published_kf_ns.pop(k, None)
-            if t_ns is not None and self.estimate.exists(X(k)):
-                self.smoothed.append(self._window_estimate(k, t_ns))
-                self.n_smoothed += 1
-
-    @staticmethod
-    def _estimate(t_ns: int, nav: gtsam.NavState, bias, is_keyframe: bool) -> StateEstimate:
-        return StateEstimate(
-            t_ns=int(t_ns),
-            T_W_B=nav.pose().matrix(),
-            v_W=np.asarray(nav.velocity(), float).copy(),
-            bias_gyro=np.asarray(bias.gyroscope(), float).copy(),
-            bias_accel=np.asarray(bias.accelerometer(), float).copy(),
-            is_keyframe=is_keyframe,
-        )
+        self.output.publish(k, t_ns)
+        return window_estimate(self.estimate, k, t_ns)

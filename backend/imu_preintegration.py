@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import gtsam
 import numpy as np
-from mdvio.calib.imu_noise import ImuNoise
 
+from mdvio.calib.imu_noise import ImuNoise
 from mdvio.types import ImuBatch
 
 
@@ -43,8 +43,8 @@ def midpoint_sample(imu: ImuBatch, i: int) -> tuple[np.ndarray, np.ndarray]:
 def integrate(pim, imu: ImuBatch, t0_ns: int, t1_ns: int) -> None:
     """Integrate `imu` over `[t0_ns, t1_ns)` into `pim`, each sample interval by `midpoint_sample`.
 
-    Holding the earlier sample instead (zero-order hold) leaves an O(dt) error: measured on the synthetic
-    hand-held IMU, 1.4 mm/s velocity and 0.03 deg per 0.1 s keyframe interval, vs 0.006 mm/s and 0.0001 deg.
+    Holding the earlier sample instead (zero-order hold) leaves an O(dt) error, the midpoint an O(dt^2) one
+    (`tests/test_backend_synthetic.py::test_midpoint_preintegration_matches_the_true_motion` measures both).
     Before the first / after the last sample, the nearest sample is held.
     """
     if t1_ns <= t0_ns or len(imu) == 0:

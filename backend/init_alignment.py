@@ -10,9 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from mdvio.backend.gyro_rotation_factor import GyroRotation
 from scipy.spatial.transform import Rotation
 
+from mdvio.backend.gyro_rotation_factor import GyroRotation
 from mdvio.types import ImuBatch
 
 
@@ -93,8 +93,9 @@ def solve_scale_gravity_velocity(
       s (c_i - c_0) - v_0 T_i - T_i^2/2 g = R_0 dp_0i + (R_i - R_0) t_B_C
     and then `v_i = v_0 + T_i g + R_0 dv_0i`; `c_i` are the up-to-scale camera centres, `R_i = R_C0_Bi`.
     VINS-Mono's form (every neighbour pair, a free velocity per frame) takes the scale from the second
-    differences of the centres, which 1 px noise swamps over 0.1 s: it came out 25-60x too small on the
-    synthetic hand-held starts. Gravity is then refined with |g| fixed. Returns `(s, g_C0 (3,), v_C0 (n, 3))`.
+    differences of the centres, which 1 px noise swamps over 0.1 s, so its scale comes out far too small
+    (`tests/test_backend_initialization.py` checks this one's). Gravity is then refined with |g| fixed.
+    Returns `(s, g_C0 (3,), v_C0 (n, 3))`.
     """
     total = from_first(deltas)
 
@@ -110,6 +111,7 @@ def solve_scale_gravity_velocity(
             if g_fixed is None:
                 A[r : r + 3, 3:6] = G
             else:
+                assert basis is not None, "a fixed gravity comes with its tangent basis"
                 A[r : r + 3, 3:5] = G @ basis
                 b[r : r + 3] -= G @ g_fixed
         return np.linalg.lstsq(A, b, rcond=None)[0]

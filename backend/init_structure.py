@@ -12,10 +12,10 @@ import cv2
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
-from mdvio.backend.config import BackendConfig
-from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_factor
 from scipy.spatial.transform import Rotation
 
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_factor
 from mdvio.types import FrameObservations
 
 MIN_SHARED_TRACKS = 15  # tracks the first alignment frame must share with its two-view partner
@@ -108,9 +108,10 @@ def up_to_scale_structure(
 
     The first frame and the latest one it shares enough tracks and parallax with give the essential matrix
     and the first points (`|t_C0_Cj| = 1`); every other frame is registered by PnP in turn and adds the tracks
-    it sees (`bundle_adjust` refines it all). Needing one pair that spans the whole window delayed the start by
-    1-2 s wherever the hand-held camera panned (the ends shared 0-14 of 50 tracks). `R_0_gyro`: the camera
-    rotations `R_C0_Ci` the gyro measured, to check the essential matrix's. None when it cannot.
+    it sees (`bundle_adjust` refines it all). Needing one pair that spans the whole window would delay the start
+    wherever the camera pans and the window's ends share few tracks (`tests/test_backend_initialization.py`).
+    `R_0_gyro`: the camera rotations `R_C0_Ci` the gyro measured, to check the essential matrix's. None when it
+    cannot.
     """
     pair = _anchor_pair(frames, cfg, R_0_gyro)
     if pair is None:
@@ -209,9 +210,10 @@ def bundle_adjust(
     """Poses `T_C0_Ci` refined with every track seen in 3+ of the frames and the gyro's rotations (`gyro`, one
     per neighbour pair, at zero bias), the gyro bias estimated with them under a zero-mean prior of `bias_sigma`.
 
-    From vision alone the rotations came out 1-8 deg off over 1.5 s at 1 px noise (bas-relief); held to the
-    gyro at an assumed zero bias, real data (EuRoC's 0.077 rad/s) diverged. The gauge: the first pose is held,
-    and camera `j` stays at its distance from the first (the scale).
+    From vision alone a short, narrow-view window confuses rotation with sideways translation (bas-relief); held
+    to the gyro at an assumed zero bias, real data with EuRoC's large bias (0.077 rad/s) diverge (`pytest
+    tests/test_backend_eqvio.py -k in_flight`). The gauge: the first pose is held, and camera `j` stays at its
+    distance from the first (the scale).
     """
     graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
     for i, T in enumerate(poses):

@@ -12,6 +12,8 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.init_alignment import (
     gyro_rotations,
@@ -21,8 +23,6 @@ from mdvio.backend.init_alignment import (
 )
 from mdvio.backend.init_structure import MIN_SHARED_TRACKS, bundle_adjust, shared_tracks, up_to_scale_structure
 from mdvio.backend.keyframes import median_flow_px
-from scipy.spatial.transform import Rotation
-
 from mdvio.types import FrameObservations, ImuBatch
 
 log = logging.getLogger(__name__)
@@ -90,7 +90,11 @@ def imu_spread_within_noise(imu: ImuBatch, gyro_sigma: float, accel_sigma: float
 
 
 def is_static(
-    imu: ImuBatch, first: FrameObservations, last: FrameObservations, cfg: BackendConfig, noise_sigmas: tuple
+    imu: ImuBatch,
+    first: FrameObservations,
+    last: FrameObservations,
+    cfg: BackendConfig,
+    noise_sigmas: tuple[float, float],
 ) -> bool:
     """Still body: low gyro and accel-norm spread, IMU spread within its modelled noise, little image flow.
 

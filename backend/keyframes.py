@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from mdvio.backend.config import BackendConfig
 
+from mdvio.backend.config import BackendConfig
 from mdvio.types import FrameObservations
 
 

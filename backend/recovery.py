@@ -6,6 +6,7 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from mdvio.backend.config import BackendConfig
 
 log = logging.getLogger(__name__)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.estimator import VioEstimator
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0, EUROC_T_B_C1
@@ -18,13 +19,12 @@ from mdvio.datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
 from mdvio.datasets.synthetic.world import make_world
 from mdvio.eval.evaluate import evaluate
 from mdvio.eval.trajectory import Trajectory
-
 from mdvio.types import FrameObservations, StateEstimate
 
 # The simulation's noise is known exactly: 1 px per axis on every observation (also frame to frame, unlike a
 # KLT tracker's sub-pixel jitter) and the IMU datasheet densities (no motor vibration), so the backend is told so.
 # Independent per-frame noise inflates a track's apparent parallax, so keeping only high-parallax tracks at the
-# window edge selects noise: at 40 px the 60 s static start came out 2.3 % too long (0.62 m); at 10 px 0.06 m.
+# window edge selects noise and biases the scale: hence a low `keep_min_parallax_px` (`bench/bench_backend_seeds.py`).
 SYNTHETIC_CONFIG = BackendConfig(
     pixel_sigma_px=1.0,
     imu_noise_scale=1.0,
@@ -34,22 +34,16 @@ SYNTHETIC_CONFIG = BackendConfig(
     keep_max_chi2_per_obs=float("inf"),  # its observations carry the modelled noise (chi2 ~ 2 each): no settling test
 )
 # Every camera frame a keyframe (20 Hz), for the acceptance runs (bench/). The simulated noise is independent frame
-# to frame, so the frames between 10 Hz keyframes are information, not redundancy: 60 s, 140 tracks, ten seeds,
-# static / moving start 0.042 / 0.039 m mean ATE here, 0.058 / 0.056 m at 10 Hz. Dropping those frames, not the
-# window, was the limit: a full batch (lag 70 s) gives 0.064 m on static seed 1 at 10 Hz and 0.040 m at 20 Hz.
-# A track then spans twice the keyframes, so a smart factor keeps up to 50 (at 25, every frame a keyframe gained
-# nothing: 0.063 / 0.057 m over seeds 1-5); the shorter lag (32 keyframes) costs no accuracy (seed 1: 0.039 m, lag
-# 2.5 s 0.045 m) and less time: 53 ms per keyframe, 1.05 s of backend per second of data (10 Hz: 38 ms, 0.38 s).
-# Real tracks differ (a KLT track's error is correlated frame to frame): on the eqvio file every frame a keyframe
-# gives 0.025 m (lag 2.5 s: 0.0195 m) against 0.0188 m at 10 Hz, so `BackendConfig` keeps 10 Hz keyframes.
+# to frame, so the frames between 10 Hz keyframes are information, not redundancy: dropping them, not the window,
+# is what limits the 10 Hz runs. A track then spans twice the keyframes, so a smart factor keeps up to 50; the
+# shorter lag (32 keyframes) costs no accuracy and less time. Real tracks differ (a KLT track's error is correlated
+# frame to frame), so `BackendConfig` keeps 10 Hz keyframes. `bench/bench_backend_seeds.py --keyframes
+# every-frame|10hz [--set lag_s=70]` and `bench/bench_backend.py` (the eqvio file) measure both.
 FULL_RATE_CONFIG = replace(SYNTHETIC_CONFIG, keyframe_interval_s=0.05, max_track_keyframes=50, lag_s=1.6)
 KEYFRAME_RATES = {"every-frame": FULL_RATE_CONFIG, "10hz": SYNTHETIC_CONFIG}  # the benches' `--keyframes`
-# The tests' lean frontend (fast to run). The acceptance runs (bench/) simulate our own frontend's budget instead,
-# as `vio run --max-frames 400` measured it on bench/bench_pipeline_seeds.py's dynamic street seed 1 (report.json
-# `frontend`): 136 tracks per frame, the average observation's track 57 frames long (exponential lifetimes of mean
-# 30 give 60).
-# The count matters: 60 s seed 1, static start, 0.129 m ATE with 50 tracks, 0.073 m with 140; even with no
-# marginalisation at all (lag 70 s) 50 tracks give 0.100 m and 140 give 0.064 m.
+# The tests' lean frontend (fast to run). The acceptance runs (bench/) simulate our own frontend's budget instead:
+# the tracks per frame and track lengths `vio run` reports (report.json `frontend`) on bench/bench_pipeline_seeds.py's
+# dynamic street. The count matters, even with nothing marginalised (`bench/bench_backend_seeds.py --tracks 50`).
 DEFAULT_TRACKS = TrackSimConfig(max_tracks=50)
 FRONTEND_TRACKS = TrackSimConfig(max_tracks=140)
 

@@ -5,14 +5,13 @@ factor whose observation set changed (a new keyframe saw the track, or a keyfram
 index (`factorsToRemove`) and rebuilt, so no smart factor ever references a marginalised pose (gtsam issue 1976).
 
 A factor about to lose a keyframe to marginalisation is not shortened, though: dropping the leaving keyframe's
-observations throws away what the track said about it, and the window then drifts (on noise-free synthetic
-data: 7 cm in 20 s with a 2.5 s lag, 5 mm without marginalisation). Its track becomes a landmark variable
-`L(track)` with one Huber projection factor per observation, later ones included; the smoother marginalises
-the keyframe with its factors, and the landmark once its newest observation leaves. Only a well-conditioned
-(enough parallax) and settled (small error at the current poses) track becomes a landmark; the others are
-shortened as before. Such factors used to be frozen into their linearisation (`LinearContainerFactor`), which
-stayed linear around poses that later moved: 60 s synthetic mean ATE, 20 runs, 0.133 m (5 % outliers: 0.160);
-as landmarks 0.077 m (0.112).
+observations throws away what the track said about it, and the window then drifts (the slow test
+`tests/test_backend_synthetic.py::test_tracks_leaving_the_window_keep_their_information`). Its track becomes a
+landmark variable `L(track)` with one Huber projection factor per observation, later ones included; the smoother
+marginalises the keyframe with its factors, and the landmark once its newest observation leaves. Only a
+well-conditioned (enough parallax) and settled (small error at the current poses) track becomes a landmark; the
+others are shortened as before. A landmark rather than a factor frozen into its linearisation
+(`LinearContainerFactor`): that stays linear around poses that later move (`bench/bench_backend_seeds.py`).
 
 With a second camera (`T_B_C1`, stereo), an observation is a slot `(keyframe, camera)` and each factor is a
 `SmartProjectionRigFactor` over the two-camera rig: the right image gives a new track its depth at once.
@@ -21,21 +20,25 @@ The robust loss is a truncated quadratic, not Huber or Cauchy: GTSAM's smart fac
 model (`SmartFactorBase: needs isotropic`), so no m-estimator can wrap them. Instead every observation of a
 changed track is re-gated at each keyframe against the DLT point at the current poses (dropped beyond
 `outlier_threshold_px`), and inside the solver GTSAM's dynamic outlier rejection zeroes a factor whose error
-exceeds 3x that. Both are needed: without the in-solver rejection two of three 60 s synthetic runs ended 5 and 100 m
-off. The landmarks' projection factors and the start's bundle adjustment (`backend.init_structure`) use Huber.
+exceeds 3x that. Both are needed: without the in-solver rejection, runs with outliers diverge
+(`bench/bench_backend_seeds.py --outliers 0.05`). The landmarks' projection factors and the start's bundle
+adjustment (`backend.init_structure`) use Huber.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import SupportsIndex, SupportsInt
 
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.triangulation import parallax_rad, reprojection_errors, triangulate_dlt
 
 Slot = tuple[int, int]  # (keyframe index, camera: 0 left / mono, 1 right)
+Stamps = dict[SupportsInt | SupportsIndex, float]  # key -> time (s), as gtsam's FixedLagSmoother.update takes them
 
 
 @dataclass
@@ -134,7 +137,7 @@ class SmartFactorBook:
         values: gtsam.Values,
         graph: gtsam.NonlinearFactorGraph,
         new_values: gtsam.Values,
-        stamps: dict,
+        stamps: Stamps,
         kf_t_s: dict[int, float],
     ) -> list[int]:
         """Turn the factors covering a keyframe older than `keyframe` into landmarks and return their indices (to
@@ -159,6 +162,7 @@ class SmartFactorBook:
         for (tid, rec), good, p in zip(leaving.items(), ok, p_W, strict=True):
             if not good or not self._settled(rec, values):
                 continue
+            assert rec.factor_index is not None, "leaving holds only tracks with a factor"
             new_values.insert(L(tid), gtsam.Point3(*p))
             stamps[L(tid)] = max(kf_t_s.get(k, -np.inf) for k, _ in rec.factor_slots)
             for slot in rec.factor_slots:
@@ -198,7 +202,7 @@ class SmartFactorBook:
         estimate: gtsam.Values,
         new_values: gtsam.Values,
         graph: gtsam.NonlinearFactorGraph,
-        stamps: dict,
+        stamps: Stamps,
         t_s: float,
     ) -> None:
         """The observations of landmark tracks at `keyframe` (body pose `T_W_B`, time `t_s`) become projection
@@ -283,7 +287,7 @@ class SmartFactorBook:
         """How many smart factors are in the graph now."""
         return sum(r.factor_index is not None for r in self.tracks.values())
 
-    def _factor(self, rec: TrackRecord, slots: tuple[Slot, ...]):
+    def _factor(self, rec: TrackRecord, slots: tuple[Slot, ...]) -> gtsam.NonlinearFactor:
         if self.rig is None:
             factor = gtsam.SmartProjectionPoseFactorCal3_S2(
                 self.noise, self.calibration, self.body_P_sensors[0], self.params
@@ -291,10 +295,10 @@ class SmartFactorBook:
             for k, _ in slots:
                 factor.add(rec.obs[k], X(k))
             return factor
-        factor = gtsam.SmartProjectionRigFactorPinholePoseCal3_S2(self.noise, self.rig, self.params)
+        rig_factor = gtsam.SmartProjectionRigFactorPinholePoseCal3_S2(self.noise, self.rig, self.params)
         for slot in slots:
-            factor.add(rec.xy(slot), X(slot[0]), slot[1])
-        return factor
+            rig_factor.add(rec.xy(slot), X(slot[0]), slot[1])
+        return rig_factor
 
     def _camera_poses(self, T_W_B: dict[int, np.ndarray]) -> dict[Slot, np.ndarray]:
         """Slot -> `T_C_W` (4x4) of that keyframe's camera, for body poses `T_W_B`."""
@@ -333,8 +337,8 @@ class SmartFactorBook:
         Per track, the observation with the largest reprojection error of the DLT point is dropped while it exceeds
         the threshold (or the point is behind a camera) and enough observations remain. The drops are recorded as
         outliers (for good) only when what remains is consistent: a young track whose DLT point one gross outlier
-        corrupts may lose its good observations first, and then waits for more instead (5 % outliers, 60 s, static
-        seed 2: 3535 rejections -> 2234 for ~1500 injected, ATE 0.130 -> 0.100 m).
+        corrupts may lose its good observations first, and then waits for more instead of rejecting them for good
+        (`bench/bench_backend_seeds.py --outliers 0.05`).
         """
         if not rec_ks:
             return {}

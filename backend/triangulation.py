@@ -2,8 +2,8 @@
 
 Every function takes a batch of `T` tracks padded to `K` observations: camera poses `T_C_W (T, K, 4, 4)`,
 normalised image coordinates `xy (T, K, 2)` and `mask (T, K)` (which slots hold an observation). Gating every
-track of a keyframe in one call costs a few numpy calls instead of a few per track (this was most of the
-backend's time with ~150 live tracks).
+track of a keyframe in one call costs a few numpy calls instead of a few per track, which would otherwise
+dominate the backend's time at a frontend's track counts (`bench/bench_backend.py` times each keyframe).
 """
 
 from __future__ import annotations

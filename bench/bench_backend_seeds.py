@@ -19,6 +19,7 @@ import sys
 from dataclasses import fields, replace
 
 import numpy as np
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic
 

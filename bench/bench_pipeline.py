@@ -16,6 +16,7 @@ import tempfile
 from pathlib import Path
 
 import torch
+
 from mdvio.datasets.euroc import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.config import PipelineConfig

@@ -17,6 +17,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
 from mdvio.datasets.euroc import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.config import PipelineConfig, load_config

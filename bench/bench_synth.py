@@ -13,8 +13,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0
-from mdvio.datasets.motion_labels import MOVING
+from mdvio.classes import MOVING
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.scene import SyntheticScene
 from mdvio.datasets.synthetic.sequence import SynthConfig, euroc_camera, generate_sequence

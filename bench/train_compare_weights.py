@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
 from mdvio.frontend.hardnet import load_hardnet
 from mdvio.frontend.train.data import PreparedSet
 from mdvio.frontend.train.evaluate import corner_cosine, majority_iou, segmentation_iou

@@ -16,6 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
+
 from mdvio.frontend.hardnet import load_hardnet
 from mdvio.frontend.train.config import CONFIGS, get_config
 from mdvio.frontend.train.data import synthetic_frames

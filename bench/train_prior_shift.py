@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from mdvio.datasets.motion_labels import MOTION_CLASS_NAMES
+
+from mdvio.classes import CLASS_NAMES
 from mdvio.frontend.mdnet import MDNet
 from mdvio.frontend.train.data import Frame, PreparedSet
 from mdvio.frontend.train.evaluate import (
@@ -78,16 +79,16 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(2)
     scores = {run: shifted_scores(run, args.shifts) for run in args.runs}
-    names = (*MOTION_CLASS_NAMES, "mean")
+    names = (*CLASS_NAMES, "mean")
     for where in ("pixels", "corners"):
         print(f"{where}: {'run':28s} {'s':>5s}  IoU {' / '.join(names)}   recall/precision of each class")
         for run, (by_where, _) in scores.items():
             for s, iou, rp in by_where[where]:
                 ious = " / ".join(f"{iou[k]:4.1f}" for k in names)
-                rec_prec = "  ".join(f"{rp['recall'][k]:4.1f}/{rp['precision'][k]:4.1f}" for k in MOTION_CLASS_NAMES)
+                rec_prec = "  ".join(f"{rp['recall'][k]:4.1f}/{rp['precision'][k]:4.1f}" for k in CLASS_NAMES)
                 print(f"{where}: {str(run)[-28:]:28s} {s:+5.1f}  {ious}   {rec_prec}")
     for run, (_, counts) in scores.items():
-        print(f"{str(run)[-28:]}: held-out FAST corners {' / '.join(MOTION_CLASS_NAMES)}: {counts}")
+        print(f"{str(run)[-28:]}: held-out FAST corners {' / '.join(CLASS_NAMES)}: {counts}")
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
+
 from mdvio.datasets.synthetic.world import PRESETS as WORLD_PRESETS
 from mdvio.frontend.train.config import CONFIGS, TrainConfig, get_config, override
 from mdvio.frontend.train.pipeline import run_training

@@ -8,12 +8,13 @@ Pixels are `(u, v)` with the origin at the centre of the top-left pixel; "normal
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import ClassVar
 
 import cv2
 import numpy as np
-from mdvio.calib.yaml_fields import require_numbers, require_str
 
+from mdvio.calib.yaml_fields import require_numbers, require_str
 from mdvio.errors import InputError
 
 NEWTON_MAX_ITERS = 50
@@ -163,8 +164,8 @@ class PinholeRadtan(CameraModel):
     def undistort_normalised(self, xy_d: np.ndarray) -> np.ndarray:
         """Distorted normalised `(N, 2)` -> undistorted normalised `(N, 2)` by Newton's method.
 
-        Newton rather than OpenCV's default fixed-point loop: with EuRoC's k1 = -0.28 that loop leaves 0.01 px
-        in the corners after its 5 iterations; this one reaches ~1e-13 px.
+        Newton rather than OpenCV's default fixed-point loop: with EuRoC's k1 = -0.28 that loop's 5 iterations
+        stop visibly short in the corners (`tests/test_calib_camera.py::test_radtan_beats_opencv_default_iterations`).
         """
         xy_d = np.asarray(xy_d, dtype=float).reshape(-1, 2)
         xy = xy_d.copy()
@@ -293,24 +294,22 @@ def make_camera(
     """A camera from calibration-file values: distortion model name, `(fu, fv, cu, cv)`, coefficients,
     `(width, height)`. InputError for an unknown model or a wrong number of values."""
     cls = camera_class(model)
-    intrinsics = tuple(float(v) for v in intrinsics)
+    fuv_cuv = tuple(float(v) for v in intrinsics)
     dist = np.asarray(dist, dtype=float).reshape(-1)
-    if len(intrinsics) != 4:
-        raise InputError(f"field 'intrinsics' must be 4 values (fu, fv, cu, cv), got {len(intrinsics)}")
+    if len(fuv_cuv) != 4:
+        raise InputError(f"field 'intrinsics' must be 4 values (fu, fv, cu, cv), got {len(fuv_cuv)}")
     if dist.size != cls.n_dist:
         raise InputError(f"field 'distortion': model {model!r} takes {cls.n_dist} coefficients, got {dist.size}")
     if len(resolution) != 2 or any(float(r) != int(r) for r in resolution):
         raise InputError(f"field 'resolution' must be integer (width, height), got {list(resolution)}")
-    if not np.all(np.isfinite(intrinsics)) or not np.all(np.isfinite(dist)):
+    if not np.all(np.isfinite(fuv_cuv)) or not np.all(np.isfinite(dist)):
         raise InputError("field 'intrinsics' or 'distortion' holds NaN or inf")
-    if intrinsics[0] <= 0 or intrinsics[1] <= 0 or min(resolution) <= 0:
-        raise InputError(
-            f"field 'intrinsics' or 'resolution': focal lengths and size must be positive, got {intrinsics}"
-        )
-    return cls(int(resolution[0]), int(resolution[1]), *intrinsics, dist)
+    if fuv_cuv[0] <= 0 or fuv_cuv[1] <= 0 or min(resolution) <= 0:
+        raise InputError(f"field 'intrinsics' or 'resolution': focal lengths and size must be positive, got {fuv_cuv}")
+    return cls(int(resolution[0]), int(resolution[1]), *fuv_cuv, dist)
 
 
-def read_pinhole_camera(fields: dict, where: object, dist_key: str) -> CameraModel:
+def read_pinhole_camera(fields: dict, where: str | Path, dist_key: str) -> CameraModel:
     """The pinhole camera described by a YAML mapping (EuRoC `sensor.yaml` or a Kalibr camchain entry).
 
     Both formats name `camera_model`, `distortion_model`, `intrinsics` and `resolution` alike and differ only in

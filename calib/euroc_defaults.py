@@ -6,6 +6,7 @@ Values copied from EuRoC's `mav0/cam0/sensor.yaml` and `mav0/imu0/sensor.yaml` (
 from __future__ import annotations
 
 import numpy as np
+
 from mdvio.calib.imu_noise import ImuNoise
 
 EUROC_IMU_NOISE = ImuNoise(

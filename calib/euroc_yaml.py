@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
 from mdvio.calib.camera import read_pinhole_camera
 from mdvio.calib.imu_noise import DEFAULT_GRAVITY, read_imu_noise
 from mdvio.calib.sensors import CameraSensor, ImuSensor
@@ -20,7 +21,6 @@ from mdvio.calib.yaml_fields import (
     require_float,
     require_matrix,
 )
-
 from mdvio.errors import InputError
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from mdvio.calib.yaml_fields import require_float
 
@@ -35,7 +36,7 @@ class ImuNoise:
         )
 
 
-def read_imu_noise(fields: dict, where: object, rate_key: str) -> ImuNoise:
+def read_imu_noise(fields: dict, where: str | Path, rate_key: str) -> ImuNoise:
     """The noise model in a YAML mapping (EuRoC `imu0/sensor.yaml` or Kalibr `imu.yaml`).
 
     Both formats share the density and random-walk keys (and the optional `gravity_magnitude`); only the rate's

@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
 from mdvio.calib.camera import read_pinhole_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_RATE_HZ
 from mdvio.calib.imu_noise import DEFAULT_GRAVITY, read_imu_noise
@@ -23,7 +24,6 @@ from mdvio.calib.yaml_fields import (
     require_float,
     require_matrix,
 )
-
 from mdvio.errors import InputError
 
 

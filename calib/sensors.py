@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from mdvio.calib.camera import CameraModel
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.calib.transform import inv_T

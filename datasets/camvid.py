@@ -9,7 +9,6 @@ from pathlib import Path
 
 from mdvio.datasets.labelled_images import PairListSplit
 from mdvio.datasets.motion_labels import class_map_lut
-
 from mdvio.errors import InputError
 
 

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from mdvio.datasets.labelled_images import read_pair
 from mdvio.datasets.motion_labels import MOTION_LUT
-
 from mdvio.errors import InputError
 
 IMAGE_SUFFIX = "_leftImg8bit.png"

@@ -21,11 +21,11 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml, read_euroc_imu_yaml
 from mdvio.calib.sensors import CameraSensor, ImuSensor
 from mdvio.datasets.euroc_csv import count, monotonic_mask, parse_numbers, read_rows
 from mdvio.datasets.euroc_groundtruth import GroundTruth, read_groundtruth
-
 from mdvio.errors import InputError
 from mdvio.types import Frame, ImuBatch
 

@@ -51,14 +51,15 @@ def read_rows(path: Path, n_values: int, sensor: str, warnings: Counter) -> tupl
 def parse_numbers(t_ns: np.ndarray, fields: list[list[str]], n_values: int, sensor: str, warnings: Counter) -> tuple:
     """`(t_ns (N,), values (N, n_values))` float64, dropping rows whose fields are not numbers
     (`"<sensor>.malformed_row"`) or not finite (`"<sensor>.nan_row"`)."""
-    keep, values = [], []
+    keep: list[int] = []
+    rows: list[list[float]] = []
     for i, row in enumerate(fields):
         try:
-            values.append([float(v) for v in row])
+            rows.append([float(v) for v in row])
             keep.append(i)
         except ValueError:
             warnings[f"{sensor}.malformed_row"] += 1
-    values = np.asarray(values, dtype=float).reshape(-1, n_values)
+    values = np.asarray(rows, dtype=float).reshape(-1, n_values)
     return drop_nonfinite(t_ns[np.asarray(keep, dtype=int)], values, sensor, warnings)
 
 

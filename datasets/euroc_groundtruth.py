@@ -13,11 +13,11 @@ from decimal import Decimal, InvalidOperation
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
+
 from mdvio.calib.transform import inv_T, validate_T
 from mdvio.calib.yaml_fields import load_yaml, require_matrix
 from mdvio.datasets.euroc_csv import count, drop_nonfinite, monotonic_mask, parse_numbers, read_rows
-from scipy.spatial.transform import Rotation
-
 from mdvio.errors import InputError
 
 GT_SENSOR = "groundtruth"

@@ -1,7 +1,7 @@
 """Semantic label ids -> motion attributes, as 256-entry lookup tables read from the class maps in
 `datasets/class_maps/<name>.yaml` (the paper's Table I for Cityscapes; the same grouping for CamVid).
 
-Motion-attribute ids follow docs/conventions: 0 unstable, 1 moving, 2 static, 255 void (ignored in the loss).
+Motion-attribute ids are `mdvio.classes`' (0 unstable, 1 moving, 2 static, 255 void).
 Use as `lut[label_ids]` on a uint8 label image.
 """
 
@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-UNSTABLE, MOVING, STATIC, VOID = 0, 1, 2, 255
-MOTION_CLASS_NAMES = ("unstable", "moving", "static")
+from mdvio.classes import CLASS_NAMES, VOID
+
 CLASS_MAP_DIR = Path(__file__).resolve().parent / "class_maps"
 
 
@@ -27,13 +27,13 @@ def lut_from_map(class_map: dict) -> np.ndarray:
     lut = np.full(256, VOID, dtype=np.uint8)
     seen: set[int] = set()
     for attribute, ids in class_map.items():
-        if attribute not in MOTION_CLASS_NAMES:
-            raise ValueError(f"class map: unknown attribute {attribute!r}, expected one of {MOTION_CLASS_NAMES}")
+        if attribute not in CLASS_NAMES:
+            raise ValueError(f"class map: unknown attribute {attribute!r}, expected one of {CLASS_NAMES}")
         for label_id in ids or {}:
             if not isinstance(label_id, int) or not 0 <= label_id < VOID or label_id in seen:
                 raise ValueError(f"class map: label id {label_id!r} invalid or listed twice")
             seen.add(label_id)
-            lut[label_id] = MOTION_CLASS_NAMES.index(attribute)
+            lut[label_id] = CLASS_NAMES.index(attribute)
     lut.setflags(write=False)
     return lut
 

@@ -101,7 +101,9 @@ def read_track_file(path: str | os.PathLike) -> TrackFile:
     if not path.is_file():
         raise InputError(f"{path}: track file not found")
     meta: dict[str, str] = {}
-    imu_t, imu_v, feats = [], [], []
+    imu_t_rows: list[int] = []
+    imu_v_rows: list[list[float]] = []
+    feats: list[tuple[int, int, int, float, float]] = []
     with path.open(newline="") as fh:
         reader = csv.DictReader(fh)
         if not reader.fieldnames or "row_type" not in reader.fieldnames:
@@ -111,18 +113,19 @@ def read_track_file(path: str | os.PathLike) -> TrackFile:
             if kind == "meta":
                 meta[row["key"]] = row["value"]
             elif kind == "imu":
-                imu_t.append(_t_ns(row["t_abs"], path, line))
-                imu_v.append(_floats(row, _IMU_COLUMNS, path, line))
+                imu_t_rows.append(_t_ns(row["t_abs"], path, line))
+                imu_v_rows.append(_floats(row, _IMU_COLUMNS, path, line))
             elif kind == "vision_feature":
                 f_idx, lm, u, v = _floats(row, _FEATURE_COLUMNS, path, line)
                 feats.append((int(f_idx), _t_ns(row["t_abs"], path, line), int(lm), u, v))
     if meta.get("measurement_space", "normalized") != "normalized":
         raise InputError(f"{path}: measurement_space {meta['measurement_space']!r}, only 'normalized' is supported")
-    if len(imu_t) < 2 or not feats:
-        raise InputError(f"{path}: needs IMU rows and vision_feature rows (found {len(imu_t)} / {len(feats)})")
-    imu_t = np.array(imu_t, dtype=np.int64)
-    imu_v = np.array(imu_v, dtype=float)
+    if len(imu_t_rows) < 2 or not feats:
+        raise InputError(f"{path}: needs IMU rows and vision_feature rows (found {len(imu_t_rows)} / {len(feats)})")
+    imu_t = np.array(imu_t_rows, dtype=np.int64)
+    imu_v = np.array(imu_v_rows, dtype=float)
     order = np.argsort(imu_t, kind="stable")
     imu = ImuBatch(imu_t[order], imu_v[order, :3], imu_v[order, 3:])
-    intrinsics = tuple(float(meta.get(k, "nan")) for k in ("camera_fx", "camera_fy", "camera_cx", "camera_cy"))
+    fx, fy, cx, cy = (float(meta.get(k, "nan")) for k in ("camera_fx", "camera_fy", "camera_cx", "camera_cy"))
+    intrinsics = (fx, fy, cx, cy)
     return TrackFile(imu, _group_frames(feats), _T_B_C_from_meta(meta, path), intrinsics, meta)

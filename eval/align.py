@@ -6,6 +6,7 @@ Umeyama, "Least-squares estimation of transformation parameters between two poin
 from __future__ import annotations
 
 import numpy as np
+
 from mdvio.eval.errors import EvaluationError
 
 ALIGN_MODES = ("se3", "sim3", "posyaw", "none")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from mdvio.eval import metrics
 from mdvio.eval.align import alignment
 from mdvio.eval.associate import associate
@@ -84,7 +85,9 @@ def evaluate(
     align: str = "se3",
     n_align: int | None = None,
     max_dt: float = 0.01,
-    **kwargs: object,
+    *,
+    rpe_delta: float = 1.0,
+    rpe_unit: str = "frames",
 ) -> dict:
     """The summary dict of `compare` (see there): `{"align", "pairs", "ate": {...}, "rpe": {...}, ...}`."""
-    return compare(gt, est, align, n_align, max_dt, **kwargs).summary
+    return compare(gt, est, align, n_align, max_dt, rpe_delta, rpe_unit).summary

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from mdvio.eval.trajectory import Trajectory
 from scipy.spatial.transform import Rotation
+
+from mdvio.eval.trajectory import Trajectory
 
 
 def error_stats(errors: np.ndarray) -> dict[str, float]:
@@ -29,7 +30,7 @@ def ate_translation(gt: Trajectory, est_aligned: Trajectory) -> np.ndarray:
 
 def ate_rotation_deg(gt: Trajectory, est_aligned: Trajectory) -> np.ndarray | None:
     """Per-pair absolute orientation error `(N,)` in degrees, or None without orientations."""
-    if not (gt.has_orientation and est_aligned.has_orientation):
+    if gt.R is None or est_aligned.R is None:
         return None
     R_err = np.einsum("nji,njk->nik", gt.R, est_aligned.R)
     return np.degrees(Rotation.from_matrix(R_err).magnitude())
@@ -46,13 +47,13 @@ def rpe_pairs(gt: Trajectory, delta: float, unit: str) -> np.ndarray:
         i = np.arange(0, n - step)
         return np.stack([i, i + step], axis=1)
     seg = np.linalg.norm(np.diff(gt.p, axis=0), axis=1)
-    ids, travelled = [0], 0.0
+    starts, travelled = [0], 0.0
     for k, d in enumerate(seg, start=1):
         travelled += d
         if travelled >= delta:
-            ids.append(k)
+            starts.append(k)
             travelled = 0.0
-    ids = np.asarray(ids)
+    ids = np.asarray(starts)
     return np.stack([ids[:-1], ids[1:]], axis=1)
 
 

@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")  # files only: works on machines without a display
 import matplotlib.pyplot as plt  # noqa: E402
+
 from mdvio.eval.evaluate import Comparison  # noqa: E402
 from mdvio.eval.trajectory import Trajectory  # noqa: E402
 

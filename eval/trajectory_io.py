@@ -12,10 +12,11 @@ from pathlib import Path
 from typing import TextIO
 
 import numpy as np
+from scipy.spatial.transform import Rotation
+
 from mdvio.eval.errors import TrajectoryFileError
 from mdvio.eval.geodesy import geodetic_to_enu
 from mdvio.eval.trajectory import Trajectory
-from scipy.spatial.transform import Rotation
 
 FORMATS = ("auto", "tum", "euroc", "kitti", "rtk")
 _SPLIT = re.compile(r"[,\s]+")
@@ -36,7 +37,10 @@ class _Table:
 def _read_table(path: Path) -> _Table:
     if not path.is_file():
         raise TrajectoryFileError(f"{path}: no such file")
-    header, rows, numbers, comma, ncols = "", [], [], False, None
+    header, comma = "", False
+    rows: list[list[float]] = []
+    numbers: list[int] = []
+    ncols: int | None = None
     with path.open() as f:
         for lineno, raw in enumerate(f, start=1):
             line = raw.strip()
@@ -207,6 +211,7 @@ class TumWriter:
         """Append the pose `T_W_B` (4x4) at time `t_s` seconds."""
         if self._file is None:
             self.__enter__()
+        assert self._file is not None  # opened by __enter__
         self._file.write(_tum_line(t_s, np.asarray(T_W_B, dtype=float)))
         self._file.flush()
         self.count += 1

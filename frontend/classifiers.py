@@ -14,13 +14,11 @@ from typing import Protocol
 import cv2
 import numpy as np
 import torch
+
+from mdvio.classes import NUM_CLASSES, VOID
+from mdvio.errors import InputError
 from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px, fused_for_inference
 from mdvio.frontend.sampling import sample_descriptors, sample_map
-
-from mdvio.errors import InputError
-
-VOID = 255
-NUM_CLASSES = 3
 
 
 class ImageAnalysis(Protocol):
@@ -77,8 +75,8 @@ class MDNetClassifier:
     probabilistic = True
 
     def __init__(self, net: MDNet, num_threads: int | None = 2) -> None:
-        # channels-last lets oneDNN's CPU convolutions skip layout reorders: ~40 -> ~25 ms at 376x240 on 2 cores
-        self.net = fused_for_inference(net).to(memory_format=torch.channels_last)
+        # channels-last lets oneDNN's CPU convolutions skip layout reorders (bench/bench_frontend.py times the pass)
+        self.net = fused_for_inference(net).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         if num_threads:
             torch.set_num_threads(int(num_threads))
 

@@ -50,9 +50,8 @@ class FrontendConfig:
     # descriptors, for track verification on classified frames
     descriptor: str = "mdnet"  # mdnet | orb | freak | none
     # KLT tracks drift and views change as a track ages; a reference that follows the track is blind to both
-    # (bench/bench_track_drift.py: ROC AUC 0.5 against the last check, 0.8 against the first observation); whether
-    # that buys accuracy depends on the weights and the bound (docs/experiments/mdnet_synthetic_studies.md),
-    # so the default keeps "last"
+    # (bench/bench_track_drift.py), but whether "first" buys accuracy depends on the weights and the bound
+    # (bench/bench_pipeline_seeds.py), so the default keeps "last"
     verify_reference: str = "last"  # last | first: compare with the track's last check or its first descriptor
     descriptor_max_distance: float | None = None  # drop bound; None = the descriptor's own (MD-Net: L2 1.0)
 

@@ -9,6 +9,7 @@ from typing import Protocol
 
 import cv2
 import numpy as np
+
 from mdvio.frontend.classifiers import ImageAnalysis
 
 DESCRIPTOR_NAMES = ("mdnet", "orb", "freak", "none")
@@ -61,10 +62,11 @@ class OpenCvBinaryDescriptor:
     def __init__(self, name: str, max_distance: float) -> None:
         self.name = name
         self.max_distance = max_distance
+        self.extractor: cv2.Feature2D
         if name == "orb":
-            self.extractor = cv2.ORB_create(edgeThreshold=15, patchSize=31)
+            self.extractor = cv2.ORB.create(edgeThreshold=15, patchSize=31)
         elif name == "freak":
-            self.extractor = cv2.xfeatures2d.FREAK_create(orientationNormalized=True, scaleNormalized=False)
+            self.extractor = cv2.xfeatures2d.FREAK.create(orientationNormalized=True, scaleNormalized=False)
         else:
             raise ValueError(f"unknown binary descriptor {name!r}")
 

@@ -34,7 +34,7 @@ def detect_fast(
     if image.ndim != 2 or image.dtype != np.uint8:
         raise ValueError(f"detect_fast wants a (H, W) uint8 image, got {image.shape} {image.dtype}")
     h, w = image.shape
-    detector = cv2.FastFeatureDetector_create(threshold=int(threshold), nonmaxSuppression=True)
+    detector = cv2.FastFeatureDetector.create(threshold=int(threshold), nonmaxSuppression=True)
     keypoints = detector.detect(image, mask)
     if not keypoints or max_features <= 0:
         return np.zeros((0, 2), np.float32)

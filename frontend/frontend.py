@@ -1,6 +1,6 @@
 """The per-frame frontend: KLT tracks -> two-view RANSAC -> (on some frames) classify, verify, detect.
 
-MD-Net cannot run on every frame in real time on 2 cores (paper size ~0.8 s per 752x480 frame), so it runs only
+MD-Net cannot run on every frame in real time on 2 cores (bench/bench_frontend.py times a pass), so it runs only
 on *classified frames*: frames where new corners are needed (live tracks below `redetect_ratio * max_features`,
 at most every `detect_interval_frames` frames unless the tracks are starving) and every `classify_every_n`-th
 frame. On a classified frame the new FAST corners get class probabilities and
@@ -18,6 +18,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
+
+from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
 from mdvio.frontend.config import VERIFY_REFERENCES, FrontendConfig
 from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
@@ -29,8 +31,6 @@ from mdvio.frontend.stereo import StereoRig, match_stereo
 from mdvio.frontend.tracker import track_klt
 from mdvio.frontend.undistort import PointUndistorter
 from mdvio.frontend.weights import load_mdnet
-
-from mdvio.errors import InputError, MdvioError
 from mdvio.types import FrameObservations
 
 
@@ -215,6 +215,7 @@ class Frontend:
     def _track(self, image: np.ndarray, R_Ccur_Cprev: np.ndarray | None, stats: FrameStats, timer: _Timer) -> None:
         """KLT from the previous frame, then two-view RANSAC on the undistorted tracks."""
         cfg = self.config
+        assert self.prev_image is not None, "_track runs from the second frame on"
         prior = R_Ccur_Cprev if cfg.use_rotation_prior else None
         with timer.stage("klt"):
             prev_xy = self._undistort(self.tracks.uv)
@@ -305,6 +306,8 @@ class Frontend:
             self.tracks.select(keep)
         if self.descriptor is None or not len(self.tracks):
             return
+        # every track got a descriptor row when it was detected (_detect) while a descriptor is set
+        assert self.tracks.desc is not None and self.tracks.desc_valid is not None
         desc, valid = self.descriptor.compute(image, self.tracks.uv, desc_analysis)
         both = valid & self.tracks.desc_valid
         bound = self.descriptor.max_distance if cfg.descriptor_max_distance is None else cfg.descriptor_max_distance
@@ -354,8 +357,7 @@ def make_classifier(
     """`mdnet` (weights file, packaged default, or seeded random init), `oracle` (label folder) or `none`.
 
     `input_scale` overrides the scale MD-Net's weights were made to see images at (fully convolutional, it runs
-    at any: `cpu-fine`, trained at 0.5, matches HPatches better at 0.75;
-    docs/experiments/mdnet_synthetic_studies.md)."""
+    at any: `cpu-fine`, trained at 0.5, matches HPatches better at 0.75; bench/train_input_scale.py scores it)."""
     if name == "none":
         return None
     if name == "oracle":
@@ -388,12 +390,14 @@ def build_frontend(
 ) -> Frontend:
     """A frontend from names, as the CLI spells them (`--classifier`, `--descriptor`, `--weights`, ...)."""
     config = config or FrontendConfig()
-    net_args = dict(torch_threads=config.torch_threads, random_init_seed=random_init_seed, input_scale=input_scale)
-    clf = make_classifier(classifier, weights, preset, labels_dir, **net_args)
+    threads = config.torch_threads
+    clf = make_classifier(classifier, weights, preset, labels_dir, threads, random_init_seed, input_scale)
     descriptor = make_descriptor(config.descriptor)
-    descriptor_net = None
+    descriptor_net: MDNetClassifier | None = None
     if descriptor is not None and descriptor.name == "mdnet" and not isinstance(clf, MDNetClassifier):
-        descriptor_net = make_classifier("mdnet", weights, preset, **net_args)
+        net_clf = make_classifier("mdnet", weights, preset, None, threads, random_init_seed, input_scale)
+        assert isinstance(net_clf, MDNetClassifier)
+        descriptor_net = net_clf
     return Frontend(camera, config, clf, descriptor, descriptor_net)
 
 

@@ -9,6 +9,7 @@ padded, and the per-patch input normalisation is replaced by a local one (mean/s
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal, overload
 
 import torch
 import torch.nn.functional as F  # noqa: N812 (the PyTorch idiom)
@@ -160,6 +161,12 @@ def _official_state_dict(ckpt: object, path: Path) -> dict[str, torch.Tensor]:
     return {k: v for k, v in state.items() if k.startswith("features.")}
 
 
+@overload
+def load_hardnet(path: str | Path, dense: Literal[True] = True) -> HardNetDense: ...
+@overload
+def load_hardnet(path: str | Path, dense: Literal[False]) -> HardNetPatch: ...
+@overload
+def load_hardnet(path: str | Path, dense: bool) -> HardNetDense | HardNetPatch: ...
 def load_hardnet(path: str | Path, dense: bool = True) -> HardNetDense | HardNetPatch:
     """A HardNet (dense teacher by default, or the patch network) in eval mode from an official checkpoint.
 

@@ -13,7 +13,8 @@ import torch.nn.functional as F  # noqa: N812 (the PyTorch idiom)
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
-NUM_CLASSES = 3
+from mdvio.classes import NUM_CLASSES
+
 DESCRIPTOR_DIM = 128  # fixed: the student must match the HardNet teacher's 128-d output
 STRIDE = 8  # three 2x2 max-pools
 
@@ -60,17 +61,17 @@ class MDNetConfig:
 
 # The paper's network, and the cpu net: half the channels on a half-resolution image (~16x fewer FLOPs).
 # `cpu-fine` splits each descriptor cell in four, so its descriptor grid is the paper's 8 full-resolution pixels
-# again (the cpu net's is 16): on that coarse grid even the teacher's own map falls from 71 to 54 % HPatches
-# accuracy at 3 px, and to 0.80 cosine at corners, the bound the cpu student (0.75) was close to.
+# again (the cpu net's is 16): sampled on that coarse grid even the teacher's own map loses HPatches accuracy
+# and corner cosine, a ceiling for any student (bench/train_input_scale.py scores MD-Net against its teacher).
 PRESETS: dict[str, MDNetConfig] = {
     "paper": MDNetConfig(width=1.0, input_scale=1.0),
     "cpu": MDNetConfig(width=0.5, input_scale=0.5),
     "cpu-fine": MDNetConfig(width=0.5, input_scale=0.5, desc_upsample=2),
     # cpu-fine at 0.75 of the image size, where the cpu-fine weights beat ORB on HPatches; the full-resolution pair
-    # of convolutions thinned to 16 channels, since at 32 they alone take half the pass (51 of 115 ms, 2 cores)
+    # of convolutions thinned to 16 channels, since at 32 they alone take half the pass (bench/bench_frontend.py)
     "cpu-hires": MDNetConfig(width=0.5, input_scale=0.75, desc_upsample=2, stem_width=0.25),
     # cpu-hires with dilated context before the motion head (~60 -> ~280 px seen): on real streets "car or
-    # wall" is decided by the surroundings (bench: docs/experiments/real_streets.md)
+    # wall" is decided by the surroundings (bench/mdnet_real_checks.py scores it on CamVid val)
     "cpu-street": MDNetConfig(
         width=0.5, input_scale=0.75, desc_upsample=2, stem_width=0.25, motion_dilations=(2, 4, 8)
     ),
@@ -212,12 +213,14 @@ def config_to_dict(config: MDNetConfig) -> dict:
 def fused_for_inference(net: MDNet) -> MDNet:
     """An eval-mode copy of `net` with every BatchNorm folded into the convolution before it.
 
-    Same outputs up to float rounding (~1e-7); on 2 CPU cores the cpu preset's pass drops from ~45 to ~27 ms,
-    BatchNorm being a separate memory-bound sweep over every feature map. Not for training (no BN statistics).
+    Same outputs up to float rounding; faster on CPU, BatchNorm being a separate memory-bound sweep over every
+    feature map (bench/bench_frontend.py times the pass). Not for training (no BN statistics).
     """
     fused = copy.deepcopy(net).eval()
     for block in fused.modules():
         if isinstance(block, nn.Sequential) and len(block) == 3 and isinstance(block[1], nn.BatchNorm2d):
-            block[0] = fuse_conv_bn_eval(block[0], block[1])
+            conv = block[0]
+            assert isinstance(conv, nn.Conv2d), f"conv-bn-relu block starts with {type(conv).__name__}"
+            block[0] = fuse_conv_bn_eval(conv, block[1])
             block[1] = nn.Identity()
     return fused

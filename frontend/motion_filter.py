@@ -12,8 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-CLASS_NAMES = ("unstable", "moving", "static")  # index = class id
-UNSTABLE, MOVING, STATIC = 0, 1, 2
+from mdvio.classes import CLASS_NAMES, MOVING, STATIC, UNSTABLE
 
 
 @dataclass

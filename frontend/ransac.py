@@ -140,7 +140,8 @@ def _ransac_known_rotation(
     """2-point RANSAC for the translation direction: each match gives `t . ((R x0) x x1) = 0`.
 
     Hypotheses are scored in chunks and the loop stops once `confidence` is reached for the best inlier share so
-    far (at 98 % inliers one chunk is plenty; scoring all `max_iters` was most of the frontend's RANSAC time).
+    far: at a high inlier share one chunk is plenty, and scoring all `max_iters` would dominate the frontend's
+    RANSAC stage (bench/bench_frontend.py times it).
     """
     n = len(x0)
     if n < 2:

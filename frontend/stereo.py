@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
 from mdvio.calib.camera import CameraModel
 from mdvio.frontend.tracker import track_klt
 
@@ -66,8 +67,8 @@ def match_stereo(
     `xy_left`), NaN where unmatched.
 
     KLT starts from where a point at infinity would appear (the rig's rotation applied), so only the disparity
-    is left to search, on a right image scaled to the left one's mean brightness: the EuRoC pair differs by ~10 %,
-    which cost KLT a third of its matches (V1_01: 71 -> 102 of 150 corners, small windows doing best).
+    is left to search, on a right image scaled to the left one's mean brightness: KLT assumes constant brightness
+    and the EuRoC pair's exposures differ (`vio run --stereo` reports `stereo_matched_per_frame_mean`).
     """
     n = len(uv_left)
     out = np.full((n, 2), np.nan)

@@ -35,20 +35,26 @@ def track_klt(
     n = len(prev_uv)
     if n == 0:
         return np.zeros((0, 2), np.float32), np.zeros(0, bool)
-    params = {
-        "winSize": (win_px, win_px),
-        "maxLevel": levels,
-        "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01),
-    }
+    win = (win_px, win_px)
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
     flags = 0
     guess = None
     if predicted_uv is not None:
         guess = np.asarray(predicted_uv, np.float32).reshape(-1, 1, 2).copy()
         flags = cv2.OPTFLOW_USE_INITIAL_FLOW
-    cur_uv, st_f, _ = cv2.calcOpticalFlowPyrLK(prev_image, cur_image, prev_uv, guess, flags=flags, **params)
+    cur_uv, st_f, _ = cv2.calcOpticalFlowPyrLK(
+        prev_image, cur_image, prev_uv, guess, flags=flags, winSize=win, maxLevel=levels, criteria=criteria
+    )
     back_guess = prev_uv.copy()
     back_uv, st_b, _ = cv2.calcOpticalFlowPyrLK(
-        cur_image, prev_image, cur_uv, back_guess, flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **params
+        cur_image,
+        prev_image,
+        cur_uv,
+        back_guess,
+        flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+        winSize=win,
+        maxLevel=levels,
+        criteria=criteria,
     )
     cur_uv, back_uv = cur_uv.reshape(-1, 2), back_uv.reshape(-1, 2)
     h, w = cur_image.shape

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
 from mdvio.frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
@@ -45,10 +46,15 @@ def frame_features(
     grid = (config.grid_rows, config.grid_cols)
     uv = detect_fast(gray, config.fast_threshold, n_corners, grid, config.border_px)
     if method.startswith("mdnet"):
+        if analysis is None:
+            raise ValueError(f"method {method!r} needs the MD-Net analysis of the frame")
         if method == "mdnet-on":
             uv = uv[static_mask(analysis.class_probs_at(uv), config.drop_rule)]
         return FrameFeatures(uv, analysis.descriptors_at(uv))
-    desc, valid = (extractor or make_descriptor(method)).compute(gray, uv, None)
+    extractor = extractor or make_descriptor(method)
+    if extractor is None:
+        raise ValueError(f"method {method!r} has no descriptor")
+    desc, valid = extractor.compute(gray, uv, None)
     return FrameFeatures(uv[valid], desc[valid])
 
 
@@ -60,8 +66,8 @@ def inlier_ratio(a: FrameFeatures, b: FrameFeatures, binary: bool) -> tuple[floa
     matches = matcher.match(np.ascontiguousarray(a.desc), np.ascontiguousarray(b.desc))
     if len(matches) < MIN_MATCHES:
         return None, len(matches)
-    pa = np.float64([a.uv[m.queryIdx] for m in matches])
-    pb = np.float64([b.uv[m.trainIdx] for m in matches])
+    pa = np.array([a.uv[m.queryIdx] for m in matches], np.float64)
+    pb = np.array([b.uv[m.trainIdx] for m in matches], np.float64)
     _, mask = cv2.findFundamentalMat(pa, pb, cv2.FM_RANSAC, RANSAC_PX, RANSAC_CONFIDENCE)
     return (float(mask.mean()) if mask is not None else 0.0), len(matches)
 

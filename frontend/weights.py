@@ -9,9 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet, MDNetConfig, config_to_dict
 
 from mdvio.errors import InputError, MdvioError
+from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet, MDNetConfig, config_to_dict
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 CHECKPOINT_FORMAT = "mdvio-mdnet"

@@ -35,11 +35,11 @@ class Frame:
     t_ns: int
     cam_id: int
     path: str
-    loader: Callable[[str], np.ndarray | None] = field(repr=False, default=None)
+    loader: Callable[[str], np.ndarray | None] | None = field(repr=False, default=None)
 
     def load(self) -> np.ndarray | None:
         """The grayscale uint8 image `(H, W)`, or None when the file is missing or does not decode."""
-        return self.loader(self.path) if self.loader else None
+        return self.loader(self.path) if self.loader is not None else None
 
 
 @dataclass

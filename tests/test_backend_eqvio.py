@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from mdvio.backend.estimator import VioEstimator
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
 from mdvio.eval.evaluate import evaluate
 from mdvio.eval.trajectory import Trajectory
 from mdvio.eval.trajectory_io import read_trajectory
-
 from tests.conftest import shared_path
 
 
@@ -33,7 +33,7 @@ def test_eqvio_runs_without_reset_and_outputs_every_frame(run):
     assert rep["init_mode"] == "static"  # the MAV stands still for 5 s
     first = next(i for i, f in enumerate(tracks.frames) if f.t_ns == states[0].t_ns)
     assert len(states) == len(tracks.frames) - first
-    assert rep["zero_velocity_keyframes"] >= 10  # the still start is detected from image flow (16 measured)
+    assert rep["zero_velocity_keyframes"] >= 10  # the still start is detected from image flow, not only assumed
     assert 200 <= rep["keyframes"] <= 400  # ~10 Hz over 30 s
 
 
@@ -44,7 +44,9 @@ def test_eqvio_ate_against_v101_ground_truth(run):
     se3 = evaluate(gt, est, align="se3")
     sim3 = evaluate(gt, est, align="sim3")
     assert se3["pairs"] > 500
-    assert se3["ate"]["rmse"] < 0.04  # the goal (target 0.10 m); 0.019 m measured (0.042 m before tracks were kept)
+    # the goal, well inside the 0.10 m target: about twice what the file gives, so a regression trips it
+    # (bench/bench_backend.py --quick measures it)
+    assert se3["ate"]["rmse"] < 0.04
     assert sim3["scale"] == pytest.approx(1.0, abs=0.1)  # metric scale comes from the IMU
 
 
@@ -57,13 +59,12 @@ def test_eqvio_gyro_bias_matches_the_still_start(run):
     assert np.abs(np.stack([s.bias_accel for s in states])).max() < 0.5  # m/s^2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("skip_s", [9.0, 12.0])
 def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
     # The file from `skip_s` on: the MAV is flying, with EuRoC's real gyro bias (0.077 rad/s about z, 15 times the
-    # 5 mrad/s prior). A moving start whose bundle adjustment held the camera to the gyro at zero bias passed the
-    # synthetic tests (its IMU's biases are 5 mrad/s) and diverged here (45 m, 53 m): this is the real check.
-    # Measured: 0.020 m / 0.026 m, started 3.35 s / 1.95 s after the cut, no reset (the start before the gyro bias
-    # was estimated with its structure: 0.061 / 0.021 m, 1.65 / 1.75 s).
+    # 5 mrad/s prior), which the synthetic IMU (5 mrad/s biases) never shows: a moving start that holds the camera to
+    # the gyro at zero bias passes the synthetic tests and diverges here, so this is the real check.
     path = bundled_eqvio_path()
     if not path.exists():
         pytest.skip(f"gtsam wheel has no {path}")

@@ -5,6 +5,7 @@ from dataclasses import replace
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.smart_factor_book import SmartFactorBook
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
+
 from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_error
 from mdvio.backend.init_structure import up_to_scale_structure
 from mdvio.backend.initialization import Initializer, InitResult
@@ -13,7 +15,6 @@ from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import Trajectory, make_trajectory
 from mdvio.datasets.synthetic.tracks import simulate_tracks
 from mdvio.datasets.synthetic.world import make_world
-from scipy.spatial.transform import Rotation
 
 GYRO_SIGMA = EUROC_IMU_NOISE.gyro_noise_density * np.sqrt(EUROC_IMU_NOISE.rate_hz)
 ACCEL_SIGMA = EUROC_IMU_NOISE.accel_noise_density * np.sqrt(EUROC_IMU_NOISE.rate_hz)
@@ -51,9 +52,8 @@ def _scale_ratio(result: InitResult, traj: Trajectory) -> float:
 
 @pytest.mark.parametrize("seed", [2, 3, 4])
 def test_a_moving_start_finds_scale_gyro_bias_and_gravity(seed):
-    # Measured (seeds 2/3/4): scale 1.007/1.038/1.007, gyro bias off by <= 3.8 mrad/s per axis, gravity 0.8/0.3/
-    # 0.4 deg, all from the first 1.5 s. Before (one two-view pair over the whole window, PnP, no bundle adjustment,
-    # neighbour-pair alignment): scale 0.015-0.04, bias up to 45 mrad/s off, starts 1-1.5 s late or not at all.
+    # Everything from the first 1.5 s (the alignment window), in one attempt: metric scale and speed within 6 %,
+    # gyro bias within twice its prior, gravity within 1.5 deg, loose enough for the spread over these seeds.
     traj, sim, frames = _walk(seed)
     result, init = _start(sim, frames)
     assert result is not None and result.mode == "moving" and init.attempts == 1
@@ -73,9 +73,8 @@ def test_a_moving_start_finds_scale_gyro_bias_and_gravity(seed):
 
 @pytest.mark.parametrize("seed", [3, 4])
 def test_a_moving_start_finds_a_real_sized_gyro_bias(seed):
-    # EuRoC V1_01's gyro bias (0.077 rad/s about z; the simulator's own spread is 5 mrad/s). Measured: bias off by
-    # <= 3.9 / 0.8 mrad/s, scale 1.014 / 0.959, started at 1.5 s. A start that held the camera to the gyro at an
-    # assumed zero bias read ~0 here and diverged on the real eqvio file cut in flight.
+    # EuRoC V1_01's gyro bias (0.077 rad/s about z; the simulator's own spread is 5 mrad/s). A start that holds the
+    # camera to the gyro at an assumed zero bias reads ~0 here and diverges on the real eqvio file cut in flight.
     true_bias = np.array([-0.0025, 0.021, 0.077])
     traj, sim, frames = _walk(seed, bias_gyro0=true_bias)
     result, init = _start(sim, frames)
@@ -87,7 +86,7 @@ def test_a_moving_start_finds_a_real_sized_gyro_bias(seed):
 
 def test_the_structure_spans_frames_the_window_ends_do_not_share():
     # Seed 1's camera pans: its first and last alignment frames share 2 of 50 tracks, so a structure built on
-    # that one pair (as before) could not start until 2.55 s; the incremental one places every frame.
+    # that one pair could not start in this window; the incremental one places every frame.
     _, _, frames = _walk(1)
     window = frames[: int(SYNTHETIC_CONFIG.init_window_s * 20) + 1 : 2]
     shared = np.intersect1d(window[0].track_ids, window[-1].track_ids)

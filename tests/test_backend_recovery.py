@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.estimator import VioEstimator
 from mdvio.backend.initialization import WARN_EVERY_ATTEMPTS
@@ -61,7 +62,7 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
 
 def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
     # A 3 m/s velocity prior next to the datasheet-tight IMU leaves GTSAM's Cholesky short of rank in the very
-    # first update (priors and IMU factors only); that update used to raise out of `add_frame`.
+    # first update (priors and IMU factors only); that must come back as a logged failure, not raise out of `add_frame`.
     est, frames = _moving_walk(4.0, replace(SYNTHETIC_CONFIG, init_velocity_sigma_mps=3.0))
     for f in frames:
         est.add_frame(f)
@@ -85,7 +86,7 @@ def test_a_start_that_cannot_succeed_is_said_not_silent(caplog):
 
 
 def test_an_alignment_window_longer_than_the_sliding_window_is_refused():
-    # Its keyframes would leave the smoother in the very update that starts it (a KeyError on x0 when tried).
+    # Its keyframes would leave the smoother in the very update that starts it (GTSAM raises a KeyError on x0).
     with pytest.raises(ValueError, match=r"init_window_s \(3.0 s\) must be shorter than lag_s \(2.5 s\)"):
         replace(SYNTHETIC_CONFIG, init_window_s=3.0)
     assert replace(SYNTHETIC_CONFIG, init_window_s=3.0, lag_s=4.0).init_window_s == 3.0
@@ -123,6 +124,7 @@ def test_a_solver_failure_resets_from_the_last_good_state():
     assert after_start <= {s.t_ns for s in states}  # a pose for every frame, the failed keyframe's too
     T_align = traj.T_W_B(t_state[0]) @ np.linalg.inv(states[0].T_W_B)
     err = [np.linalg.norm((T_align @ s.T_W_B)[:3, 3] - traj.T_W_B(s.t_ns * 1e-9)[:3, 3]) for s in states]
-    assert max(err) < 0.3  # went on from the last good state: 0.18 m, as without the failure (first-pose aligned)
+    # went on from the last good state: the error stays what this walk gives without the failure (first-pose aligned)
+    assert max(err) < 0.3
     # The window the failure cut short is written smoothed from its last good estimate: no keyframe is missing.
     assert [s.t_ns for s in smoothed] == [s.t_ns for s in states if s.is_keyframe]

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+
 from mdvio.datasets.track_file import bundled_eqvio_path
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main

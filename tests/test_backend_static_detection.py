@@ -1,9 +1,9 @@
 """Static-start detection: a still IMU is not enough when the image says the body moves."""
 
 import numpy as np
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.initialization import is_static
-
 from mdvio.types import FrameObservations, ImuBatch
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
@@ -46,9 +47,9 @@ def test_outlier_fraction_and_blackout(rng):
 
 
 def test_outliers_leave_the_noise_draw_alone(rng):
-    # With outliers drawn from the noise stream, a 5 % outlier run was another noise realisation altogether
-    # (60 s mono ATE 0.061 vs 0.146 m, mostly the draw): now every observation that is not an outlier is the
-    # clean run's, bit for bit, over the whole sequence.
+    # Outliers drawn from the noise stream would make an outlier run another noise realisation altogether, so a
+    # clean and an outlier run (bench/bench_backend_seeds.py --outliers 0.05) would compare the draws, not the
+    # outliers: every observation that is not an outlier is the clean run's, bit for bit, over the whole sequence.
     traj = make_trajectory("handheld", 6.0, seed=4)
     pts = _points(rng, traj)
     clean = simulate_tracks(traj.T_W_B, 6.0, EUROC_T_B_C0, pts, seed=4, config=TrackSimConfig())

@@ -5,9 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+
 from mdvio.calib.camera import PinholeEquidistant, PinholeRadtan, make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
-
 from mdvio.errors import InputError
 
 # TUM-VI cam0 (Kalibr equidistant), a real ~190 degree fisheye: its corners look beyond 90 degrees.
@@ -56,7 +56,7 @@ def test_radtan_beats_opencv_default_iterations(euroc_cam):
     # why Newton: OpenCV's default 5 fixed-point iterations are visibly off in the EuRoC corners
     corner = np.array([[0.0, 0.0], [751.0, 479.0]])
     xy_cv = cv2.undistortPoints(corner.reshape(-1, 1, 2), euroc_cam.K, euroc_cam.dist).reshape(-1, 2)
-    assert np.abs(euroc_cam.distort(xy_cv) - corner).max() > 0.005  # measured 0.0105 px
+    assert np.abs(euroc_cam.distort(xy_cv) - corner).max() > 0.005  # thousands of times PX_TOL: a real gap
     assert np.abs(euroc_cam.distort(euroc_cam.undistort_points(corner)) - corner).max() < PX_TOL
 
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from mdvio.calib.euroc_defaults import EUROC_T_B_C0
-from mdvio.calib.transform import inv_T, make_T, transform_points, validate_T
 from scipy.spatial.transform import Rotation
 
+from mdvio.calib.euroc_defaults import EUROC_T_B_C0
+from mdvio.calib.transform import inv_T, make_T, transform_points, validate_T
 from mdvio.errors import InputError
 
 

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from scipy.spatial.transform import Rotation
+
 from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import (
     EUROC_CAM0_INTRINSICS,
@@ -25,8 +27,6 @@ from mdvio.calib.imu_noise import ImuNoise
 from mdvio.calib.kalibr_yaml import read_kalibr_camchain, read_kalibr_imu, write_kalibr_camchain, write_kalibr_imu
 from mdvio.calib.sensors import CameraSensor, ImuSensor
 from mdvio.calib.transform import inv_T, make_T
-from scipy.spatial.transform import Rotation
-
 from mdvio.errors import InputError
 from tests.conftest import shared_path
 

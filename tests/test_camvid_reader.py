@@ -5,10 +5,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+
 from mdvio.datasets.camvid import CamVidMotion, read_pair_list
 from mdvio.datasets.labelled_images import open_labelled
 from mdvio.datasets.motion_labels import class_map_lut, lut_from_map
-
 from mdvio.errors import InputError
 from tests.conftest import shared_path
 

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
-from mdvio.datasets.euroc import open_euroc
 from scipy.spatial.transform import Rotation
 
+from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
+from mdvio.datasets.euroc import open_euroc
 from mdvio.errors import InputError
 from tests.conftest import shared_path
 

@@ -2,12 +2,13 @@
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
+
 from mdvio.eval.align import align_posyaw, alignment, umeyama
 from mdvio.eval.errors import EvaluationError
 from mdvio.eval.evaluate import compare
 from mdvio.eval.metrics import error_stats, final_drift, rpe_pairs
 from mdvio.eval.trajectory import Trajectory
-from scipy.spatial.transform import Rotation
 
 
 def _random_trajectory(rng: np.random.Generator, n: int = 200) -> Trajectory:

@@ -5,10 +5,10 @@ import subprocess
 import sys
 
 import pytest
+
 from mdvio.eval.geodesy import enu_to_geodetic
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main
-
 from tests.conftest import shared_path
 from tests.test_eval_vs_evo import _evo_ape
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from mdvio.eval.geodesy import WGS84_A, enu_to_geodetic, geodetic_to_ecef, geodetic_to_enu
 
 

@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
+
 from mdvio.eval.errors import TrajectoryFileError
 from mdvio.eval.evaluate import compare
 from mdvio.eval.geodesy import enu_to_geodetic
 from mdvio.eval.trajectory_io import TumWriter, read_trajectory, write_tum
-from scipy.spatial.transform import Rotation
 
 
 @pytest.fixture

@@ -4,9 +4,9 @@ import pytest
 from evo.core import metrics as evo_metrics
 from evo.core import sync
 from evo.tools import file_interface
+
 from mdvio.eval.evaluate import compare
 from mdvio.eval.trajectory_io import read_trajectory
-
 from tests.conftest import shared_path
 
 

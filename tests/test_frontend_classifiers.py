@@ -6,11 +6,11 @@ import cv2
 import numpy as np
 import pytest
 import torch
+
+from mdvio.errors import InputError
 from mdvio.frontend.classifiers import LabelOracle, MDNetAnalysis, MDNetClassifier
 from mdvio.frontend.frontend import make_classifier
 from mdvio.frontend.mdnet import PRESETS, MDNet
-
-from mdvio.errors import InputError
 from tests.conftest import shared_path
 
 

@@ -6,11 +6,11 @@ import cv2
 import numpy as np
 import pytest
 import torch
+
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.descriptors import make_descriptor
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.mdnet import PRESETS, MDNet
-
 from tests.conftest import shared_path
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-from mdvio.frontend.fast import bucket, detect_fast
 
+from mdvio.frontend.fast import bucket, detect_fast
 from tests.conftest import shared_path
 
 

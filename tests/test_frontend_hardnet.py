@@ -6,6 +6,9 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from torch import nn
+
+from mdvio.errors import InputError
 from mdvio.frontend.hardnet import (
     HardNetDense,
     HardNetPatch,
@@ -15,9 +18,6 @@ from mdvio.frontend.hardnet import (
     save_official_checkpoint,
 )
 from mdvio.frontend.sampling import sample_descriptors
-from torch import nn
-
-from mdvio.errors import InputError
 from tests.conftest import shared_path
 
 EUROC_FRAME = "1403715273262142976.png"

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 import torch
-from mdvio.frontend.mdnet import PRESETS, MDNet, MDNetConfig, fused_for_inference
-from mdvio.frontend.weights import default_weights_path, load_mdnet, save_mdnet
 from torch import nn
 
 from mdvio.errors import InputError, MdvioError
+from mdvio.frontend.mdnet import PRESETS, MDNet, MDNetConfig, fused_for_inference
+from mdvio.frontend.weights import default_weights_path, load_mdnet, save_mdnet
 
 
 def _conv_bn_relu_triples(module: nn.Module) -> list[tuple[int, int, int]]:

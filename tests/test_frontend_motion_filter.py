@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.motion_filter import DropRule, apply_motion_filter, predicted_class
 

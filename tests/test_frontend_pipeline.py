@@ -9,15 +9,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+
 from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
+from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.frontend import build_frontend, summarize
 from mdvio.frontend.undistort import OpenCvRadtan
 from mdvio.vio.cli import main as vio_main
-
-from mdvio.errors import InputError, MdvioError
 from tests.conftest import shared_path
 
 
@@ -100,6 +100,7 @@ def _run_oracle(cam0: Path, motion_filter: bool) -> tuple[float, dict]:
     return on_bad / max(kept, 1), summarize(stats)
 
 
+@pytest.mark.slow
 def test_acceptance_motion_filter_keeps_static_corners_and_raises_the_inlier_ratio(dynamic_sequence):
     share_on, summary_on = _run_oracle(dynamic_sequence, motion_filter=True)
     share_off, summary_off = _run_oracle(dynamic_sequence, motion_filter=False)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+
 from mdvio.frontend.sampling import sample_descriptors, sample_map
 
 

@@ -1,11 +1,11 @@
 """Stereo matching: the rig's epipolar geometry on exact points, and KLT left -> right on a real EuRoC pair."""
 
 import numpy as np
+
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0, EUROC_T_B_C1
 from mdvio.datasets.euroc import open_euroc
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.stereo import StereoRig, depths_in_both, epipolar_error_px, match_stereo
-
 from tests.conftest import shared_path
 
 T_C1_C0 = np.linalg.inv(EUROC_T_B_C1) @ EUROC_T_B_C0
@@ -36,7 +36,7 @@ def test_real_pair_matches_half_the_corners_at_room_depths():
     rig = StereoRig(seq.cam1.camera, np.linalg.inv(seq.cam1.T_B_C) @ seq.cam0.T_B_C)
     xy_right = match_stereo(left, right, uv, xy, rig)
     ok = np.isfinite(xy_right).all(axis=1)
-    assert ok.sum() > 0.5 * len(uv)  # 102 of 150 measured (71 without the brightness gain)
+    assert ok.sum() > 0.5 * len(uv)  # without the left-right brightness gain fewer than half match
     depth = depths_in_both(xy[ok], xy_right[ok], rig.T_C1_C0)[:, 0]
-    assert 1.5 < np.median(depth) < 4.0  # V1_01's room seen from its start: walls 2-3 m away (2.25 m measured)
+    assert 1.5 < np.median(depth) < 4.0  # V1_01's room seen from its start: walls 2-3 m away
     assert epipolar_error_px(xy[ok], xy_right[ok], rig.T_C1_C0, 458.0).max() <= 1.5

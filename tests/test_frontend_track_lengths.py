@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from mdvio.frontend.track_lengths import TrackLengths
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.tracker import track_klt
 

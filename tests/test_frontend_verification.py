@@ -7,12 +7,12 @@ import glob
 import cv2
 import numpy as np
 import pytest
+
 from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
+from mdvio.errors import InputError
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.frontend import build_frontend
-
-from mdvio.errors import InputError
 
 DRIFT_PX_PER_FRAME = 2.0
 FRAMES = 12

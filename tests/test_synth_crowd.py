@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0
-from mdvio.datasets.motion_labels import MOVING
+from mdvio.classes import MOVING
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.scene import SyntheticScene
 from mdvio.datasets.synthetic.sequence import euroc_camera

@@ -5,6 +5,7 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 import pytest
+
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.datasets.synthetic.imu_sim import simulate_imu

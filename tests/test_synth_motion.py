@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from mdvio.datasets.synthetic.motion import STYLES, make_trajectory
 
+from mdvio.datasets.synthetic.motion import STYLES, make_trajectory
 from mdvio.errors import MdvioError
 
 STEP_S = 1e-4

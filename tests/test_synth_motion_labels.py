@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from mdvio.datasets.motion_labels import MOTION_LUT, MOVING, STATIC, UNSTABLE, VOID, cityscapes_to_motion
+
+from mdvio.classes import MOVING, STATIC, UNSTABLE, VOID
+from mdvio.datasets.motion_labels import MOTION_LUT, cityscapes_to_motion
 
 
 def test_table_one_classes() -> None:

@@ -7,10 +7,11 @@ import time
 import cv2
 import numpy as np
 import pytest
+
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
+from mdvio.classes import MOVING, STATIC, UNSTABLE
 from mdvio.datasets.euroc import open_euroc
-from mdvio.datasets.motion_labels import MOVING, STATIC, UNSTABLE
 from mdvio.datasets.synthetic import textures
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.scene import SyntheticScene
@@ -153,7 +154,7 @@ def test_render_speed_is_enough_for_tests() -> None:
         start = time.perf_counter()
         scene.render(float(t))
         seconds.append(time.perf_counter() - start)
-    # the fastest of ten frames: whatever else shares the two cores slows some frames, not the renderer (the mean
-    # fell to 2.8 frames/s inside a full fresh-clone suite here; one frame alone takes 0.14-0.18 s)
+    # the fastest of ten frames: whatever else shares the two cores (a full suite) slows some frames, not the
+    # renderer, and would drag a mean under the bound
     fps = 1.0 / min(seconds)
     assert fps > 3.0, fps

@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from mdvio.datasets.euroc import open_euroc
 from mdvio.datasets.motion_labels import MOTION_LUT
@@ -80,6 +81,7 @@ def test_tum_copy_matches_the_ground_truth(sequence) -> None:
     np.testing.assert_allclose(rows[:, 1:4], seq.groundtruth.T_W_B[gt_rows, :3, 3], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path) -> None:
     digests = []
     for name, seed in (("a", 7), ("b", 7), ("c", 8)):

@@ -1,6 +1,7 @@
 """The renderer's cross product: numpy's bits, for any 3-vectors."""
 
 import numpy as np
+
 from mdvio.datasets.synthetic.vec3 import cross3
 
 

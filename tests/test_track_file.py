@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0
 from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
-
 from mdvio.errors import InputError
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 import pytest
+
 from mdvio.frontend.train.config import get_config
 from mdvio.vio.commands.train import add_arguments, config_from_args
 

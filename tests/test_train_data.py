@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+
+from mdvio.errors import InputError
 from mdvio.frontend.hardnet import HardNetDense
 from mdvio.frontend.train.augment import photometric, random_cell_crop
 from mdvio.frontend.train.data import PreparedSet, folder_frames, prepare, sample_batch, teacher_targets
 from mdvio.frontend.train.patches import cut_patches, mine_sequence
 from mdvio.frontend.train.synthetic_source import SequenceSpec
-
-from mdvio.errors import InputError
 from tests.conftest import patch_ncc, shared_path
 
 

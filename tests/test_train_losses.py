@@ -6,6 +6,7 @@ import math
 
 import pytest
 import torch
+
 from mdvio.frontend.train.losses import class_counts, class_weights, descriptor_loss, motion_loss, multitask_loss
 from mdvio.frontend.train.schedule import learning_rate, make_optimizer, set_epoch_lr
 from mdvio.frontend.train.teacher_train import hardest_in_batch_loss

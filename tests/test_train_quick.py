@@ -7,13 +7,15 @@ import json
 import numpy as np
 import pytest
 import torch
+
+from mdvio.errors import InputError
 from mdvio.frontend.hardnet import HardNetDense, load_hardnet
 from mdvio.frontend.train.config import get_config
 from mdvio.frontend.train.pipeline import run_training
 from mdvio.frontend.weights import load_mdnet
-
-from mdvio.errors import InputError
 from tests.conftest import shared_path
+
+pytestmark = pytest.mark.slow  # the second CI tier: minutes of training or whole runs
 
 
 def test_quick_config_trains_beats_majority_and_saves(tmp_path):
@@ -28,8 +30,8 @@ def test_quick_config_trains_beats_majority_and_saves(tmp_path):
     ev = report["evaluation"]
     assert ev["heldout_iou"]["mean"] > ev["majority_baseline_iou"]["mean"] + 10.0, ev
     assert 0.0 < ev["heldout_corner_cosine"] <= 1.0
-    # at the FAST corners, which sit on class boundaries, the quick net is far weaker than over pixels
-    # (measured 25.9 vs 57.2) but still beats answering "static" at every corner (23.7)
+    # at the FAST corners, which sit on class boundaries, the quick net is far weaker than over pixels, but it
+    # must still beat answering "static" at every corner
     assert sum(ev["heldout_corner_class_fraction"]) == pytest.approx(1.0)
     corner_mean = ev["heldout_corner_iou"]["mean"]
     assert max(ev["heldout_corner_class_fraction"]) * 100 / 3 < corner_mean < ev["heldout_iou"]["mean"] - 10.0, ev

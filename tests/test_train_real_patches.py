@@ -5,9 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-from mdvio.frontend.train.real_patches import homography_pairs, image_paths, mine_real_pairs, random_homography
 
 from mdvio.errors import InputError
+from mdvio.frontend.train.real_patches import homography_pairs, image_paths, mine_real_pairs, random_homography
 from tests.conftest import patch_ncc, shared_path
 
 

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import pytest
 import torch
+
 from mdvio.frontend.hardnet import HardNetDense
 from mdvio.frontend.mdnet import PRESETS
 from mdvio.frontend.train.config import get_config

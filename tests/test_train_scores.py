@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.mdnet import PRESETS, MDNet
 from mdvio.frontend.train.evaluate import (

@@ -7,16 +7,16 @@ import time
 
 import numpy as np
 import pytest
+
 from mdvio.backend.config import BackendConfig
 from mdvio.datasets.euroc import open_euroc
+from mdvio.errors import MdvioError
 from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.types import FrameObservations
 from mdvio.vio import pipeline
 from mdvio.vio.backend_worker import BackendWorker
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline import run_sequence
-
-from mdvio.errors import MdvioError
-from mdvio.types import FrameObservations
 
 
 def _config(backend_process: bool) -> PipelineConfig:

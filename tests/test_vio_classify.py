@@ -7,13 +7,13 @@ import shutil
 
 import cv2
 import numpy as np
+
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.motion_filter import static_mask
 from mdvio.frontend.weights import load_mdnet
 from mdvio.vio.cli import main
-
 from tests.conftest import shared_path
 
 NAMES = ("0016E5_07959", "0016E5_08031", "0016E5_08159")

@@ -4,10 +4,10 @@ import re
 
 import pytest
 import yaml
-from mdvio.vio.cli import main
-from mdvio.vio.config import config_to_yaml, load_config
 
 from mdvio.errors import InputError
+from mdvio.vio.cli import main
+from mdvio.vio.config import config_to_yaml, load_config
 
 
 def test_show_round_trips_through_yaml(tmp_path):

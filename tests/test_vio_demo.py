@@ -2,8 +2,12 @@
 
 import json
 
+import pytest
+
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main
+
+pytestmark = pytest.mark.slow  # the second CI tier: minutes of training or whole runs
 
 
 def test_demo_runs_the_main_job(tmp_path, capsys):

@@ -2,12 +2,13 @@
 
 import logging
 
+import pytest
+
 from mdvio.frontend.motion_filter import FilterCounts
 from mdvio.frontend.weights import default_weights_path
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.filter_watch import FilterWatch
 from mdvio.vio.pipeline import run_sequence
-
 from tests.conftest import shared_path
 
 
@@ -28,7 +29,8 @@ def test_warns_once_when_most_corners_are_dropped():
 
 def test_a_busy_but_plausible_street_does_not_warn():
     watch = FilterWatch()
-    assert all(watch.check(_counts(1000, 300)) is None for _ in range(5))  # 30 %: the dynamic preset drops 27 %
+    # 30 %: about what the dynamic preset's crowds make the filter drop, a busy street and no classifier fault
+    assert all(watch.check(_counts(1000, 300)) is None for _ in range(5))
 
 
 def _real_room(tmp_path, weights: str | None) -> dict:
@@ -46,6 +48,7 @@ def test_shipped_mdnet_keeps_the_real_room_and_does_not_warn(tmp_path, caplog):
     assert not any("the motion filter dropped" in r.message for r in caplog.records)
 
 
+@pytest.mark.slow
 def test_synthetic_only_weights_on_the_real_room_warn(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="mdvio.vio.pipeline"):
         report = _real_room(tmp_path, str(default_weights_path("cpu-hires")))

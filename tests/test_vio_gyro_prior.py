@@ -1,11 +1,12 @@
 """The gyro rotation prior equals the true relative rotation of a synthetic trajectory."""
 
 import numpy as np
+from scipy.spatial.transform import Rotation
+
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.vio.gyro_prior import body_rotation, camera_rotation
-from scipy.spatial.transform import Rotation
 
 
 def test_integrated_gyro_matches_true_rotation():

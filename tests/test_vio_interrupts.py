@@ -4,6 +4,7 @@ import os
 import signal
 
 import pytest
+
 from mdvio.vio.interrupts import interrupts_deferred, raise_interrupt
 
 

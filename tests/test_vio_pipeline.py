@@ -5,6 +5,7 @@ import shutil
 
 import numpy as np
 import pytest
+
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline import run_sequence

@@ -3,9 +3,9 @@
 import threading
 
 import numpy as np
-from mdvio.vio.prefetch import Prefetcher
 
 from mdvio.types import Frame
+from mdvio.vio.prefetch import Prefetcher
 
 
 def test_frames_come_in_order_with_few_decoded_ahead():

@@ -1,17 +1,21 @@
 """Regression of the whole pipeline on synthetic sequences with exact truth: accuracy bounds that must hold.
 
 Each case synthesises its own short sequence (seeded), runs `vio.pipeline.run_sequence` and scores the written
-trajectory. Bounds sit about twice above what was measured when they were set, so a real regression trips them.
+trajectory. Bounds sit well above what each seeded case gives, so run-to-run swings pass and a real regression
+trips them; docs/results.md lists what they give.
 """
 
 from pathlib import Path
 
 import pytest
+
 from mdvio.datasets.euroc import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline import run_sequence
 from mdvio.vio.run_scoring import score_run
+
+pytestmark = pytest.mark.slow  # the second CI tier: minutes of training or whole runs
 
 
 def _run(tmp_path: Path, synth: SynthConfig, classifier: str = "none", motion_filter: bool = True) -> tuple[dict, dict]:
@@ -32,9 +36,10 @@ def test_motion_filter_stops_the_crowd_dragging_the_pose(tmp_path):
     report_on, on = _run(tmp_path, synth, "oracle", motion_filter=True)
     report_off, off = _run(tmp_path, synth, "oracle", motion_filter=False)
     assert report_on["frontend"]["filter_dropped"]["moving"] > 1000
-    assert on["se3"]["ate_rmse_m"] < 0.15  # measured 0.029 m over a 12 s walk (0.071 m in an older build)
-    # The paper's claim as a margin: with the filter, at most a third of the error (measured 0.029 vs
-    # 0.093 m, ratio 0.31: the backend's Huber landmarks now shed part of what the crowd does; 0.021 vs 0.097 before).
+    # a 12 s walk: several times this seed's error, so a regression trips it (bench/bench_pipeline.py runs 60 s)
+    assert on["se3"]["ate_rmse_m"] < 0.15
+    # The paper's claim as a margin: with the filter, at most a third of the error. Not more: the backend's Huber
+    # landmarks shed part of what the crowd does on their own (`vio ablate`, variants mdnet-on,mdnet-off, at 60 s).
     assert on["se3"]["ate_rmse_m"] < off["se3"]["ate_rmse_m"] / 3
 
 
@@ -43,7 +48,7 @@ def test_static_street_walk_ate(tmp_path):
     report, score = _run(tmp_path, synth)
     assert report["backend"]["init_mode"] == "static" and report["backend"]["resets"] == 0
     assert report["poses_written"] >= 150
-    # measured 0.048 m over a 9.0 m walk
+    # 2 % of a 9 m walk with nothing moving: several times what it gives, so a regression trips it
     assert score["se3"]["ate_rmse_m"] < 0.18
     assert score["se3"]["path_length_m"] == pytest.approx(9.0, abs=0.5)
 
@@ -55,4 +60,5 @@ def test_loop_final_drift(tmp_path):
     assert report["backend"]["resets"] == 0
     drift_percent = 100 * score["se3"]["final_drift_m"] / score["se3"]["path_length_m"]
     assert score["se3"]["path_length_m"] > 140
-    assert drift_percent < 4.0  # measured 0.33 %
+    # far above the 1 % target, for 20 s at 10 Hz; bench/bench_pipeline.py --preset loop --duration 90 measures it
+    assert drift_percent < 4.0

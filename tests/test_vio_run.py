@@ -9,9 +9,9 @@ import time
 
 import numpy as np
 import pytest
+
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main
-
 from tests.conftest import shared_path
 
 ORACLE = ["--classifier", "oracle", "--descriptor", "orb", "--quiet"]

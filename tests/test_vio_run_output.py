@@ -6,11 +6,11 @@ import signal
 
 import numpy as np
 import pytest
+
 from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.types import StateEstimate
 from mdvio.vio.run_output import RunOutput
 from mdvio.vio.stage_times import StageTimes
-
-from mdvio.types import StateEstimate
 
 
 def _state(k: int) -> StateEstimate:

@@ -1,30 +1,34 @@
 """The backend a few frames behind the frontend, in its own process: the frontend of frame i overlaps the
 backend of frames i-1, i-2, ...
 
-GTSAM's Python calls hold the GIL, so a backend thread only slowed the frontend down (measured: real-time factor
-1.00 threaded vs 1.11 inline); a child process gets the second core for itself. Inline, the same frames are
-estimated in the same order, so a run gives the same trajectory either way (the caller makes what the frontend
-sees of the backend independent of timing): the process changes the wall time, never the numbers.
+GTSAM's Python calls hold the GIL, so a backend thread slows the frontend down instead of overlapping it (the
+real-time factor of `bench/bench_pipeline.py` shows it); a child process gets the second core for itself. Inline, the
+same frames are estimated in the same order, so a run gives the same trajectory either way (the caller makes what
+the frontend sees of the backend independent of timing): the process changes the wall time, never the numbers.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import logging
 import multiprocessing
+import os
 import signal
+import sys
 import time
 from collections import deque
 from multiprocessing.connection import Connection
+from typing import cast
 
 import numpy as np
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.estimator import VioEstimator
 from mdvio.calib.imu_noise import ImuNoise
-from mdvio.vio.interrupts import interrupts_deferred
-
 from mdvio.errors import MdvioError
 from mdvio.types import FrameObservations, ImuBatch, StateEstimate
+from mdvio.vio.interrupts import interrupts_deferred
 
 log = logging.getLogger(__name__)
 _ALIVE_CHECK_S = 1.0  # while waiting for the child, check this often that it still lives, s
@@ -46,8 +50,23 @@ def _handle(estimator: VioEstimator, message: tuple) -> object:
     return estimator.finish() if message[0] == "finish" else estimator.report()
 
 
+_PR_SET_PDEATHSIG = 1  # prctl option: the signal this process gets when its parent dies (Linux)
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """End this child when the parent dies for any reason (SIGKILL, the OOM killer), not only on a clean stop:
+    the kernel sends SIGTERM on the parent's death (Linux), and the pipe's EOF covers the other systems."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
+    if os.getppid() != parent_pid:  # the parent died before the request above took effect
+        os._exit(0)
+
+
 def _serve(
     conn: Connection,
+    parent_end: Connection | None,
+    parent_pid: int,
     T_B_C: np.ndarray,
     noise: ImuNoise,
     config: BackendConfig,
@@ -59,6 +78,9 @@ def _serve(
     # Ctrl-C reaches the whole process group: the parent decides when to stop, after collecting the last frame.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, which raises KeyboardInterrupt
+    _die_with_parent(parent_pid)
+    if parent_end is not None:  # a forked child holds a copy of the parent's end: while it is open, no EOF comes
+        parent_end.close()
     estimator = VioEstimator(T_B_C, noise, config, T_B_C1)
     estimator.add_imu(imu)
     while True:
@@ -98,9 +120,10 @@ class BackendWorker:
             # fork: spawn would re-import the caller's main module (scripts without a __main__ guard break). The
             # child runs only GTSAM and numpy, never torch, whose thread pool is what makes forking unsafe.
             methods = multiprocessing.get_all_start_methods()
-            ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+            ctx = multiprocessing.get_context("fork") if "fork" in methods else multiprocessing.get_context("spawn")
             self._conn, child = ctx.Pipe()
-            args = (child, T_B_C, noise, config, imu, T_B_C1)
+            parent_end = self._conn if ctx.get_start_method() == "fork" else None
+            args = (child, parent_end, os.getpid(), T_B_C, noise, config, imu, T_B_C1)
             self._process = ctx.Process(target=_serve, args=args, daemon=True)
             self._process.start()
             child.close()
@@ -129,7 +152,9 @@ class BackendWorker:
         """The oldest submitted frame's states and time (waits for it, at most `timeout_s` for the child to
         answer); the backend's errors re-raised."""
         if self._estimator is not None:
-            return _timed(self._estimator, self._pending.popleft())  # popped first: never re-run a cut-short frame
+            obs = self._pending.popleft()  # popped first: never re-run a cut-short frame
+            assert obs is not None  # inline, the queue holds the frames themselves
+            return _timed(self._estimator, obs)
         if not self._replies:
             try:
                 self._wait(timeout_s)  # an interrupt while waiting leaves the frame pending, for the caller to collect
@@ -147,7 +172,7 @@ class BackendWorker:
         if self._pending:  # a run that failed while frames were in flight: its report must still be written
             return {"unavailable": f"{len(self._pending)} frames still pending"}
         reply = self._ask("report", timeout_s)
-        return {"unavailable": reply} if isinstance(reply, str) else reply
+        return {"unavailable": reply} if isinstance(reply, str) else cast(dict, reply)
 
     def finish(self, timeout_s: float = REPLY_TIMEOUT_S) -> list[StateEstimate]:
         """The smoothed states of the keyframes still in the window (collect every pending frame first); none when
@@ -158,13 +183,14 @@ class BackendWorker:
         if isinstance(reply, str):
             log.warning("the last window's smoothed keyframes are lost: %s", reply)
             return []
-        return reply
+        return cast(list[StateEstimate], reply)
 
     def _ask(self, what: str, timeout_s: float) -> object:
         """The estimator's `report()` or `finish()`, inline or from the child; the error as a string when the child
         is gone, failed or gave no answer in `timeout_s`."""
         if self._estimator is not None:
             return getattr(self._estimator, what)()
+        assert self._conn is not None  # no estimator here: the backend is the child
         if self._conn.closed:
             return "backend process was stopped"
         try:
@@ -189,6 +215,7 @@ class BackendWorker:
     def _wait(self, timeout_s: float) -> None:
         """Until the child's next reply is in the pipe; `MdvioError` when it dies or hangs (then it is stopped)."""
         deadline = time.monotonic() + timeout_s
+        assert self._conn is not None  # only the process mode waits for replies
         try:
             # A child that dies before it took its end of the pipe (spawn) leaves no EOF to wait for: poll.
             while not self._conn.poll(min(_ALIVE_CHECK_S, timeout_s)):
@@ -202,6 +229,7 @@ class BackendWorker:
             raise self._ended() from None
 
     def _read(self) -> tuple[str, object]:
+        assert self._conn is not None  # only the process mode reads replies
         try:
             return self._conn.recv()
         except (EOFError, OSError):

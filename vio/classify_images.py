@@ -16,15 +16,16 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+
+from mdvio.classes import CLASS_NAMES
 from mdvio.datasets.labelled_images import IMAGE_SUFFIXES, read_gray
-from mdvio.datasets.motion_labels import MOTION_CLASS_NAMES, class_map_lut
+from mdvio.datasets.motion_labels import class_map_lut
+from mdvio.errors import InputError
 from mdvio.frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.motion_filter import DropRule, apply_motion_filter, decided_class
 from mdvio.frontend.train.evaluate import confusion, iou_from_confusion
-
-from mdvio.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +85,7 @@ class ClassifyTotals:
     def summary_line(self, n_images: int) -> str:
         """The one-line summary printed at the end."""
         share = 100.0 * self.pixels / max(self.pixels.sum(), 1)
-        classes = " / ".join(f"{c} {s:.1f} %" for c, s in zip(MOTION_CLASS_NAMES, share, strict=True))
+        classes = " / ".join(f"{c} {s:.1f} %" for c, s in zip(CLASS_NAMES, share, strict=True))
         kept = 100.0 * self.kept / max(self.corners, 1)
         line = f"{n_images} images: pixels {classes}; FAST corners kept as static {kept:.1f} % of {self.corners}"
         if self.confusion is not None:
@@ -154,12 +155,13 @@ def classify_images(
     summary = {
         "images": len(images) - len(totals.skipped),
         "skipped": totals.skipped,
-        "pixel_share": dict(zip(MOTION_CLASS_NAMES, shares, strict=True)),
+        "pixel_share": dict(zip(CLASS_NAMES, shares, strict=True)),
         "corners": totals.corners,
         "corners_kept_share": round(totals.kept / max(totals.corners, 1), 4),
         "per_image": totals.per_image,
     }
     if totals.confusion is not None:
+        assert totals.confusion_argmax is not None  # both are set together, with labels
         summary["iou"] = {k: round(v, 2) for k, v in iou_from_confusion(totals.confusion).items()}
         summary["confusion_true_by_predicted"] = totals.confusion.tolist()
         summary["iou_argmax"] = {k: round(v, 2) for k, v in iou_from_confusion(totals.confusion_argmax).items()}

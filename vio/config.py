@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+
 from mdvio.backend.config import BackendConfig
+from mdvio.errors import InputError
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.mdnet import DEFAULT_PRESET
-
-from mdvio.errors import InputError
 
 
 @dataclass
@@ -44,6 +44,9 @@ class PipelineConfig:
     backend: BackendConfig = field(default_factory=BackendConfig)
 
 
+_Section = RunConfig | FrontendConfig | BackendConfig
+
+
 def _field_comments(cls: type) -> dict[str, str]:
     """Trailing `# comment` of each field in the dataclass source (the tunable's meaning and unit)."""
     try:
@@ -54,7 +57,7 @@ def _field_comments(cls: type) -> dict[str, str]:
     return {m.group(1): m.group(2).strip() for m in map(pattern.match, source.splitlines()) if m}
 
 
-def _section_yaml(name: str, section: object) -> list[str]:
+def _section_yaml(name: str, section: _Section) -> list[str]:
     comments = _field_comments(type(section))
     lines = [f"{name}:"]
     for f in dataclasses.fields(section):
@@ -73,7 +76,7 @@ def config_to_yaml(config: PipelineConfig) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _apply(section: object, values: dict, where: str) -> None:
+def _apply(section: _Section, values: dict, where: str) -> None:
     known = {f.name: f for f in dataclasses.fields(section)}
     for key, value in values.items():
         if key not in known:

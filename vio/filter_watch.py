@@ -1,9 +1,9 @@
 """Notice a motion filter that drops nearly every corner: the classifier does not know the scene.
 
-MD-Net's shipped weights have seen synthetic streets only; on the real EuRoC V1_01 room they drop 90 % of the
-corners they check, nearly all as "moving" (of 17,126 new corners on the excerpt 48 are kept), and the estimator
-runs on ~20 tracks; the busiest synthetic street (crowds, a queue of cars) drops 27 %. No real scene stays that
-dynamic, so past 75 % the run says so once, with what to do.
+Weights that never saw a kind of scene can call nearly all of its corners "moving" and leave the estimator a
+handful of tracks, while even the busiest synthetic street (crowds, a queue of cars) drops far fewer. No real scene
+stays that dynamic, so past 75 % the run says so once, with what to do. `bench/mdnet_real_checks.py` measures
+the dropped share of the shipped weights on the real EuRoC excerpt.
 """
 
 from __future__ import annotations
@@ -30,9 +30,11 @@ class FilterWatch:
         if self.warned or self.total.seen < self.min_seen or self.dropped_share <= self.max_share:
             return None
         self.warned = True
-        worst = max(self.total.dropped, key=self.total.dropped.get)
+        dropped = self.total.dropped
+        worst = max(dropped, key=lambda reason: dropped[reason])
         return (
             f"the motion filter dropped {100 * self.dropped_share:.0f} % of {self.total.seen} corners so far, most "
             f"as '{worst}': the classifier probably does not know this kind of scene (the shipped MD-Net saw "
-            "synthetic streets only); consider --motion-filter off or weights trained on such images"
+            "streets); see what it sees with `vio classify`, or use --motion-filter off or weights trained on such "
+            "images"
         )

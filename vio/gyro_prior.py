@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from mdvio.backend.init_alignment import gyro_rotation, held_samples
 
+from mdvio.backend.init_alignment import gyro_rotation, held_samples
 from mdvio.types import ImuBatch
 
 

@@ -43,5 +43,5 @@ def interrupts_deferred() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        for signum in dict.fromkeys(caught):
-            signal.raise_signal(signum)  # now under its own handler: KeyboardInterrupt, or the default's exit
+        for caught_signum in dict.fromkeys(caught):
+            signal.raise_signal(caught_signum)  # now under its own handler: KeyboardInterrupt, or the default's exit

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from mdvio.datasets.motion_labels import MOTION_CLASS_NAMES
+
+from mdvio.classes import CLASS_NAMES
 
 
 class KeptTrueClass:
@@ -19,7 +20,7 @@ class KeptTrueClass:
 
     def __init__(self, labels_dir: str | Path) -> None:
         self.labels_dir = Path(labels_dir)
-        self.counts = np.zeros(len(MOTION_CLASS_NAMES), np.int64)
+        self.counts = np.zeros(len(CLASS_NAMES), np.int64)
         self.void = 0
 
     def add(self, t_ns: int, uv: np.ndarray | None) -> None:
@@ -34,12 +35,12 @@ class KeptTrueClass:
         cols = np.clip(np.rint(uv[:, 0]).astype(int), 0, w - 1)
         rows = np.clip(np.rint(uv[:, 1]).astype(int), 0, h - 1)
         true = labels[rows, cols]
-        known = true < len(MOTION_CLASS_NAMES)
-        self.counts += np.bincount(true[known], minlength=len(MOTION_CLASS_NAMES))
+        known = true < len(CLASS_NAMES)
+        self.counts += np.bincount(true[known], minlength=len(CLASS_NAMES))
         self.void += int((~known).sum())
 
     def summary(self) -> dict:
         """`{unstable, moving, static}` shares of the labelled kept corners, with the counts behind them."""
         total = int(self.counts.sum())
-        shares = {c: round(float(n) / max(total, 1), 4) for c, n in zip(MOTION_CLASS_NAMES, self.counts, strict=True)}
+        shares = {c: round(float(n) / max(total, 1), 4) for c, n in zip(CLASS_NAMES, self.counts, strict=True)}
         return shares | {"corners_labelled": total, "corners_void": self.void}

@@ -15,10 +15,14 @@ from collections import Counter, deque
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
+
 from mdvio.datasets.euroc import EurocSequence, open_euroc
+from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.frontend import FrameStats, Frontend, build_frontend, summarize
 from mdvio.frontend.stereo import StereoRig
 from mdvio.frontend.track_lengths import TrackLengths
+from mdvio.types import Frame
 from mdvio.vio.backend_worker import REPLY_TIMEOUT_S, BackendResult, BackendWorker
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.filter_watch import FilterWatch
@@ -27,9 +31,6 @@ from mdvio.vio.kept_true_class import KeptTrueClass
 from mdvio.vio.prefetch import Prefetcher, load_pair
 from mdvio.vio.run_output import RunOutput
 from mdvio.vio.stage_times import StageTimes
-from tqdm import tqdm
-
-from mdvio.errors import InputError, MdvioError
 
 log = logging.getLogger(__name__)
 
@@ -61,11 +62,12 @@ def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
         input_scale=run.mdnet_input_scale,
     )
     if run.stereo:
+        assert seq.cam1 is not None  # _frame_pairs refuses stereo without a cam1
         frontend.stereo = StereoRig(seq.cam1.camera, np.linalg.inv(seq.cam1.T_B_C) @ seq.cam0.T_B_C)
     return frontend
 
 
-def _frame_pairs(seq: EurocSequence, config: PipelineConfig) -> list:
+def _frame_pairs(seq: EurocSequence, config: PipelineConfig) -> list[tuple[Frame, Frame | None]]:
     """`(cam0 frame, cam1 frame of the same stamp, or None in mono)` pairs."""
     left = seq.frames(0)[: config.run.max_frames]
     if not config.run.stereo:
@@ -90,7 +92,7 @@ class _Loop:
             backend_cfg,
             seq.imu,
             separate_process=config.run.backend_process,
-            T_B_C1=seq.cam1.T_B_C if config.run.stereo else None,
+            T_B_C1=seq.cam1.T_B_C if config.run.stereo and seq.cam1 is not None else None,
         )
         self.frontend = _make_frontend(seq, config)
         self.times = StageTimes()

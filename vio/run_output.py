@@ -11,13 +11,16 @@ import json
 import os
 import signal
 import time
+from collections.abc import Callable
 from pathlib import Path
+from types import FrameType
+from typing import Any
 
 import numpy as np
-from mdvio.eval.trajectory_io import TumWriter
-from mdvio.vio.interrupts import raise_interrupt
 
+from mdvio.eval.trajectory_io import TumWriter
 from mdvio.types import StateEstimate
+from mdvio.vio.interrupts import raise_interrupt
 
 
 def write_json_atomic(path: Path, data: dict) -> None:
@@ -51,7 +54,7 @@ class RunOutput:
         self.writer = TumWriter(self.out_dir / "trajectory.txt")
         self.smoothed_writer = TumWriter(self.out_dir / "trajectory_smoothed.txt")
         self._tic = 0.0
-        self._old_sigterm = None
+        self._old_sigterm: Callable[[int, FrameType | None], Any] | int | None = None
 
     @property
     def trajectory_path(self) -> Path:

@@ -12,15 +12,15 @@ import logging
 from collections.abc import Callable
 from pathlib import Path
 
+from tqdm import tqdm
+
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.estimator import VioEstimator
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.datasets.track_file import read_track_file
-from mdvio.vio.run_output import RunOutput
-from tqdm import tqdm
-
 from mdvio.types import StateEstimate
+from mdvio.vio.run_output import RunOutput
 
 log = logging.getLogger(__name__)
 

@@ -4,10 +4,10 @@ Measurements are instantaneous samples at `t_k = k / rate_hz`:
 `gyro_k = omega_B(t_k) + b_g,k + n_g`, `accel_k = R_W_B(t_k)^T (a_W(t_k) - g_W) + b_a,k + n_a`, with
 `g_W = (0, 0, -gravity)`, `n ~ N(0, (density * sqrt(rate_hz))^2)`,
 `b_{k+1} = b_k + random_walk * sqrt(dt) * N(0, 1)`.
-Integrating them with a zero-order hold over `[t_k, t_k+1)` has an O(dt) discretisation error (about 1 cm and 0.1 deg
-after 2 s of hand-held motion); using the mean of samples k and k+1 over that interval (sample k+1's specific force
-rotated into the frame at t_k) is second-order accurate, as tests/test_synth_imu.py shows; the backend
-integrates that way (`backend.imu_preintegration.midpoint_sample`).
+Integrating them with a zero-order hold over `[t_k, t_k+1)` has an O(dt) discretisation error; using the mean of
+samples k and k+1 over that interval (sample k+1's specific force rotated into the frame at t_k) is second-order
+accurate, as tests/test_synth_imu.py shows; the backend integrates that way
+(`backend.imu_preintegration.midpoint_sample`).
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.datasets.synthetic.motion import Trajectory
-
 from mdvio.types import ImuBatch
 
 # Spread of the constant part of the biases at t = 0 (EuRoC-like magnitudes).

@@ -242,15 +242,17 @@ def make_trajectory(
     rng = np.random.default_rng([seed, STYLES.index(style)])
     warp = _StaticStartWarp(static_start_s, STATIC_START_RAMP_S)
     lap_s = warp.path_span(duration_s) if loop else None
-    if loop and lap_s < 1.0:
+    if lap_s is not None and lap_s < 1.0:
         raise MdvioError(f"a loop needs at least 1 s of motion after the static start; got {lap_s:.2f} s")
-    omega_lap = 2.0 * np.pi / lap_s if loop else par.speed_mps / RING_MEAN_RADIUS
+    omega_lap = 2.0 * np.pi / lap_s if lap_s is not None else par.speed_mps / RING_MEAN_RADIUS
     theta_sines = _draw_sines(rng, par.offset_omega, par.along_accel / RING_MEAN_RADIUS, 2, np.inf, lap_s)
     # Keep the ring parameter increasing: the sines may slow the body down, never reverse it.
     speed_swing = np.sum(np.abs(theta_sines.amp * theta_sines.omega))
     if speed_swing > 0.5 * omega_lap:
         theta_sines = _Sines(theta_sines.amp * 0.5 * omega_lap / speed_swing, theta_sines.omega, theta_sines.phase)
-    offsets = tuple(_draw_sines(rng, par.offset_omega, par.accel_target, 2, cap, lap_s) for cap in par.offset_cap)
-    angles = tuple(_draw_sines(rng, par.angle_omega, par.angle_rate_target, 1, cap, lap_s) for cap in par.angle_cap)
+    ox, oy, oz = (_draw_sines(rng, par.offset_omega, par.accel_target, 2, cap, lap_s) for cap in par.offset_cap)
+    yaw, pitch, roll = (_draw_sines(rng, par.angle_omega, par.angle_rate_target, 1, c, lap_s) for c in par.angle_cap)
+    offsets = (ox, oy, oz)
+    angles = (yaw, pitch, roll)
     theta0 = float(rng.uniform(0.0, 2.0 * np.pi))
     return Trajectory(duration_s, theta0, omega_lap, theta_sines, offsets, angles, par.height_m, warp, R_V_B)

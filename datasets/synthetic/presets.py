@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from mdvio.datasets.synthetic.world import PRESETS as WORLD_PRESETS
-
 from mdvio.errors import MdvioError
 
 

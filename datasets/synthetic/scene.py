@@ -13,12 +13,14 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
 from mdvio.calib.camera import CameraModel
 from mdvio.datasets.motion_labels import MOTION_LUT
 from mdvio.datasets.synthetic import textures
 from mdvio.datasets.synthetic.motion import Trajectory
 from mdvio.datasets.synthetic.vec3 import cross3
 from mdvio.datasets.synthetic.world import SKY, Quad, World
+from mdvio.errors import MdvioError
 
 NEAR_M = 0.05
 FAR_M = 150.0
@@ -112,6 +114,8 @@ class SyntheticScene:
 
     def T_W_C(self, t_s: float) -> np.ndarray:
         """The camera pose at time `t_s` (needs a trajectory)."""
+        if self.trajectory is None:
+            raise MdvioError("this scene has no trajectory: pass the camera pose T_W_C")
         return self.trajectory.T_W_B(t_s) @ self.T_B_C
 
     def render(self, t_s: float, T_W_C: np.ndarray | None = None) -> RenderedFrame:

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
+
 from mdvio.calib.camera import CameraModel, make_camera
 from mdvio.calib.euroc_defaults import (
     EUROC_CAM0_INTRINSICS,
@@ -32,8 +34,6 @@ from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.presets import get_preset
 from mdvio.datasets.synthetic.scene import SyntheticScene
 from mdvio.datasets.synthetic.world import World, make_world
-from tqdm import tqdm
-
 from mdvio.errors import MdvioError
 
 DEFAULT_T0_NS = 1_600_000_000_000_000_000  # first stamp; any large epoch-like value
@@ -89,6 +89,7 @@ def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = 
         raise MdvioError("duration and rates must be positive")
     scene = make_scene(config, world)
     traj, camera = scene.trajectory, scene.camera
+    assert traj is not None  # make_scene always gives the scene a trajectory
     sensor = CameraSensor(camera, EUROC_T_B_C0, config.camera_rate_hz, name="cam0")
     imu = simulate_imu(traj, config.imu_noise, config.seed, t0_ns=config.t0_ns)
     mav0 = Path(out_dir) / "mav0"

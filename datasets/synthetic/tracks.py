@@ -12,8 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RESOLUTION
 
+from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RESOLUTION
 from mdvio.types import FrameObservations
 
 
@@ -81,7 +81,7 @@ def simulate_tracks(
     cfg = config or TrackSimConfig()
     rng = np.random.default_rng(seed)
     # Outliers land from their own stream: the same seed gives the same noise with and without them, so an
-    # outlier ablation compares outliers, not two noise draws (60 s mono ATE varies 3x between draws).
+    # outlier ablation compares outliers, not two noise draws (whose spread `bench/bench_backend_seeds.py` shows).
     outlier_rng = np.random.default_rng([seed, 1])
     fx, fy, cx, cy = cfg.intrinsics
     w, h = cfg.resolution

@@ -11,12 +11,13 @@ road. Label ids are Cityscapes `labelIds`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
+
 from mdvio.datasets.synthetic import textures
 from mdvio.datasets.synthetic.motion import RING_MEAN_RADIUS, RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
 from mdvio.datasets.synthetic.vec3 import cross3
-
 from mdvio.errors import MdvioError
 
 # Cityscapes label ids the generator renders.
@@ -39,10 +40,11 @@ FACADE_OFFSET_M = 7.0  # sidewalk from the road edge to the façades
 LANE_OFFSET_M = 2.1
 N_SEGMENTS = 48
 PRESETS = ("static", "dynamic", "loop", "quiet", "canyon")
-FREE_FLOW_DENSITY = {"loop": 0.6, "quiet": 0.1}  # of `_movers`: movers ~20 % and ~6 % of the pixels
+FREE_FLOW_DENSITY = {"loop": 0.6, "quiet": 0.1}  # of `_movers`' traffic: loop lighter than dynamic, quiet sparse
 FACADE_HEIGHT_M = (8.0, 16.0)
 LOW_WALL_SHARE = 0.18  # of the façade segments: a low wall with a tree in front
-# Façades this tall hide the sky beyond the first bend (the camera sees ~28 deg up): sky ~3 % of the pixels.
+# Façades this tall hide the sky beyond the first bend (the camera sees ~28 deg up), so the sky is as rare as the
+# paper's unstable class (`bench/train_reweight_ablation.py --worlds canyon` reports the class shares).
 CANYON_FACADE_HEIGHT_M = (16.0, 30.0)
 
 # The dynamic preset's slow, coherent movers (see `_traffic_jam`, `_walking_crowds`).
@@ -175,7 +177,8 @@ class World:
 
     def sample_static_points(self, n: int, seed: int) -> np.ndarray:
         """`(n, 3)` random points on static surfaces (not unstable, not moving), area-weighted."""
-        from mdvio.datasets.motion_labels import MOTION_LUT, STATIC
+        from mdvio.classes import STATIC
+        from mdvio.datasets.motion_labels import MOTION_LUT
 
         quads = [q for q in self.static_quads if MOTION_LUT[q.label_id] == STATIC and not q.variants]
         corners = np.stack([q.corners for q in quads])
@@ -347,7 +350,10 @@ def _movers(rng: np.random.Generator, density: float, jam: bool = False) -> list
     return movers
 
 
-def _ring_length_rad(length_m: float, inward_m: float = 0.0) -> float:
+_Length = TypeVar("_Length", float, np.ndarray)
+
+
+def _ring_length_rad(length_m: _Length, inward_m: float = 0.0) -> _Length:
     """A ring-angle span that is at least `length_m` of arc everywhere on the line `inward_m` inside the centre
     line. The arc per radian is smallest at the ends of the ellipse's long axis: `b` on the centre line, less the
     offset times the curvature there, `a / b^2`."""
@@ -364,15 +370,19 @@ def _traffic_jam(rng: np.random.Generator) -> list[Mover]:
     has the queue's mean rate plus a surge: a stop-and-go wave that runs once round the queue, so neighbours are
     only slightly out of phase and never touch, and no vehicle ever reverses.
     """
-    vehicles, lengths, gaps = [], [], []
+    vehicles: list[list[Quad]] = []
+    lengths: list[float] = []
+    gaps: list[float] = []
     # Round the ring, centre-to-centre spans sum to the lengths plus the gaps.
     while _ring_length_rad(sum(lengths) + sum(gaps), JAM_OFFSET_M) < 2 * np.pi:
         quads = _jam_vehicle(rng)
         vehicles.append(quads)
         lengths.append(float(np.ptp(np.concatenate([q.corners[:, 0] for q in quads]))))
         gaps.append(rng.uniform(*JAM_GAP_M))
-    for seq in (vehicles, lengths, gaps):  # the last one would run into the first
-        seq.pop()
+    # The last one would run into the first.
+    vehicles.pop()
+    lengths.pop()
+    gaps.pop()
     lengths_arr, gaps_arr = np.array(lengths), np.array(gaps)
     spans = _ring_length_rad(0.5 * (lengths_arr + np.roll(lengths_arr, -1)) + gaps_arr, JAM_OFFSET_M)  # k to k + 1
     spans *= 2 * np.pi / spans.sum()  # share the room out: gaps only grow
@@ -416,14 +426,27 @@ def _walking_group(rng: np.random.Generator, theta: float) -> list[Mover]:
     drift_phase = rng.uniform(0, 2 * np.pi)
     rate = rng.uniform(*CROWD_SPEED_MPS) / RING_MEAN_RADIUS
     pace_omega = rng.uniform(0.3, 0.6)
-    pace = dict(surge_rad=CROWD_SURGE * rate / pace_omega, surge_omega=pace_omega, surge_phase=rng.uniform(0, 6.3))
+    surge_rad, surge_phase = CROWD_SURGE * rate / pace_omega, rng.uniform(0, 6.3)
     spread_rad = _ring_length_rad(rng.uniform(*CROWD_SPREAD_M))
     people = []
-    shared = dict(sway_m=drift, sway_omega=drift_omega, sway_phase=drift_phase, billboard=True, group="crowd")
     for _ in range(int(rng.integers(*CROWD_SIZE))):
         offset = 0.5 * (lo + hi) + rng.uniform(-0.5, 0.5) * width
         along = theta + rng.uniform(-0.5, 0.5) * spread_rad
-        people.append(Mover(_pedestrian(rng, patterned=True), along, rate, offset, **shared, **pace))
+        mover = Mover(
+            _pedestrian(rng, patterned=True),
+            along,
+            rate,
+            offset,
+            sway_m=drift,
+            sway_omega=drift_omega,
+            sway_phase=drift_phase,
+            billboard=True,
+            group="crowd",
+            surge_rad=surge_rad,
+            surge_omega=pace_omega,
+            surge_phase=surge_phase,
+        )
+        people.append(mover)
     return people
 
 
@@ -445,10 +468,10 @@ def _walking_crowds(rng: np.random.Generator) -> list[Mover]:
 def make_world(preset: str, seed: int) -> World:
     """The street for a preset: "static" (no movers, no vegetation, plain sky), "dynamic" (oncoming traffic,
     a stop-and-go queue and crowds walking the camera's way at walking pace), "loop" (lighter free-flowing traffic
-    and walkers, no queue or crowds), "quiet" (one car each way, one parked, two walkers: movers ~6 % of the pixels;
-    alternated with "static" streets, 3.4 %, as rare as the smallest class of the paper's Table II), "canyon"
-    (dynamic's movers between 16-30 m façades, no trees: unstable is the cloudy sky alone, ~3 % of the pixels, the
-    paper's Table II proportions: unstable 2.7 %, moving 36 %, static 62 %; ours 1.5-4.4 / 27-32 / 66-68)."""
+    and walkers, no queue or crowds), "quiet" (one car each way, one parked, two walkers: alternated with "static"
+    streets, movers are as rare as the smallest class of the paper's Table II), "canyon" (dynamic's movers between
+    16-30 m façades, no trees: unstable is the cloudy sky alone, for the paper's Table II proportions: unstable
+    2.7 %, moving 36 %, static 62 %). `bench/train_reweight_ablation.py --worlds ...` reports the class shares."""
     if preset not in PRESETS:
         raise MdvioError(f"world preset {preset!r} is not one of {', '.join(PRESETS)}")
     rng = np.random.default_rng([seed, 1])

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
 from mdvio.frontend.mdnet import STRIDE
 
 
@@ -43,7 +44,7 @@ def random_cell_crop(rng: np.random.Generator, frame_hw: tuple[int, int], crop_h
 
 def photometric(rng: np.random.Generator, gray: np.ndarray, cfg: PhotometricConfig = PhotometricConfig()) -> np.ndarray:
     """A randomly re-lit, possibly blurred and noisy copy of `gray (H, W)` uint8, as float32 in [0, 255]."""
-    img = gray.astype(np.float32)
+    img: np.ndarray = gray.astype(np.float32)
     gamma = rng.uniform(*cfg.gamma)
     img = 255.0 * (img / 255.0) ** gamma
     mean = img.mean()

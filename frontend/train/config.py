@@ -12,11 +12,10 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TypeVar
-
-from mdvio.frontend.train.synthetic_source import SequenceSpec
+from typing import Any, TypeVar
 
 from mdvio.errors import InvalidValueError, MdvioError
+from mdvio.frontend.train.synthetic_source import SequenceSpec
 
 _STYLES = ("handheld", "car", "mav")
 
@@ -146,8 +145,8 @@ def _default() -> TrainConfig:
         heldout_sequences=_specs(("dynamic", "loop"), range(901, 905), 20.0),
         heldout_frames_per_sequence=8,
         teacher=teacher,
-        # measured here (3-epoch runs on the default data): the paper's Adam lr 0.01 stalls (IoU 50 vs 75),
-        # and with lambda_D = 1 the (1/K)-scaled MSE barely moves the backbone (cosine 0.23 vs 0.46)
+        # the paper's Adam lr 0.01 stalls on this data, and with lambda_D = 1 the (1/K)-scaled MSE barely moves
+        # the backbone (bench/train_compare_weights.py scores held-out IoU and the student-teacher cosine)
         lr0=1e-3,
         lambda_desc=128.0,  # = sum over the K = 128 dimensions instead of their mean
         epochs=60,
@@ -183,9 +182,9 @@ def _paper() -> TrainConfig:
 
 
 def _fine() -> TrainConfig:
-    """`default` on the cpu-fine network (8 px descriptor grid), trained longer (the loss was still falling at 60
-    epochs); its teacher trains 3x longer, on second patches also rotated (+-20 deg) and scaled (2^+-0.3), which
-    raised its HPatches accuracy (docs/experiments/mdnet_synthetic_studies.md)."""
+    """`default` on the cpu-fine network (8 px descriptor grid), trained longer since `default` stops short of
+    convergence; its teacher trains 3x longer, on second patches also rotated (+-20 deg) and scaled (2^+-0.3): the
+    rendered pairs hardly rotate in the image, HPatches' pairs do (bench/train_input_scale.py scores HPatches)."""
     base = _default()
     teacher = replace(base.teacher, steps=1200, max_minutes=12.0, warp_rot_deg=20.0, warp_log2_scale=0.3)
     return replace(base, name="fine", preset="cpu-fine", epochs=140, teacher=teacher)
@@ -194,7 +193,7 @@ def _fine() -> TrainConfig:
 def _hires() -> TrainConfig:
     """`fine` on the cpu-hires network: 0.75 of the image size for the student's frames, the full-resolution stem
     thinned to 16 channels; the teacher as `fine`'s, patches mined at 0.5. The student gets 30 minutes and
-    l_0 3e-3: it is short of steps, not of data (docs/experiments/mdnet_synthetic_studies.md)."""
+    l_0 3e-3: it is short of steps, not of data."""
     base = _fine()
     teacher = replace(base.teacher, input_scale=0.5)
     return replace(base, name="hires", preset="cpu-hires", max_minutes=30.0, lr0=3e-3, teacher=teacher)
@@ -205,7 +204,7 @@ def _street() -> TrainConfig:
     both heads, the EuRoC excerpt's frames for the descriptor head only, `hires`'s synthetic streets for exact
     labels and EuRoC's 752x480 geometry; the teacher also learns from homographic pairs of those real frames.
     The cpu-street network (dilated context), larger crops for that context, half-strength class weights
-    (w^0.5: the paper's full weights lost on the smallest class in the synthetic ablation). CamVid's val split
+    (w^0.5: the paper's full weights cost the smallest class, bench/train_reweight_ablation.py). CamVid's val split
     is scored, never trained on."""
     base = _hires()
     real = (shared_data("camvid"), shared_data("euroc_v101_micro"))
@@ -257,7 +256,9 @@ CONFIGS = {
 
 def override(cfg: Config, **values: object) -> Config:
     """`cfg` (a `TrainConfig` or `TeacherConfig`) with every non-None value of `values` replaced."""
-    return replace(cfg, **{k: v for k, v in values.items() if v is not None})
+    # field types vary per key (CLI values), so the dataclass constructor is what checks them
+    changes: dict[str, Any] = {k: v for k, v in values.items() if v is not None}
+    return replace(cfg, **changes)
 
 
 def get_config(name: str) -> TrainConfig:

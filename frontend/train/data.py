@@ -13,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
+from mdvio.classes import NUM_CLASSES, VOID
 from mdvio.datasets.labelled_images import open_labelled, read_gray
-from mdvio.datasets.motion_labels import VOID
 from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
-from mdvio.frontend.mdnet import DESCRIPTOR_DIM, NUM_CLASSES, STRIDE, cell_offset_px
+from mdvio.frontend.mdnet import DESCRIPTOR_DIM, STRIDE, cell_offset_px
 from mdvio.frontend.sampling import sample_descriptors
 from mdvio.frontend.train.augment import PhotometricConfig, photometric, random_cell_crop
 from mdvio.frontend.train.real_patches import image_paths
@@ -107,11 +108,12 @@ class PreparedSet:
 
     def class_counts(self) -> np.ndarray:
         """Labelled pixels per class `(3,)` over the whole set (the N_j of the re-weighting)."""
-        return sum(np.bincount(lab[lab < NUM_CLASSES], minlength=NUM_CLASSES) for lab in self.labels)
+        zero = np.zeros(NUM_CLASSES, np.int64)
+        return sum((np.bincount(lab[lab < NUM_CLASSES], minlength=NUM_CLASSES) for lab in self.labels), zero)
 
     def save(self, path: str | Path) -> None:
         """Write the set to one `.pt` file, every array as a tensor: torch writes tensor storages straight to the
-        file, where pickled numpy arrays were copied in memory several times over (a 4 GB set needed > 24 GB)."""
+        file, where pickled numpy arrays are copied in memory several times over."""
         as_tensors = {k: [torch.from_numpy(np.ascontiguousarray(a)) for a in v] for k, v in self._fields().items()}
         torch.save(as_tensors, path)
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from mdvio.datasets.motion_labels import MOTION_CLASS_NAMES
+
+from mdvio.classes import CLASS_NAMES, NUM_CLASSES
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
-from mdvio.frontend.mdnet import NUM_CLASSES, MDNet, cell_offset_px
+from mdvio.frontend.mdnet import MDNet, cell_offset_px
 from mdvio.frontend.sampling import sample_descriptors
 from mdvio.frontend.train.data import Frame, to_tensor
 from mdvio.frontend.train.losses import upsample_logits
@@ -49,7 +50,7 @@ def iou_from_confusion(conf: np.ndarray) -> dict[str, float]:
     tp = np.diag(conf).astype(float)
     union = conf.sum(0) + conf.sum(1) - tp
     iou = np.where(union > 0, tp / np.maximum(union, 1), 0.0) * 100.0
-    out = {name: float(v) for name, v in zip(MOTION_CLASS_NAMES, iou, strict=True)}
+    out = {name: float(v) for name, v in zip(CLASS_NAMES, iou, strict=True)}
     out["mean"] = float(iou.mean())
     return out
 
@@ -59,7 +60,7 @@ def recall_precision_from_confusion(conf: np.ndarray) -> dict[str, dict[str, flo
     percent: where re-weighting moves an IoU, these say which way (more found, more false alarms)."""
     tp = np.diag(conf).astype(float)
     scores = {"recall": tp / np.maximum(conf.sum(1), 1), "precision": tp / np.maximum(conf.sum(0), 1)}
-    return {k: {n: float(100.0 * x) for n, x in zip(MOTION_CLASS_NAMES, v, strict=True)} for k, v in scores.items()}
+    return {k: {n: float(100.0 * x) for n, x in zip(CLASS_NAMES, v, strict=True)} for k, v in scores.items()}
 
 
 def corner_pixels(gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -95,7 +96,8 @@ def segmentation_iou(net: MDNet, frames: list[Frame]) -> dict[str, float]:
 
 def majority_iou(frames: list[Frame], majority: int) -> dict[str, float]:
     """IoU of the trivial classifier that answers `majority` everywhere (the bar a trained net must clear)."""
-    conf = sum(confusion(np.full_like(lab, majority), lab) for _, lab in frames)
+    zero = np.zeros((NUM_CLASSES, NUM_CLASSES), np.int64)
+    conf = sum((confusion(np.full_like(lab, majority), lab) for _, lab in frames), zero)
     return iou_from_confusion(conf)
 
 

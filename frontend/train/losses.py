@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F  # noqa: N812 (the PyTorch idiom)
-from mdvio.frontend.mdnet import NUM_CLASSES
+
+from mdvio.classes import NUM_CLASSES
 
 IGNORE_INDEX = 255
 
@@ -19,8 +20,8 @@ def class_weights(counts: torch.Tensor, unit_mean: bool = False, power: float = 
     """The paper's w_j = (1/N_j) / sum_k (1/N_k) from class sizes `(C,)`; a class never seen gets weight 0.
 
     These weights sum to 1, so with L_M's per-pixel mean they also shrink L_M (to C / sum_k (N / N_k) of the plain
-    loss: a quarter on our data) against L_D. `unit_mean` scales them to a mean of 1 over the counted pixels:
-    the same class balance at the plain loss's scale, which separates the two effects in the Table II ablation.
+    loss) against L_D. `unit_mean` scales them to a mean of 1 over the counted pixels: the same class balance at
+    the plain loss's scale, which separates the two effects in the Table II ablation (train_reweight_ablation.py).
     `power` p gives w_j = N_j^-p / sum_k N_k^-p: 1 is the paper's, 0.5 its square root (half its log prior), 0 none.
 
     Example:
@@ -57,7 +58,7 @@ def motion_loss(logits: torch.Tensor, labels: torch.Tensor, weights: torch.Tenso
     Shape: logits `(B, 3, h, w)` (cells), labels `(B, H, W)` int64 (pixels) -> scalar.
     """
     if logits.shape[-2:] != labels.shape[-2:]:
-        logits = upsample_logits(logits, tuple(labels.shape[-2:]))
+        logits = upsample_logits(logits, (labels.shape[-2], labels.shape[-1]))
     per_pixel = F.cross_entropy(logits, labels, reduction="none", ignore_index=IGNORE_INDEX)
     valid = labels != IGNORE_INDEX
     if weights is not None:

@@ -13,13 +13,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
+
+from mdvio.errors import InputError
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px
 from mdvio.frontend.sampling import sample_descriptors
 from mdvio.frontend.train.data import to_tensor
-
-from mdvio.errors import InputError
 
 THRESHOLDS_PX = (1, 3, 5)
 N_CORNERS = 500
@@ -62,17 +62,21 @@ def _network_input(gray: np.ndarray, scale: float) -> tuple[torch.Tensor, float]
 def describe(method: str, gray: np.ndarray, uv: np.ndarray, net: MDNet | None, teacher: HardNetDense | None):
     """Descriptors of `method` at pixels `uv (N, 2)`: `(uv_kept (M, 2), desc (M, D))`, float or binary."""
     if method in ("mdnet", "teacher"):
+        if net is None:
+            raise ValueError(f"method {method!r} needs the MD-Net (the teacher sees images at its input scale)")
         x, s = _network_input(gray, net.config.input_scale)
         if method == "mdnet":
             stride = net.config.desc_stride
             desc = sample_descriptors(net.eval().forward_logits(x)[1], uv, stride, cell_offset_px(stride), s)
         else:
+            if teacher is None:
+                raise ValueError("method 'teacher' needs the teacher network")
             desc = sample_descriptors(teacher.eval()(x), uv, DENSE_STRIDE, DENSE_OFFSET_PX, s)
         return uv, desc.numpy()
     keypoints = [cv2.KeyPoint(float(u), float(v), 31.0, 0.0) for u, v in uv]
-    extractor = cv2.ORB_create() if method == "orb" else cv2.SIFT_create()
-    keypoints, desc = extractor.compute(gray, keypoints)
-    return np.array([k.pt for k in keypoints], np.float32).reshape(-1, 2), desc
+    extractor: cv2.Feature2D = cv2.ORB.create() if method == "orb" else cv2.SIFT.create()
+    kept, cv_desc = extractor.compute(gray, keypoints)
+    return np.array([k.pt for k in kept], np.float32).reshape(-1, 2), cv_desc
 
 
 def _corners(gray: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+
 from mdvio.frontend.hardnet import PATCH_SIZE
 from mdvio.frontend.train.augment import photometric
 from mdvio.frontend.train.synthetic_source import (
@@ -27,7 +28,7 @@ FAST_THRESHOLD = 12
 
 def strongest_corners(gray: np.ndarray, n: int, border_px: int) -> np.ndarray:
     """The `n` strongest FAST corners `(n, 2)` (u, v) at least `border_px` from the border."""
-    keypoints = cv2.FastFeatureDetector_create(FAST_THRESHOLD, nonmaxSuppression=True).detect(gray)
+    keypoints = cv2.FastFeatureDetector.create(FAST_THRESHOLD, nonmaxSuppression=True).detect(gray)
     h, w = gray.shape
     keypoints = [k for k in keypoints if border_px <= k.pt[0] < w - border_px and border_px <= k.pt[1] < h - border_px]
     keypoints.sort(key=lambda k: -k.response)
@@ -49,6 +50,8 @@ def cut_patches(
     if angle_deg is None:
         # getRectSubPix centres on (x, y) = patch pixel 15.5; shifting by -0.5 puts pixel c at patch row 16
         return np.stack([cv2.getRectSubPix(img, size, (float(u) - 0.5, float(v) - 0.5)) for u, v in uv])
+    if scale is None:
+        raise ValueError("cut_patches: angle_deg needs scale")
     out = []
     for (u, v), angle, s in zip(np.asarray(uv, float), angle_deg, scale, strict=True):
         M = cv2.getRotationMatrix2D((u, v), float(angle), float(s))

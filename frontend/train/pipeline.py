@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
+from mdvio.errors import InputError
 from mdvio.frontend.hardnet import HardNetDense, load_hardnet
 from mdvio.frontend.mdnet import PRESETS, MDNet
 from mdvio.frontend.train.config import TrainConfig
@@ -29,8 +31,6 @@ from mdvio.frontend.train.matching import sequence_accuracy
 from mdvio.frontend.train.teacher_train import train_teacher
 from mdvio.frontend.train.trainer import train_student
 from mdvio.frontend.weights import load_mdnet, save_mdnet
-
-from mdvio.errors import InputError
 
 
 def input_scale(cfg: TrainConfig) -> float:

@@ -12,14 +12,14 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+
 from mdvio.datasets.camvid import read_pair_list
 from mdvio.datasets.cityscapes import list_cityscapes
 from mdvio.datasets.labelled_images import IMAGE_SUFFIXES, read_gray
+from mdvio.errors import InputError
 from mdvio.frontend.hardnet import PATCH_SIZE
 from mdvio.frontend.train.augment import photometric
 from mdvio.frontend.train.patches import cut_patches, strongest_corners
-
-from mdvio.errors import InputError
 
 
 def image_paths(folder: str | Path, split: str = "train") -> list[Path]:
@@ -48,8 +48,8 @@ def random_homography(
     """A random `(3, 3)` homography about the image centre: rotation, isotropic scale, perspective (corner
     displacements up to `max_persp` of the image size) and a small shift."""
     h, w = shape
-    corners = np.float32([[0, 0], [w, 0], [w, h], [0, h]])
-    moved = corners + rng.uniform(-max_persp, max_persp, (4, 2)).astype(np.float32) * np.float32([w, h])
+    corners = np.array([[0, 0], [w, 0], [w, h], [0, h]], np.float32)
+    moved = corners + rng.uniform(-max_persp, max_persp, (4, 2)).astype(np.float32) * np.array([w, h], np.float32)
     H = cv2.getPerspectiveTransform(corners, moved)
     A = np.eye(3)
     A[:2] = cv2.getRotationMatrix2D(

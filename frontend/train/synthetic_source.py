@@ -11,12 +11,13 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
+
 from mdvio.calib.camera import CameraModel, make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION, EUROC_T_B_C0
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.scene import RenderedFrame, SyntheticScene
 from mdvio.datasets.synthetic.world import make_world
-from scipy.spatial.transform import Rotation
 
 
 @dataclass(frozen=True)

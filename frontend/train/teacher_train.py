@@ -10,11 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
+
 from mdvio.frontend.hardnet import HardNetPatch, save_official_checkpoint
 from mdvio.frontend.train.config import TeacherConfig
 from mdvio.frontend.train.patches import mine_pairs
 from mdvio.frontend.train.real_patches import mine_real_pairs
-from tqdm import tqdm
 
 _SAME_PATCH_DIST = 0.008  # HardNet: negatives this close are duplicates of the anchor, not negatives
 

@@ -12,14 +12,14 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
+
+from mdvio.errors import InputError
 from mdvio.frontend.mdnet import PRESETS, MDNet
 from mdvio.frontend.train.config import TrainConfig
 from mdvio.frontend.train.data import PreparedSet, sample_batch
 from mdvio.frontend.train.losses import class_weights, multitask_loss
 from mdvio.frontend.train.schedule import make_optimizer, set_lr
-from tqdm import tqdm
-
-from mdvio.errors import InputError
 
 CHECKPOINT_NAME = "checkpoint.pt"
 
@@ -123,7 +123,8 @@ def train_student(
     counts = torch.from_numpy(data.class_counts())
     unit_mean = cfg.reweight_scale == "unit-mean"
     weights = class_weights(counts, unit_mean, cfg.reweight_power).to(device) if cfg.reweight else None
-    start, history = (0, [])
+    start = 0
+    history: list[dict] = []
     ckpt_path = out_dir / CHECKPOINT_NAME
     if resume:
         start, history = _load_checkpoint(ckpt_path, net, optimizer)

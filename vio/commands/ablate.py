@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
         config.run.weights = args.weights
     config.run.progress = not args.no_progress
     variants = tuple(parse_variant(k.strip()) for k in args.variants.split(",")) if args.variants else VARIANTS
+    gt: Trajectory | None
     if args.gt:
         gt = read_trajectory(args.gt)
     else:

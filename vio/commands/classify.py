@@ -30,10 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """List the images, classify them, print the one-line summary."""
+    from tqdm import tqdm
+
     from mdvio.frontend.classifiers import MDNetClassifier
     from mdvio.frontend.weights import load_mdnet
     from mdvio.vio.classify_images import classify_images, list_images
-    from tqdm import tqdm
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():

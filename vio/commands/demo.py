@@ -19,9 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _use_packaged_or_oracle(config) -> None:
     """MD-Net when trained weights are packaged; otherwise the synthetic label oracle and ORB (said on stdout)."""
-    from mdvio.frontend.weights import default_weights_path
-
     from mdvio.errors import MdvioError
+    from mdvio.frontend.weights import default_weights_path
 
     try:
         default_weights_path(config.run.preset)
@@ -51,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
     config.run.progress = not args.no_progress
     report = run_sequence(sequence, out / "run", config)
     truth = open_euroc(sequence).groundtruth
+    assert truth is not None  # generate_sequence writes the ground truth
     gt = Trajectory.from_T(truth.t_ns * 1e-9, truth.T_W_B)
     cmp = compare(gt, read_trajectory(out / "run" / "trajectory.txt", "tum"), "posyaw", max_dt=0.005)
     (out / "eval").mkdir(parents=True, exist_ok=True)

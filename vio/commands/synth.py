@@ -9,7 +9,6 @@ from mdvio.calib.euroc_yaml import read_euroc_imu_yaml
 from mdvio.datasets.synthetic.motion import STYLES
 from mdvio.datasets.synthetic.presets import PRESETS
 from mdvio.datasets.synthetic.sequence import SynthConfig, check_output_dir, generate_sequence
-
 from mdvio.errors import MdvioError
 
 HELP = "Generate a synthetic street sequence (EuRoC layout, motion labels, Cityscapes labelIds, ground truth)."

@@ -1,0 +1,38 @@
+"""Run statistics the estimator gathers for its `report()`: how and when it started, and per keyframe the
+update time, window length and smart-factor count."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class EstimatorStats:
+    """The start (first one only: re-initializations continue the same run) and per-keyframe update figures."""
+
+    def __init__(self) -> None:
+        self.init_mode: str | None = None  # "static" or "moving", None before the first start
+        self.init_t_s: float | None = None  # sequence time of the first start, s
+        self.timings_ms: list[float] = []
+        self.window_sizes: list[int] = []
+        self.factor_counts: list[int] = []
+
+    def record_start(self, mode: str, t_s: float) -> None:
+        """A start was made in `mode` at sequence time `t_s`; only the first is kept."""
+        if self.init_mode is None:
+            self.init_mode, self.init_t_s = mode, t_s
+
+    def record_keyframe(self, ms: float, window_size: int, n_factors: int) -> None:
+        """One keyframe update took `ms`, over `window_size` keyframes with `n_factors` smart factors."""
+        self.timings_ms.append(ms)
+        self.window_sizes.append(window_size)
+        self.factor_counts.append(n_factors)
+
+    def keyframe_summary(self) -> dict[str, float]:
+        """Medians of window size and smart-factor count, median and 95th percentile of the update time."""
+        t = np.array(self.timings_ms) if self.timings_ms else np.zeros(1)
+        return {
+            "window_keyframes_median": float(np.median(self.window_sizes)) if self.window_sizes else 0.0,
+            "smart_factors_median": float(np.median(self.factor_counts)) if self.factor_counts else 0.0,
+            "backend_ms_median": round(float(np.median(t)), 3),
+            "backend_ms_p95": round(float(np.percentile(t, 95)), 3),
+        }

@@ -1,0 +1,67 @@
+"""Stillness detection for the estimator: while neither the image nor the IMU moves, velocity and accelerometer
+bias are barely observable, so each such keyframe gets a zero-velocity prior on `V(k)`."""
+
+from __future__ import annotations
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import V
+
+from mdvio.backend.config import BackendConfig
+from mdvio.backend.initialization import imu_spread_within_noise
+from mdvio.backend.keyframes import median_flow_px
+from mdvio.types import FrameObservations, ImuBatch
+
+
+class StillnessDetector:
+    """Decides per keyframe whether the body stands still and adds the zero-velocity prior if so.
+
+    Keeps the keyframes of the last `zero_velocity_baseline_s` (flow is measured against the oldest of them, so
+    a slow drift shows over the whole baseline) and the times of the priors it added, for the report and tests.
+    """
+
+    def __init__(self, cfg: BackendConfig, gyro_sigma: float, accel_sigma: float) -> None:
+        """`gyro_sigma`, `accel_sigma`: modelled white noise of one IMU sample (rad/s, m/s^2)."""
+        self.cfg = cfg
+        self.gyro_sigma, self.accel_sigma = gyro_sigma, accel_sigma
+        self.recent_kf_obs: list[FrameObservations] = []  # keyframes of the last zero_velocity_baseline_s
+        self.zero_velocity_times_s: list[float] = []  # sequence time of each zero-velocity prior, s
+
+    @property
+    def n_zero_velocity(self) -> int:
+        """How many zero-velocity priors were added."""
+        return len(self.zero_velocity_times_s)
+
+    def restart(self, keyframes: list[FrameObservations]) -> None:
+        """The smoother (re)started at these keyframes: the baseline begins with them."""
+        self.recent_kf_obs = list(keyframes)
+
+    def add_zero_velocity(
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        k: int,
+        obs: FrameObservations,
+        last_kf_obs: FrameObservations,
+        imu: ImuBatch,
+        t_s: float,
+    ) -> None:
+        """Keyframe `k` (`obs`, at sequence time `t_s`) follows `last_kf_obs`: pin its velocity to zero if still.
+
+        Call once per keyframe, in order: it also moves the baseline on by `obs`."""
+        cfg = self.cfg
+        self.recent_kf_obs = [
+            o for o in self.recent_kf_obs if (obs.t_ns - o.t_ns) * 1e-9 <= cfg.zero_velocity_baseline_s
+        ]
+        flows = [median_flow_px(obs, o, cfg.focal_px) for o in ((self.recent_kf_obs or [last_kf_obs])[0], last_kf_obs)]
+        self.recent_kf_obs.append(obs)
+        flow_still = all(shared >= 5 and flow < cfg.still_flow_px for flow, shared in flows)
+        if flow_still and self._imu_still(imu, obs.t_ns):
+            sigma = cfg.zero_velocity_sigma_mps
+            graph.add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
+            self.zero_velocity_times_s.append(t_s)
+
+    def _imu_still(self, imu: ImuBatch, t_ns: int) -> bool:
+        """IMU spread over the stillness baseline within its modelled noise (see `imu_spread_within_noise`)."""
+        cfg = self.cfg
+        window = imu.between(t_ns - int(cfg.zero_velocity_baseline_s * 1e9), t_ns + 1)
+        return imu_spread_within_noise(window, self.gyro_sigma, self.accel_sigma, cfg.zero_velocity_imu_sigmas)
