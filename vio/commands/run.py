@@ -16,6 +16,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--sequence", required=True, help="EuRoC/ASL folder (real or from `vio synth`), or a feature-track replay CSV"
     )
     parser.add_argument("--out", required=True, help="output folder for trajectory.txt and report.json")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the results in a non-empty --out (default: refuse)"
+    )
     parser.add_argument("--config", default=None, help="YAML overrides of the built-in configuration")
     parser.add_argument(
         "--motion-filter", choices=("on", "off"), default=None, help="keep only corners classified static (default: on)"
@@ -82,12 +85,15 @@ def run(args: argparse.Namespace) -> int:
     if not sequence.exists():
         raise MdvioError(f"{sequence}: no such file or folder")
     config = _config(args)
-    if sequence.is_dir():
-        report = _run_folder(sequence, out, config, args.plot)
-    else:
-        from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
+    from mdvio.vio.output_folder import staged_output
 
-        report = run_track_file(sequence, out, config.backend, progress=config.run.progress)
+    with staged_output(out, args.overwrite) as staging:
+        if sequence.is_dir():
+            report = _run_folder(sequence, staging, config, args.plot)
+        else:
+            from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
+
+            report = run_track_file(sequence, staging, config.backend, progress=config.run.progress)
     backend = report["backend"]
     print(
         f"{report['poses_written']} poses -> {out / 'trajectory.txt'} ({report['smoothed_poses_written']} smoothed "
