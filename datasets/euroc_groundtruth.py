@@ -13,12 +13,12 @@ from decimal import Decimal, InvalidOperation
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mdvio.calib.transform import inv_T, validate_T
 from mdvio.calib.yaml_fields import load_yaml, require_matrix
 from mdvio.datasets.euroc_csv import count, drop_nonfinite, monotonic_mask, parse_numbers, read_rows
 from mdvio.errors import InputError
+from mdvio.eval.trajectory_io import rotations_from_quat
 
 GT_SENSOR = "groundtruth"
 TUM_FILENAME = "groundtruth.txt"
@@ -42,10 +42,10 @@ class GroundTruth:
         return len(self.t_ns)
 
 
-def _poses(p_W: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
+def _poses(p_W: np.ndarray, q: np.ndarray, order: str) -> np.ndarray:
     T = np.tile(np.eye(4), (len(p_W), 1, 1))
     if len(p_W):
-        T[:, :3, :3] = Rotation.from_quat(q_xyzw).as_matrix()
+        T[:, :3, :3] = rotations_from_quat(q, order)
         T[:, :3, 3] = p_W
     return T
 
@@ -65,8 +65,7 @@ def read_asl_groundtruth(gt_dir: Path, warnings: Counter) -> GroundTruth:
     t_ns, values = parse_numbers(t_ns, fields, 16, GT_SENSOR, warnings)
     keep = monotonic_mask(t_ns, GT_SENSOR, warnings)
     t_ns, values = t_ns[keep], values[keep]
-    q_wxyz = values[:, 3:7]
-    T_W_S = _poses(values[:, 0:3], q_wxyz[:, [1, 2, 3, 0]])
+    T_W_S = _poses(values[:, 0:3], values[:, 3:7], "wxyz")
     T_W_B = T_W_S @ inv_T(_T_B_S(gt_dir))
     return GroundTruth(t_ns, T_W_B, values[:, 7:10], values[:, 10:13], values[:, 13:16], source="asl")
 
@@ -100,7 +99,7 @@ def read_tum_groundtruth(path: Path, warnings: Counter) -> GroundTruth:
     t_s = (t_ns - t_ns[0]) * 1e-9
     v_W = np.gradient(values[:, :3], t_s, axis=0)
     nan3 = np.full((len(t_ns), 3), np.nan)
-    return GroundTruth(t_ns, _poses(values[:, :3], values[:, 3:7]), v_W, nan3, nan3.copy(), source="tum")
+    return GroundTruth(t_ns, _poses(values[:, :3], values[:, 3:7], "xyzw"), v_W, nan3, nan3.copy(), source="tum")
 
 
 def read_groundtruth(mav0: Path, warnings: Counter) -> GroundTruth | None:

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mdvio.errors import MdvioError
+from mdvio.eval.trajectory_io import quat_wxyz
 from mdvio.types import ImuBatch
 
 CAM_HEADER = "#timestamp [ns],filename\n"
@@ -22,7 +22,6 @@ GT_HEADER = (
     "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], "
     "b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]\n"
 )
-TUM_HEADER = "# timestamp tx ty tz qx qy qz qw\n"
 
 
 def _rows(t_ns: np.ndarray, values: np.ndarray) -> str:
@@ -30,12 +29,6 @@ def _rows(t_ns: np.ndarray, values: np.ndarray) -> str:
     return "".join(
         f"{int(t)}," + ",".join(repr(float(x)) for x in row) + "\n" for t, row in zip(t_ns, values, strict=True)
     )
-
-
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    """`(N, 4)` Hamilton quaternions w-first, with w >= 0 so the output is unique."""
-    q = Rotation.from_matrix(R).as_quat()[:, [3, 0, 1, 2]]
-    return np.where(q[:, :1] < 0, -q, q)
 
 
 def write_png(path: Path, image: np.ndarray) -> None:
@@ -60,16 +53,5 @@ def write_groundtruth_csv(
 ) -> None:
     """`state_groundtruth_estimate0/data.csv`: `t_ns, p_W, q_W_B (w, x, y, z), v_W, b_w, b_a` per row."""
     gt_dir.mkdir(parents=True, exist_ok=True)
-    values = np.hstack([T_W_B[:, :3, 3], _quat_wxyz(T_W_B[:, :3, :3]), v_W, bias_gyro, bias_accel])
+    values = np.hstack([T_W_B[:, :3, 3], quat_wxyz(T_W_B[:, :3, :3]), v_W, bias_gyro, bias_accel])
     (gt_dir / "data.csv").write_text(GT_HEADER + _rows(t_ns, values))
-
-
-def write_tum(path: Path, t_ns: np.ndarray, T_W_B: np.ndarray) -> None:
-    """A TUM trajectory `t_s tx ty tz qx qy qz qw` (seconds written exactly from the nanoseconds)."""
-    q_wxyz = _quat_wxyz(T_W_B[:, :3, :3])
-    values = np.hstack([T_W_B[:, :3, 3], q_wxyz[:, [1, 2, 3, 0]]])
-    lines = [
-        f"{int(t) // 10**9}.{int(t) % 10**9:09d} " + " ".join(repr(float(x)) for x in row) + "\n"
-        for t, row in zip(t_ns, values, strict=True)
-    ]
-    path.write_text(TUM_HEADER + "".join(lines))

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mdvio.errors import InputError
+from mdvio.eval.trajectory_io import rotations_from_quat
 from mdvio.types import FrameObservations, ImuBatch
 
 _IMU_COLUMNS = ("gx", "gy", "gz", "ax", "ay", "az")
@@ -69,7 +69,7 @@ def _T_B_C_from_meta(meta: dict[str, str], path: Path) -> np.ndarray:
         raise InputError(f"{path}: meta rows lack the camera extrinsic {missing}")
     tx, ty, tz, qw, qx, qy, qz = (float(meta[k]) for k in keys)
     T_B_C = np.eye(4)
-    T_B_C[:3, :3] = Rotation.from_quat([qx, qy, qz, qw]).as_matrix()  # file is w-first, scipy is w-last
+    T_B_C[:3, :3] = rotations_from_quat([qw, qx, qy, qz], "wxyz")
     T_B_C[:3, 3] = (tx, ty, tz)
     return T_B_C
 

@@ -110,7 +110,7 @@ def _rotations(table: _Table, quat_xyzw: np.ndarray) -> np.ndarray:
     norms = np.linalg.norm(quat_xyzw, axis=1)
     if (norms < 1e-6).any():
         raise TrajectoryFileError(f"{table.path}:{table.line_numbers[int(np.argmax(norms < 1e-6))]}: zero quaternion")
-    return Rotation.from_quat(quat_xyzw / norms[:, None]).as_matrix()
+    return rotations_from_quat(quat_xyzw / norms[:, None], "xyzw")
 
 
 def _column(fields: list[str], names: tuple[str, ...], table: _Table) -> int:
@@ -175,6 +175,34 @@ def read_trajectory(
         raise TrajectoryFileError(f"{path}: unknown format {fmt!r}; expected one of {', '.join(FORMATS)}")
     _check_monotonic(table, traj.t_s)
     return traj
+
+
+def quat_wxyz(R: np.ndarray) -> np.ndarray:
+    """`(N, 3, 3)` rotations -> `(N, 4)` Hamilton quaternions w-first, with w >= 0 so the output is unique."""
+    q = Rotation.from_matrix(R).as_quat()[:, [3, 0, 1, 2]]
+    return np.where(q[:, :1] < 0, -q, q)
+
+
+def rotations_from_quat(q: np.ndarray, order: str) -> np.ndarray:
+    """Unit quaternions `(..., 4)` in `order` "xyzw" (TUM, scipy) or "wxyz" (EuRoC/ASL) -> rotation matrices."""
+    q = np.asarray(q, np.float64)
+    if order == "wxyz":
+        q = q[..., [1, 2, 3, 0]]
+    elif order != "xyzw":
+        raise ValueError(f"quaternion order {order!r}: xyzw or wxyz")
+    return Rotation.from_quat(q).as_matrix()
+
+
+def write_tum_exact(path: str | Path, t_ns: np.ndarray, T_W_B: np.ndarray) -> None:
+    """A TUM trajectory whose seconds are written exactly from integer nanoseconds and whose values round-trip
+    (`repr`): ground truth written by `vio synth`. Runs stream theirs through `TumWriter`."""
+    q = quat_wxyz(T_W_B[:, :3, :3])
+    values = np.hstack([T_W_B[:, :3, 3], q[:, [1, 2, 3, 0]]])
+    lines = [
+        f"{int(t) // 10**9}.{int(t) % 10**9:09d} " + " ".join(repr(float(x)) for x in row) + "\n"
+        for t, row in zip(t_ns, values, strict=True)
+    ]
+    Path(path).write_text(TumWriter.HEADER + "".join(lines))
 
 
 def _tum_line(t_s: float, T_W_B: np.ndarray) -> str:

@@ -31,6 +31,7 @@ from mdvio.frontend.stereo import StereoRig, match_stereo
 from mdvio.frontend.tracker import track_klt
 from mdvio.frontend.undistort import PointUndistorter
 from mdvio.frontend.weights import load_mdnet
+from mdvio.timing import timed
 from mdvio.types import FrameObservations
 
 
@@ -82,25 +83,6 @@ class _Tracks:
             if theirs is None:
                 continue
             setattr(self, name, theirs if mine is None or len(self) == 0 else np.concatenate([mine, theirs]))
-
-
-class _Timer:
-    """Accumulates wall time per stage into a dict of milliseconds."""
-
-    def __init__(self, times_ms: dict[str, float]) -> None:
-        self.times_ms = times_ms
-
-    def stage(self, name: str):
-        timer = self
-
-        class _Stage:
-            def __enter__(self):
-                self.t0 = time.perf_counter()
-
-            def __exit__(self, *exc):
-                timer.times_ms[name] = timer.times_ms.get(name, 0.0) + 1e3 * (time.perf_counter() - self.t0)
-
-        return _Stage()
 
 
 class Frontend:
@@ -161,20 +143,20 @@ class Frontend:
         if image is None or image.ndim != 2 or image.dtype != np.uint8:
             raise InputError(f"frame {t_ns}: frontend needs a (H, W) uint8 grayscale image")
         stats = FrameStats(t_ns=int(t_ns))
-        timer = _Timer(stats.times_ms)
+        times_ms = stats.times_ms
         t_start = time.perf_counter()
         if self.prev_image is not None and len(self.tracks):
-            self._track(image, R_Ccur_Cprev, stats, timer)
+            self._track(image, R_Ccur_Cprev, stats, times_ms)
         need_detect = self._needs_detection()
         every_n = self.config.classify_every_n
         due = every_n > 0 and self.frame_index - self.last_classified >= every_n
         if need_detect or (due and self.classifier is not None):
-            self._classified_frame(t_ns, image, need_detect, stats, timer)
-        with timer.stage("undistort"):
+            self._classified_frame(t_ns, image, need_detect, stats, times_ms)
+        with timed(times_ms, "undistort"):
             xy = self._undistort(self.tracks.uv)
         xy_right = None
         if self.stereo is not None and right_image is not None:
-            with timer.stage("stereo"):
+            with timed(times_ms, "stereo"):
                 cfg = self.config
                 xy_right = match_stereo(
                     image,
@@ -212,12 +194,14 @@ class Frontend:
             np.asarray(self.camera.undistort_points(uv.astype(np.float64)), np.float64) if len(uv) else np.zeros((0, 2))
         )
 
-    def _track(self, image: np.ndarray, R_Ccur_Cprev: np.ndarray | None, stats: FrameStats, timer: _Timer) -> None:
+    def _track(
+        self, image: np.ndarray, R_Ccur_Cprev: np.ndarray | None, stats: FrameStats, times_ms: dict[str, float]
+    ) -> None:
         """KLT from the previous frame, then two-view RANSAC on the undistorted tracks."""
         cfg = self.config
         assert self.prev_image is not None, "_track runs from the second frame on"
         prior = R_Ccur_Cprev if cfg.use_rotation_prior else None
-        with timer.stage("klt"):
+        with timed(times_ms, "klt"):
             prev_xy = self._undistort(self.tracks.uv)
             predicted = self._predict(prev_xy, prior)
             cur_uv, ok = track_klt(
@@ -235,7 +219,7 @@ class Frontend:
         self.tracks.select(ok)
         self.tracks.uv = cur_uv[ok]
         prev_xy = prev_xy[ok]
-        with timer.stage("ransac"):
+        with timed(times_ms, "ransac"):
             cur_xy = self._undistort(self.tracks.uv)
             result = ransac_essential(
                 prev_xy,
@@ -264,33 +248,33 @@ class Frontend:
         return predicted
 
     def _analyse(
-        self, t_ns: int, image: np.ndarray, timer: _Timer
+        self, t_ns: int, image: np.ndarray, times_ms: dict[str, float]
     ) -> tuple[ImageAnalysis | None, ImageAnalysis | None]:
         """The classifier's analysis, and the one that provides MD-Net descriptors (often the same)."""
         analysis = None
-        with timer.stage("classify"):
+        with timed(times_ms, "classify"):
             if self.classifier is not None:
                 analysis = self.classifier.analyse(image, t_ns)
         desc_analysis = analysis
         wants_net = self.descriptor is not None and self.descriptor.name == "mdnet"
         if wants_net and self.descriptor_net is not None and not isinstance(self.classifier, MDNetClassifier):
-            with timer.stage("describe"):
+            with timed(times_ms, "describe"):
                 desc_analysis = self.descriptor_net.analyse(image, t_ns)
         return analysis, desc_analysis
 
     def _classified_frame(
-        self, t_ns: int, image: np.ndarray, need_detect: bool, stats: FrameStats, timer: _Timer
+        self, t_ns: int, image: np.ndarray, need_detect: bool, stats: FrameStats, times_ms: dict[str, float]
     ) -> None:
         """Classify (re-check tracks, verify descriptors) and, if needed, detect new corners."""
-        analysis, desc_analysis = self._analyse(t_ns, image, timer)
+        analysis, desc_analysis = self._analyse(t_ns, image, times_ms)
         stats.classified = analysis is not None
         self.last_classified = self.frame_index
         if len(self.tracks):
-            with timer.stage("verify"):
+            with timed(times_ms, "verify"):
                 self._recheck_tracks(image, analysis, desc_analysis, stats)
         if need_detect:
             self.last_detected = self.frame_index
-            with timer.stage("detect"):
+            with timed(times_ms, "detect"):
                 self._detect(image, analysis, desc_analysis, stats)
 
     def _recheck_tracks(

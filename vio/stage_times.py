@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import time
 from collections import defaultdict
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import numpy as np
+
+from mdvio.timing import timed
 
 
 class StageTimes:
@@ -21,11 +22,12 @@ class StageTimes:
     def stage(self, name: str) -> Iterator[None]:
         """Time the body of a `with` block as stage `name`."""
         self.current = name
-        tic = time.perf_counter()
+        block: dict[str, float] = {}
         try:
-            yield
+            with timed(block, name):
+                yield
         finally:
-            self._ms[name].append((time.perf_counter() - tic) * 1e3)
+            self._ms[name].append(block[name])
 
     def add(self, name: str, ms: float) -> None:
         """Record a duration measured elsewhere (e.g. inside the frontend)."""

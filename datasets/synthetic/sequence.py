@@ -28,13 +28,14 @@ from mdvio.calib.euroc_defaults import (
 from mdvio.calib.euroc_yaml import write_euroc_camera_yaml, write_euroc_imu_yaml
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.calib.sensors import CameraSensor, ImuSensor
-from mdvio.datasets.euroc_writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png, write_tum
+from mdvio.datasets.euroc_writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.presets import get_preset
 from mdvio.datasets.synthetic.scene import SyntheticScene
 from mdvio.datasets.synthetic.world import World, make_world
 from mdvio.errors import MdvioError
+from mdvio.eval.trajectory_io import write_tum_exact
 
 DEFAULT_T0_NS = 1_600_000_000_000_000_000  # first stamp; any large epoch-like value
 
@@ -95,7 +96,7 @@ def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = 
     mav0 = Path(out_dir) / "mav0"
     _write_imu_and_groundtruth(mav0, traj, imu, config)
     cam_t_ns = camera_stamps_ns(duration_s, config.camera_rate_hz, config.t0_ns)
-    write_tum(Path(out_dir) / "groundtruth.txt", cam_t_ns, traj.sample((cam_t_ns - config.t0_ns) * 1e-9).T_W_B())
+    write_tum_exact(Path(out_dir) / "groundtruth.txt", cam_t_ns, traj.sample((cam_t_ns - config.t0_ns) * 1e-9).T_W_B())
     _write_frames(out_dir, sensor, scene, cam_t_ns, config, progress)
     return Path(out_dir)
 
