@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from mdvio.errors import InvalidValueError
 from mdvio.eval import metrics
 from mdvio.eval.align import alignment
 from mdvio.eval.associate import associate
@@ -30,6 +32,15 @@ def _alignment_points(gt: Trajectory, est: Trajectory, n_align: int | None) -> t
     return est.p[:n_align], gt.p[:n_align]
 
 
+def _check_settings(n_align: int | None, max_dt: float, rpe_delta: float) -> None:
+    if n_align is not None and n_align < 2:
+        raise InvalidValueError(f"n_align {n_align}: align on at least 2 pairs (or leave it out for all)")
+    if not (math.isfinite(max_dt) and max_dt >= 0):
+        raise InvalidValueError(f"max_dt {max_dt}: a tolerance in seconds, >= 0")
+    if not (math.isfinite(rpe_delta) and rpe_delta > 0):
+        raise InvalidValueError(f"rpe_delta {rpe_delta}: a positive spacing (frames or m)")
+
+
 def compare(
     gt: Trajectory,
     est: Trajectory,
@@ -40,7 +51,12 @@ def compare(
     rpe_unit: str = "frames",
 ) -> Comparison:
     """Associate `est` with `gt` by time, align it (`se3`, `sim3`, `posyaw`, `none`) on the first `n_align`
-    pairs (all when None) and compute ATE, RPE, path length and final drift."""
+    pairs (all when None) and compute ATE, RPE, path length and final drift.
+
+    Raises:
+        InvalidValueError: `n_align` below 2, `max_dt` negative or not finite, `rpe_delta` not a positive number.
+    """
+    _check_settings(n_align, max_dt, rpe_delta)
     gt_idx, est_idx = associate(gt.t_s, est.t_s, max_dt)
     if len(gt_idx) == 0:
         raise EvaluationError(

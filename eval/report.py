@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 _STATS = ("rmse", "mean", "median", "std", "min", "max")
 
 
@@ -27,3 +29,15 @@ def format_table(summary: dict) -> str:
         + (f" ({summary['final_drift_percent']:.3f} % of path)" if summary["final_drift_percent"] is not None else ""),
     ]
     return "\n".join(lines)
+
+
+def json_safe(value: object) -> object:
+    """`value` with every non-finite float (NaN, inf) as None, so `json.dumps(..., allow_nan=False)` gives
+    standard JSON (`NaN` is not JSON: other tools' parsers reject the file)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value

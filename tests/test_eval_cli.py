@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from mdvio.eval.geodesy import enu_to_geodetic
+from mdvio.eval.report import json_safe
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main
 from tests.conftest import shared_path
@@ -92,3 +93,33 @@ def test_help_lists_commands():
     proc = _vio("--help")
     assert proc.returncode == 0 and "eval" in proc.stdout
     assert _vio("eval", "--help").returncode == 0
+
+
+@pytest.mark.parametrize(
+    ("flags", "what"),
+    [
+        (["--rpe-delta", "0"], "rpe_delta"),
+        (["--rpe-delta", "nan"], "rpe_delta"),
+        (["--n-align", "-3"], "n_align"),
+        (["--max-dt", "-1"], "max_dt"),
+    ],
+)
+def test_settings_outside_their_range_are_one_line_and_exit_2(synthetic_pair, flags, what, capsys):
+    gt, est = synthetic_pair
+    assert main(["eval", "--gt", str(gt), "--est", str(est), *flags]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and what in err
+
+
+def test_out_that_is_a_file_is_one_line_and_exit_2(synthetic_pair, tmp_path, capsys):
+    gt, est = synthetic_pair
+    a_file = tmp_path / "eval_here"
+    a_file.write_text("")
+    assert main(["eval", "--gt", str(gt), "--est", str(est), "--out", str(a_file)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_json_safe_turns_non_finite_numbers_into_null():
+    summary = {"ate": {"rmse": float("nan"), "max": float("inf")}, "pairs": 3, "rpe": [1.5, float("-inf")]}
+    text = json.dumps(json_safe(summary), allow_nan=False)
+    assert json.loads(text) == {"ate": {"rmse": None, "max": None}, "pairs": 3, "rpe": [1.5, None]}

@@ -6,9 +6,10 @@ import argparse
 import json
 from pathlib import Path
 
+from mdvio.errors import InputError
 from mdvio.eval.align import ALIGN_MODES
 from mdvio.eval.evaluate import compare
-from mdvio.eval.report import format_table
+from mdvio.eval.report import format_table, json_safe
 from mdvio.eval.trajectory_io import FORMATS, read_trajectory
 
 HELP = "Evaluate a trajectory against ground truth (TUM, EuRoC CSV, KITTI, RTK lat/lon/alt or x/y/z CSV)."
@@ -42,10 +43,15 @@ def run(args: argparse.Namespace) -> int:
         from mdvio.eval.plots import write_plots  # matplotlib only when plots are asked for
 
         out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "eval.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if out.exists() and not out.is_dir():
+            raise InputError(f"{out}: --out is a file; it names the folder for eval.json and the plots")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "eval.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
+        except OSError as err:
+            raise InputError(f"{out}: cannot write eval.json ({err.strerror})") from err
         summary["plots"] = [str(p) for p in write_plots(cmp, out)]
-    print(json.dumps(summary, indent=2) if args.json else format_table(summary))
+    print(json.dumps(json_safe(summary), indent=2, allow_nan=False) if args.json else format_table(summary))
     if args.out and not args.json:
         print(f"wrote {Path(args.out) / 'eval.json'} and plots: {', '.join(summary['plots'])}")
     return 0
