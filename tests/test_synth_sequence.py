@@ -101,6 +101,9 @@ def test_bad_flags_and_existing_output_give_one_clear_error(tmp_path, capsys) ->
         (["--preset", "rainy"], "--preset"),
         (["--motion", "boat"], "--motion"),
         (["--duration", "-1"], "--duration"),
+        (["--duration", "inf"], "--duration"),
+        (["--duration", "nan"], "--duration"),
+        (["--static-start", "nan", "--duration", "0.1"], "--static-start"),
         (["--distortion", "fisheye", "--duration", "0.1"], "--distortion"),
     ]
     for extra, flag in cases:
@@ -108,6 +111,20 @@ def test_bad_flags_and_existing_output_give_one_clear_error(tmp_path, capsys) ->
         assert flag in capsys.readouterr().err
     assert main(["synth", "--out", str(tmp_path / "full"), "--duration", "0.1", "--no-progress"]) == 2
     assert "--overwrite" in capsys.readouterr().err
+
+
+def test_overwrite_over_a_longer_sequence_leaves_no_frame_of_it(tmp_path) -> None:
+    out, keep = tmp_path / "seq", tmp_path / "seq" / "notes.txt"
+    argv = ["synth", "--out", str(out), "--no-progress", "--cityscapes-every", "0"]
+    assert main([*argv, "--duration", "0.5"]) == 0
+    keep.write_text("the user's own file")
+    assert main([*argv, "--duration", "0.2", "--overwrite"]) == 0
+    seq = open_euroc(out)
+    stamps = {f"{f.t_ns}.png" for f in seq.frames()}
+    for folder in ("cam0/data", "cam1/data", "cam0/labels"):
+        written = {p.name for p in (out / "mav0" / folder).glob("*.png")}
+        assert written <= stamps, f"{folder}: frames of the older sequence left behind"
+    assert len(stamps) == 5 and keep.read_text() == "the user's own file"
 
 
 def test_loop_preset_ends_where_it_started(tmp_path) -> None:

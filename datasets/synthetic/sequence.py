@@ -10,6 +10,8 @@ Layout under `out_dir`:
 
 from __future__ import annotations
 
+import math
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -82,11 +84,17 @@ def check_output_dir(out_dir: Path, overwrite: bool) -> None:
         raise MdvioError(f"--out {out_dir}: folder is not empty (pass --overwrite to write into it)")
 
 
+def remove_sequence(out_dir: Path) -> None:
+    """Delete what `generate_sequence` writes under `out_dir` (`mav0/`, `groundtruth.txt`), nothing else."""
+    shutil.rmtree(Path(out_dir) / "mav0", ignore_errors=True)
+    (Path(out_dir) / "groundtruth.txt").unlink(missing_ok=True)
+
+
 def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = None, progress: bool = True) -> Path:
     """Write the sequence for `config` under `out_dir` and return `out_dir`. `world` overrides the preset's world
     (e.g. with an added test pattern)."""
     duration_s = config.resolved_duration_s()
-    if not (config.imu_noise.rate_hz > 0 and config.camera_rate_hz > 0 and duration_s > 0):
+    if not (config.imu_noise.rate_hz > 0 and config.camera_rate_hz > 0 and 0 < duration_s < math.inf):
         raise MdvioError("duration and rates must be positive")
     scene = make_scene(config, world)
     traj, camera = scene.trajectory, scene.camera

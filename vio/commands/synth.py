@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from mdvio.calib.euroc_yaml import read_euroc_imu_yaml
 from mdvio.datasets.synthetic.motion import STYLES
 from mdvio.datasets.synthetic.presets import PRESETS
-from mdvio.datasets.synthetic.sequence import SynthConfig, check_output_dir, generate_sequence
+from mdvio.datasets.synthetic.sequence import SynthConfig, check_output_dir, generate_sequence, remove_sequence
 from mdvio.errors import MdvioError
 
 HELP = "Generate a synthetic street sequence (EuRoC layout, motion labels, Cityscapes labelIds, ground truth)."
+MAX_DURATION_S = 3600.0  # an hour of 20 Hz frames is 72,000 PNGs: beyond that a typo, not a sequence
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,13 +39,14 @@ def run(args: argparse.Namespace) -> int:
         raise MdvioError(f"--preset {args.preset!r}: not one of {', '.join(PRESETS)}")
     if args.motion not in STYLES:
         raise MdvioError(f"--motion {args.motion!r}: not one of {', '.join(STYLES)}")
-    if args.duration is not None and args.duration <= 0:
-        raise MdvioError(f"--duration {args.duration}: must be > 0 seconds")
-    if args.static_start < 0:
+    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= MAX_DURATION_S):
+        raise MdvioError(f"--duration {args.duration}: must be > 0 and at most {MAX_DURATION_S:.0f} seconds")
+    if not (math.isfinite(args.static_start) and args.static_start >= 0):
         raise MdvioError(f"--static-start {args.static_start}: must be >= 0 seconds")
     if args.cityscapes_every < 0:
         raise MdvioError(f"--cityscapes-every {args.cityscapes_every}: must be >= 0")
     check_output_dir(args.out, args.overwrite)
+    remove_sequence(args.out)  # an earlier, longer sequence must not leave frames beyond the new one's end
     config = SynthConfig(
         preset=args.preset,
         seed=args.seed,
