@@ -23,7 +23,7 @@ from mdvio.datasets.labelled_images import read_gray
 from mdvio.datasets.motion_labels import class_map_lut
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
-from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.fast import config_corners
 from mdvio.frontend.motion_filter import DropRule, static_mask
 from mdvio.frontend.train.config import shared_data
 from mdvio.frontend.weights import load_mdnet
@@ -33,8 +33,7 @@ GRID = np.round(np.arange(0.05, 1.0, 0.05), 2)
 
 def corner_probs(classifier: MDNetClassifier, gray: np.ndarray, config: FrontendConfig) -> tuple:
     """FAST corners of `gray` as the frontend detects them, and MD-Net's class probabilities at them."""
-    grid = (config.grid_rows, config.grid_cols)
-    uv = detect_fast(gray, config.fast_threshold, config.max_features, grid, config.border_px)
+    uv = config_corners(gray, config)
     return uv, classifier.analyse(gray).class_probs_at(uv)
 
 

@@ -5,13 +5,25 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from mdvio.frontend.config import FrontendConfig
+
+_DEFAULT = FrontendConfig()  # the defaults below are the config's, never a second copy
+
+
+def config_corners(
+    image: np.ndarray, config: FrontendConfig, max_features: int | None = None, mask: np.ndarray | None = None
+) -> np.ndarray:
+    """FAST corners of `image` as the frontend detects them under `config` (`max_features` None: the config's)."""
+    cap = config.max_features if max_features is None else max_features
+    return detect_fast(image, config.fast_threshold, cap, (config.grid_rows, config.grid_cols), config.border_px, mask)
+
 
 def detect_fast(
     image: np.ndarray,
-    threshold: int = 20,
-    max_features: int = 300,
-    grid: tuple[int, int] = (6, 8),
-    border_px: int = 16,
+    threshold: int = _DEFAULT.fast_threshold,
+    max_features: int = _DEFAULT.max_features,
+    grid: tuple[int, int] = (_DEFAULT.grid_rows, _DEFAULT.grid_cols),
+    border_px: int = _DEFAULT.border_px,
     mask: np.ndarray | None = None,
 ) -> np.ndarray:
     """FAST-9 corners with non-maximum suppression, spread over a `grid` (rows, cols) and capped.

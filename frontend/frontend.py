@@ -23,7 +23,7 @@ from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
 from mdvio.frontend.config import VERIFY_REFERENCES, FrontendConfig
 from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
-from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.fast import config_corners
 from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet
 from mdvio.frontend.motion_filter import FilterCounts, apply_motion_filter
 from mdvio.frontend.ransac import ransac_essential
@@ -312,7 +312,7 @@ class Frontend:
         for u, v in np.rint(self.tracks.uv).astype(int):
             cv2.circle(mask, (int(u), int(v)), cfg.min_distance_px, 0, -1)
         room = cfg.max_features - len(self.tracks)
-        uv = detect_fast(image, cfg.fast_threshold, room, (cfg.grid_rows, cfg.grid_cols), cfg.border_px, mask)
+        uv = config_corners(image, cfg, room, mask)
         stats.detected = len(uv)
         new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64))
         if analysis is not None:

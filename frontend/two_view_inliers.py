@@ -16,7 +16,7 @@ import numpy as np
 from mdvio.frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
-from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.fast import config_corners
 from mdvio.frontend.motion_filter import static_mask
 
 METHODS = ("mdnet-on", "mdnet-off", "orb", "freak")
@@ -43,8 +43,7 @@ def frame_features(
 ) -> FrameFeatures:
     """FAST corners of `gray` described by `method` (`METHODS`): the MD-Net ones from `analysis` of this frame
     (`mdnet-on` keeps the static corners only), ORB / FREAK by `extractor` (made here when None)."""
-    grid = (config.grid_rows, config.grid_cols)
-    uv = detect_fast(gray, config.fast_threshold, n_corners, grid, config.border_px)
+    uv = config_corners(gray, config, n_corners)
     if method.startswith("mdnet"):
         if analysis is None:
             raise ValueError(f"method {method!r} needs the MD-Net analysis of the frame")

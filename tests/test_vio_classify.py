@@ -10,7 +10,7 @@ import numpy as np
 
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
-from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.fast import config_corners
 from mdvio.frontend.motion_filter import static_mask
 from mdvio.frontend.weights import load_mdnet
 from mdvio.vio.cli import main
@@ -49,7 +49,7 @@ def test_writes_class_ids_and_overlays_at_full_size_and_scores_labels(tmp_path, 
     # the corners the filter keeps (argmax static) lie on pixels the class image calls static
     gray = cv2.imread(str(images / f"{NAMES[0]}.png"), cv2.IMREAD_GRAYSCALE)
     cfg = FrontendConfig()
-    uv = detect_fast(gray, cfg.fast_threshold, cfg.max_features, (cfg.grid_rows, cfg.grid_cols), cfg.border_px)
+    uv = config_corners(gray, cfg)
     kept = uv[static_mask(MDNetClassifier(load_mdnet()).analyse(gray).class_probs_at(uv), FrontendConfig().drop_rule)]
     classes = cv2.imread(str(out / f"{NAMES[0]}.png"), cv2.IMREAD_UNCHANGED)
     cols, rows = np.rint(kept).astype(int).T

@@ -23,7 +23,7 @@ from mdvio.datasets.motion_labels import class_map_lut
 from mdvio.errors import InputError
 from mdvio.frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
-from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.fast import config_corners
 from mdvio.frontend.motion_filter import DropRule, apply_motion_filter, decided_class
 from mdvio.frontend.train.evaluate import confusion, iou_from_confusion
 
@@ -134,8 +134,7 @@ def classify_images(
             continue
         analysis = classifier.analyse(gray)
         classes, argmax = class_images(analysis, gray.shape, config.drop_rule)
-        grid = (config.grid_rows, config.grid_cols)
-        uv = detect_fast(gray, config.fast_threshold, config.max_features, grid, config.border_px)
+        uv = config_corners(gray, config)
         keep, _ = apply_motion_filter(analysis.class_probs_at(uv), True, config.drop_rule)
         cv2.imwrite(str(out_dir / f"{name}.png"), classes)
         cv2.imwrite(str(out_dir / f"{name}_overlay.png"), overlay(gray, classes, uv[keep]))

@@ -8,7 +8,7 @@ import torch
 
 from mdvio.classes import CLASS_NAMES, NUM_CLASSES
 from mdvio.frontend.config import FrontendConfig
-from mdvio.frontend.fast import detect_fast
+from mdvio.frontend.fast import config_corners
 from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from mdvio.frontend.mdnet import MDNet, cell_offset_px
 from mdvio.frontend.sampling import sample_descriptors
@@ -68,7 +68,7 @@ def corner_pixels(gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     network resolution; the pipeline detects at full size): the points the static-only filter decides on, far
     more often on class boundaries than pixels are."""
     cfg = FrontendConfig()
-    uv = detect_fast(gray, cfg.fast_threshold, cfg.max_features, (cfg.grid_rows, cfg.grid_cols), cfg.border_px)
+    uv = config_corners(gray, cfg)
     cols, rows = np.round(uv).astype(int).T
     return rows, cols
 
