@@ -67,7 +67,7 @@ def _run_folder(sequence: Path, out: Path, config, plot: bool) -> dict:
     from mdvio.vio.run_scoring import score_run
 
     report = run_sequence(sequence, out, config)
-    truth = open_euroc(sequence).groundtruth
+    truth = open_euroc(sequence, quiet=True).groundtruth  # the run itself has logged the reader's warnings
     report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
     report["eval_smoothed"] = score_run(out / "trajectory_smoothed.txt", truth)
     if plot and truth is None:
