@@ -1,25 +1,34 @@
-"""Every tunable of the backend, with its unit and what it does."""
+"""Every tunable of the backend, with its unit and what it does, in one section per concern.
+
+Calibration is not in here: the camera's focal length (which converts the pixel tunables to normalised units)
+comes from the sequence's calibration, as the estimator's `focal_px` argument.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from mdvio.errors import InvalidValueError
+
 
 @dataclass
-class BackendConfig:
-    """Tunables of the sliding-window VIO. Defaults fit EuRoC-like data (20 Hz camera, 200 Hz IMU)."""
+class WindowConfig:
+    """The sliding window and when a frame becomes a keyframe."""
 
-    # --- sliding window / keyframes
     lag_s: float = 2.5  # fixed-lag smoother window, s
     relinearize_threshold: float = 0.01  # iSAM2 relinearizes a variable whose update exceeds this (tangent units)
     keyframe_interval_s: float = 0.1  # a keyframe at least this often, s
     keyframe_min_interval_s: float = 0.05  # never two keyframes closer than this, s
     keyframe_min_tracked_ratio: float = 0.5  # keyframe early when fewer of the last keyframe's tracks survive
-    # --- vision
+
+
+@dataclass
+class VisionConfig:
+    """Observations, smart factors and the landmarks they become."""
+
     pixel_sigma_px: float = 2.0  # reprojection noise of one observation, px (eqvio meta: 3.7 px^2 variance)
-    focal_px: float = 460.0  # focal length that converts px to normalised units, px
     rank_tolerance_px: float = 0.5  # triangulation rank tolerance (GTSAM's default 1.0 assumes px units!), px
     outlier_threshold_px: float = 3.0  # observation dropped when its reprojection error exceeds this, px
     min_track_keyframes: int = 3  # a track becomes a factor once seen in this many keyframes
@@ -34,13 +43,23 @@ class BackendConfig:
     max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
     max_tracks_per_keyframe: int = 0  # a keyframe's observations the backend takes, oldest tracks first; 0 = all.
     # A cap for speed, not accuracy (`bench/bench_pipeline_seeds.py --config` compares caps)
-    # --- IMU
+
+
+@dataclass
+class ImuConfig:
+    """The IMU noise model the preintegration uses."""
+
     imu_noise_scale: float = 5.0  # inflate the datasheet densities (motor vibration, unmodelled effects)
     # tuned on the real eqvio file (`bench/bench_backend.py --quick`)
     integration_sigma: float = 1e-3  # preintegration position noise density, m/sqrt(s)
     # It decorrelates p from v in the preintegrated covariance; much smaller, a datasheet-tight IMU's covariance
     # is too near singular for Cholesky (resets in `bench/bench_backend_seeds.py`)
-    # --- priors
+
+
+@dataclass
+class PriorConfig:
+    """Priors on a start's first keyframe and on the oldest keyframe of the window."""
+
     prior_yaw_sigma_rad: float = 1e-3  # first pose's yaw (gauge), rad
     prior_tilt_sigma_rad: float = 1e-3  # first pose's roll/pitch after a static start (gravity from the accel), rad
     init_tilt_sigma_rad: float = 0.05  # ... after a visual-inertial alignment, rad
@@ -53,7 +72,12 @@ class BackendConfig:
     prior_bias_accel_sigma: float = 0.1  # m/s^2
     oldest_pose_rot_sigma_rad: float = 0.05  # weak prior on the oldest pose kept (conditioning), rad
     oldest_pose_pos_sigma_m: float = 0.1  # m
-    # --- stillness
+
+
+@dataclass
+class StillnessConfig:
+    """When the body counts as still: zero-velocity priors, and a static start."""
+
     zero_velocity_flow_px: float = 0.3  # median flow over the baseline below this -> zero-velocity prior, px
     zero_velocity_baseline_s: float = 0.5  # compare with the keyframe this long ago (motion grows, noise not), s
     zero_velocity_sigma_mps: float = 0.01  # m/s
@@ -65,7 +89,20 @@ class BackendConfig:
     static_window_s: float = 0.5  # IMU window a static start averages, s
     static_gyro_std_max: float = 0.1  # gyro std in that window below this (and tiny flow) -> static, rad/s
     static_accel_std_max: float = 0.6  # accel-norm std below this (motors vibrate), m/s^2
-    # --- moving start
+
+    @property
+    def still_flow_px(self) -> float:
+        """Median flow (px) below which the image is still: the motion margin plus what track jitter alone gives.
+
+        The difference of two observations with per-axis noise `s` has a Rayleigh norm of median `1.18 sqrt(2) s`.
+        """
+        return self.zero_velocity_flow_px + np.sqrt(2.0 * np.log(2.0)) * np.sqrt(2.0) * self.track_jitter_px
+
+
+@dataclass
+class MovingStartConfig:
+    """The visual-inertial alignment that starts the estimator while the body moves."""
+
     init_window_s: float = 1.5  # frames the visual-inertial alignment uses, s
     init_refine_iterations: int = 5  # smoother iterations over the aligned frames' tracks before they go out
     init_min_parallax_px: float = 10.0  # parallax between the first alignment frame and its two-view partner, px
@@ -75,7 +112,12 @@ class BackendConfig:
     init_bias_gyro_sigma: float = 0.1  # gyro bias prior of the start's bundle adjustment, rad/s (EuRoC: 0.077)
     init_max_bias_gyro_sigma: float = 0.004  # a start whose window leaves the gyro bias less certain waits, rad/s:
     # a start on an uncertain bias diverges (`pytest tests/test_backend_eqvio.py -k in_flight` cuts the eqvio file)
-    # --- health
+
+
+@dataclass
+class HealthConfig:
+    """What counts as divergence, and the priors a reset restarts the smoother with."""
+
     max_bias_gyro: float = 0.3  # |b_g| above this means divergence, rad/s
     max_bias_accel: float = 1.5  # |b_a| above this means divergence, m/s^2
     max_speed_mps: float = 30.0  # |v| above this means divergence, m/s
@@ -83,22 +125,38 @@ class BackendConfig:
     reset_pose_sigma_m: float = 0.01  # m
     reset_velocity_sigma_mps: float = 0.2  # m/s
 
+
+@dataclass
+class BackendConfig:
+    """Tunables of the sliding-window VIO. Defaults fit EuRoC-like data (20 Hz camera, 200 Hz IMU)."""
+
+    window: WindowConfig = field(default_factory=WindowConfig)  # sliding window / keyframes
+    vision: VisionConfig = field(default_factory=VisionConfig)  # observations, smart factors, landmarks
+    imu: ImuConfig = field(default_factory=ImuConfig)  # IMU noise model
+    priors: PriorConfig = field(default_factory=PriorConfig)  # start and window priors
+    stillness: StillnessConfig = field(default_factory=StillnessConfig)  # zero-velocity priors, static start
+    moving_start: MovingStartConfig = field(default_factory=MovingStartConfig)  # visual-inertial alignment
+    health: HealthConfig = field(default_factory=HealthConfig)  # divergence checks, reset priors
+
     def __post_init__(self) -> None:
-        if self.init_window_s >= self.lag_s:
-            raise ValueError(
-                f"init_window_s ({self.init_window_s} s) must be shorter than lag_s ({self.lag_s} s): a moving "
-                "start's keyframes all enter the sliding window at once"
+        if self.moving_start.init_window_s >= self.window.lag_s:
+            raise InvalidValueError(
+                f"moving_start.init_window_s ({self.moving_start.init_window_s} s) must be shorter than "
+                f"window.lag_s ({self.window.lag_s} s): a moving start's keyframes all enter the sliding window at once"
             )
 
-    @property
-    def pixel_sigma(self) -> float:
-        """Observation noise in normalised units."""
-        return self.pixel_sigma_px / self.focal_px
 
-    @property
-    def still_flow_px(self) -> float:
-        """Median flow (px) below which the image is still: the motion margin plus what track jitter alone gives.
+def section_of(name: str) -> str | None:
+    """The `BackendConfig` section that holds the field `name` (a flat key of the old layout), or None."""
+    default = BackendConfig()
+    for section in fields(default):
+        if name in {f.name for f in fields(getattr(default, section.name))}:
+            return section.name
+    return None
 
-        The difference of two observations with per-axis noise `s` has a Rayleigh norm of median `1.18 sqrt(2) s`.
-        """
-        return self.zero_velocity_flow_px + np.sqrt(2.0 * np.log(2.0)) * np.sqrt(2.0) * self.track_jitter_px
+
+def replaced(config: BackendConfig, **sections: dict[str, object]) -> BackendConfig:
+    """A copy of `config` with fields of the named sections changed (and validated again):
+    `replaced(config, window={"lag_s": 4.0})`."""
+    changes = {name: replace(getattr(config, name), **values) for name, values in sections.items()}
+    return replace(config, **changes)

@@ -35,6 +35,11 @@ from mdvio.backend.window_priors import WindowPriors
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.types import FrameObservations, ImuBatch, StateEstimate
 
+# The focal length (px) for callers with no camera calibration to take it from: the simulated scenarios and tests
+# (they have always converted the pixel tunables with it, whatever their simulated camera's) and track files without
+# intrinsics.
+NOMINAL_FOCAL_PX = 460.0
+
 
 def _bias(bias_gyro: np.ndarray, bias_accel: np.ndarray) -> gtsam.imuBias.ConstantBias:
     return gtsam.imuBias.ConstantBias(np.asarray(bias_accel, float), np.asarray(bias_gyro, float))
@@ -48,29 +53,33 @@ class VioEstimator:
     def __init__(
         self,
         T_B_C: np.ndarray,
+        focal_px: float,
         imu_noise: ImuNoise,
         config: BackendConfig | None = None,
         T_B_C1: np.ndarray | None = None,
     ) -> None:
-        """`T_B_C`: the (left) camera in the body frame; `T_B_C1`: the right camera for stereo, None in mono."""
+        """`T_B_C`: the (left) camera in the body frame; `focal_px`: its focal length, px (calibration: what turns
+        the config's pixel tunables into normalised units); `T_B_C1`: the right camera for stereo, None in mono."""
         self.cfg = config or BackendConfig()
         self.T_B_C = np.asarray(T_B_C, dtype=float)
+        self.focal_px = float(focal_px)
         self.gravity = imu_noise.gravity
-        self.params = preintegration_params(imu_noise, self.cfg.imu_noise_scale, self.cfg.integration_sigma)
+        imu_cfg = self.cfg.imu
+        self.params = preintegration_params(imu_noise, imu_cfg.imu_noise_scale, imu_cfg.integration_sigma)
         # Modelled white noise of one sample (continuous density * sqrt(rate)): both stillness tests use it.
-        scaled = imu_noise.scaled(self.cfg.imu_noise_scale)
+        scaled = imu_noise.scaled(imu_cfg.imu_noise_scale)
         self.imu_sigmas = (
             scaled.gyro_noise_density * np.sqrt(imu_noise.rate_hz),
             scaled.accel_noise_density * np.sqrt(imu_noise.rate_hz),
         )
-        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, self.imu_sigmas)
+        self.initializer = Initializer(self.T_B_C, self.focal_px, self.gravity, self.cfg, self.imu_sigmas)
         self.imu = ImuBatch(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
-        self.policy = KeyframePolicy(self.cfg)
+        self.policy = KeyframePolicy(self.cfg.window, self.focal_px)
         self.T_B_C1 = None if T_B_C1 is None else np.asarray(T_B_C1, dtype=float)
-        self.book = SmartFactorBook(self.T_B_C, self.cfg, self.T_B_C1)
+        self.book = SmartFactorBook(self.T_B_C, self.focal_px, self.cfg.vision, self.T_B_C1)
         self.failures = FailureLog()
-        self.stillness = StillnessDetector(self.cfg, *self.imu_sigmas)
-        self.priors = WindowPriors(self.cfg)
+        self.stillness = StillnessDetector(self.cfg.stillness, self.focal_px, *self.imu_sigmas)
+        self.priors = WindowPriors(self.cfg.priors, self.cfg.health)
         self.output = SmoothedOutput()
         self.stats = EstimatorStats()
         self.anchor_T_W_B: np.ndarray | None = None  # last trusted pose; a re-initialization continues from it
@@ -138,7 +147,7 @@ class VioEstimator:
         return {
             "keyframes": self.kf + 1,
             **stats.keyframe_summary(),
-            "lag_s": self.cfg.lag_s,
+            "lag_s": self.cfg.window.lag_s,
             "init_mode": stats.init_mode,
             "init_t_s": None if stats.init_t_s is None else round(stats.init_t_s, 4),
             "init_attempts_moving": self.initializer.attempts,
@@ -163,10 +172,10 @@ class VioEstimator:
 
     def _new_smoother(self) -> None:
         isam = gtsam.ISAM2Params()
-        isam.setRelinearizeThreshold(self.cfg.relinearize_threshold)
+        isam.setRelinearizeThreshold(self.cfg.window.relinearize_threshold)
         isam.relinearizeSkip = 1
         isam.findUnusedFactorSlots = True
-        self.smoother = gtsam.IncrementalFixedLagSmoother(self.cfg.lag_s, isam)
+        self.smoother = gtsam.IncrementalFixedLagSmoother(self.cfg.window.lag_s, isam)
         self.priors.restart()
         self.estimate = gtsam.Values()
 
@@ -221,7 +230,7 @@ class VioEstimator:
         try:
             self._live.update(plan.graph, gtsam.Values(), {}, [])
             self.book.commit(plan, list(self._live.getISAM2Result().getNewFactorsIndices()))
-            for _ in range(self.cfg.init_refine_iterations):
+            for _ in range(self.cfg.moving_start.init_refine_iterations):
                 self._live.update()
         except RuntimeError as err:  # a poorly posed start: go on with the alignment's states
             self.failures.record(self._rel_s(t_ns), "solver", f"start refinement: {err}"[:120], "skipped")
@@ -258,8 +267,8 @@ class VioEstimator:
         self.smoother = None
         self.kf_t_s.clear()
         self.output.forget()
-        self.book = SmartFactorBook(self.T_B_C, self.cfg, self.T_B_C1)
-        self.initializer = Initializer(self.T_B_C, self.gravity, self.cfg, self.imu_sigmas)
+        self.book = SmartFactorBook(self.T_B_C, self.focal_px, self.cfg.vision, self.T_B_C1)
+        self.initializer = Initializer(self.T_B_C, self.focal_px, self.gravity, self.cfg, self.imu_sigmas)
         self.good_bias = gtsam.imuBias.ConstantBias()
         return None
 
@@ -298,7 +307,7 @@ class VioEstimator:
         self._stamp(stamps, k, obs.t_ns)
         self.kf = k
         # Keyframes older than this leave the window in this very update: no factor may keep them (issue 1976).
-        t_cut = self.kf_t_s[k] - cfg.lag_s
+        t_cut = self.kf_t_s[k] - cfg.window.lag_s
         window = [i for i in self.kf_t_s if self.kf_t_s[i] >= t_cut + 1e-6]
         k_oldest = min(window)
         leaving = [i for i in self.kf_t_s if i < k_oldest]
@@ -327,7 +336,7 @@ class VioEstimator:
             self.priors.oldest_added(k_oldest, int(new_indices[n_fixed - 1]))
         self.book.commit(plan, new_indices[n_fixed:])
         self._refresh_estimate()
-        reason = divergence_reason(self.nav.velocity(), self.bias.gyroscope(), self.bias.accelerometer(), cfg)
+        reason = divergence_reason(self.nav.velocity(), self.bias.gyroscope(), self.bias.accelerometer(), cfg.health)
         if reason:
             self._reinitialize(obs, reason)
             return None

@@ -14,7 +14,7 @@ import numpy as np
 from gtsam.symbol_shorthand import L, X
 from scipy.spatial.transform import Rotation
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import MovingStartConfig
 from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_factor
 from mdvio.types import FrameObservations
 
@@ -28,14 +28,14 @@ def shared_tracks(a: FrameObservations, b: FrameObservations) -> tuple[np.ndarra
 
 
 def _relative_pose(
-    a: FrameObservations, b: FrameObservations, cfg: BackendConfig, R_a_b_gyro: np.ndarray | None
+    a: FrameObservations, b: FrameObservations, cfg: MovingStartConfig, focal_px: float, R_a_b_gyro: np.ndarray | None
 ) -> tuple | None:
     """`(T_a_b, {track id: point in frame a})` from the essential matrix; None without enough tracks or parallax,
     or when its rotation is more than `cfg.init_max_rotation_gap_deg` off the gyro's `R_a_b_gyro`."""
     ids, xa, xb = shared_tracks(a, b)
     if len(ids) < MIN_SHARED_TRACKS:
         return None
-    thr = 1.5 / cfg.focal_px
+    thr = 1.5 / focal_px
     E, mask = cv2.findEssentialMat(xa, xb, focal=1.0, pp=(0.0, 0.0), method=cv2.RANSAC, prob=0.999, threshold=thr)
     if E is None or E.shape != (3, 3):
         return None
@@ -45,7 +45,7 @@ def _relative_pose(
         return None
     # Rotation-compensated parallax: only translation makes structure observable.
     xah = np.c_[xa, np.ones(len(xa))] @ R_ba.T
-    parallax = np.median(np.linalg.norm(xah[:, :2] / xah[:, 2:] - xb, axis=1)[inl]) * cfg.focal_px
+    parallax = np.median(np.linalg.norm(xah[:, :2] / xah[:, 2:] - xb, axis=1)[inl]) * focal_px
     if parallax < cfg.init_min_parallax_px:
         return None
     T_b_a = np.eye(4)
@@ -63,23 +63,25 @@ def _angle_deg(R: np.ndarray) -> float:
     return float(np.degrees(np.linalg.norm(Rotation.from_matrix(R).as_rotvec())))
 
 
-def _anchor_pair(frames: list[FrameObservations], cfg: BackendConfig, R_0_gyro: list | None) -> tuple | None:
+def _anchor_pair(
+    frames: list[FrameObservations], cfg: MovingStartConfig, focal_px: float, R_0_gyro: list | None
+) -> tuple | None:
     """The first frame and the latest frame it still has enough shared tracks and parallax with."""
     for j in range(len(frames) - 1, 0, -1):
-        rel = _relative_pose(frames[0], frames[j], cfg, None if R_0_gyro is None else R_0_gyro[j])
+        rel = _relative_pose(frames[0], frames[j], cfg, focal_px, None if R_0_gyro is None else R_0_gyro[j])
         if rel is not None:
             return j, *rel
     return None
 
 
-def _register(frame: FrameObservations, points: dict[int, np.ndarray], cfg: BackendConfig) -> np.ndarray | None:
+def _register(frame: FrameObservations, points: dict[int, np.ndarray], focal_px: float) -> np.ndarray | None:
     """The frame's camera pose `T_0_C` by PnP on the known points; None with fewer than 8 of them or no fit."""
     sel = [i for i, tid in enumerate(frame.track_ids.tolist()) if tid in points]
     if len(sel) < 8:
         return None
     obj = np.array([points[int(frame.track_ids[i])] for i in sel])
     ok, rvec, tvec, _ = cv2.solvePnPRansac(
-        obj, frame.xy[sel].astype(float), np.eye(3), None, reprojectionError=3.0 / cfg.focal_px, iterationsCount=100
+        obj, frame.xy[sel].astype(float), np.eye(3), None, reprojectionError=3.0 / focal_px, iterationsCount=100
     )
     if not ok:
         return None
@@ -102,7 +104,10 @@ def _add_points(i: int, poses: dict[int, np.ndarray], seen: dict, points: dict[i
 
 
 def up_to_scale_structure(
-    frames: list[FrameObservations], cfg: BackendConfig, R_0_gyro: list[np.ndarray] | None = None
+    frames: list[FrameObservations],
+    cfg: MovingStartConfig,
+    focal_px: float,
+    R_0_gyro: list[np.ndarray] | None = None,
 ) -> tuple[list[np.ndarray], int] | None:
     """Camera poses `T_C0_Ci` (unit-less translation) of every frame, and the frame `j` that fixes their scale.
 
@@ -111,16 +116,16 @@ def up_to_scale_structure(
     it sees (`bundle_adjust` refines it all). Needing one pair that spans the whole window would delay the start
     wherever the camera pans and the window's ends share few tracks (`tests/test_backend_initialization.py`).
     `R_0_gyro`: the camera rotations `R_C0_Ci` the gyro measured, to check the essential matrix's. None when it
-    cannot.
+    cannot. `focal_px`: the camera's focal length, px.
     """
-    pair = _anchor_pair(frames, cfg, R_0_gyro)
+    pair = _anchor_pair(frames, cfg, focal_px, R_0_gyro)
     if pair is None:
         return None
     j, T_0_j, points = pair
     seen = track_observations(frames)
     poses = {0: np.eye(4), j: T_0_j}
     for i in [*range(1, j), *range(j + 1, len(frames))]:
-        T = _register(frames[i], points, cfg)
+        T = _register(frames[i], points, focal_px)
         if T is None:
             return None
         poses[i] = T
@@ -162,7 +167,7 @@ class Adjusted:
 def _projection_factors(
     frames: list[FrameObservations],
     poses: list[np.ndarray],
-    cfg: BackendConfig,
+    pixel_sigma: float,
     j: int,
     graph: gtsam.NonlinearFactorGraph,
     values: gtsam.Values,
@@ -170,7 +175,7 @@ def _projection_factors(
     """Every track seen in 3+ frames as a landmark with Huber-robust projection factors; returns their count."""
     K = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)
     noise = gtsam.noiseModel.Robust.Create(
-        gtsam.noiseModel.mEstimator.Huber.Create(1.345), gtsam.noiseModel.Isotropic.Sigma(2, cfg.pixel_sigma)
+        gtsam.noiseModel.mEstimator.Huber.Create(1.345), gtsam.noiseModel.Isotropic.Sigma(2, pixel_sigma)
     )
     n_points = 0
     for by_frame in track_observations(frames).values():
@@ -202,13 +207,14 @@ def _bias_covariance(graph: gtsam.NonlinearFactorGraph, result: gtsam.Values, ba
 def bundle_adjust(
     frames: list[FrameObservations],
     poses: list[np.ndarray],
-    cfg: BackendConfig,
+    pixel_sigma: float,
     j: int,
     gyro: list[GyroRotation],
     bias_sigma: float,
 ) -> Adjusted | None:
     """Poses `T_C0_Ci` refined with every track seen in 3+ of the frames and the gyro's rotations (`gyro`, one
     per neighbour pair, at zero bias), the gyro bias estimated with them under a zero-mean prior of `bias_sigma`.
+    `pixel_sigma`: an observation's noise in normalised units.
 
     From vision alone a short, narrow-view window confuses rotation with sideways translation (bas-relief); held
     to the gyro at an assumed zero bias, real data with EuRoC's large bias (0.077 rad/s) diverge (`pytest
@@ -218,7 +224,7 @@ def bundle_adjust(
     graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
     for i, T in enumerate(poses):
         values.insert(X(i), gtsam.Pose3(T))
-    if _projection_factors(frames, poses, cfg, j, graph, values) < MIN_SHARED_TRACKS:
+    if _projection_factors(frames, poses, pixel_sigma, j, graph, values) < MIN_SHARED_TRACKS:
         return None
     graph.add(gtsam.PriorFactorPose3(X(0), gtsam.Pose3(poses[0]), gtsam.noiseModel.Isotropic.Sigma(6, 1e-4)))
     baseline = float(np.linalg.norm(poses[j][:3, 3] - poses[0][:3, 3]))

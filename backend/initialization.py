@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import BackendConfig, StillnessConfig
 from mdvio.backend.init_alignment import (
     gyro_rotations,
     held_samples,
@@ -93,16 +93,18 @@ def is_static(
     imu: ImuBatch,
     first: FrameObservations,
     last: FrameObservations,
-    cfg: BackendConfig,
+    cfg: StillnessConfig,
+    focal_px: float,
     noise_sigmas: tuple[float, float],
 ) -> bool:
     """Still body: low gyro and accel-norm spread, IMU spread within its modelled noise, little image flow.
 
-    `noise_sigmas` is the modelled white noise per sample `(gyro rad/s, accel m/s^2)`.
+    `focal_px`: the camera's focal length, px; `noise_sigmas`: the modelled white noise per sample
+    `(gyro rad/s, accel m/s^2)`.
     """
     if not imu_spread_within_noise(imu, *noise_sigmas, cfg.zero_velocity_imu_sigmas):
         return False
-    flow, shared = median_flow_px(first, last, cfg.focal_px)
+    flow, shared = median_flow_px(first, last, focal_px)
     gyro_ok = np.max(imu.gyro.std(axis=0)) < cfg.static_gyro_std_max
     accel_ok = np.linalg.norm(imu.accel, axis=1).std() < cfg.static_accel_std_max
     # Tracks that all died within the window mean the image moved a lot; only an image without any tracks
@@ -125,13 +127,16 @@ def moving_init(
     T_B_C: np.ndarray,
     gravity: float,
     cfg: BackendConfig,
+    focal_px: float,
     gyro_sigma: float = 0.0,
 ) -> InitResult | None:
     """Visual-inertial alignment over `frames`; None when the structure or the alignment is not trustworthy.
 
-    `gyro_sigma`: the gyro's modelled white noise per sample, rad/s. The gyro bias comes from the start's
-    bundle adjustment; a window that leaves it uncertain (`cfg.init_max_bias_gyro_sigma`) is not used.
+    `focal_px`: the camera's focal length, px; `gyro_sigma`: the gyro's modelled white noise per sample, rad/s.
+    The gyro bias comes from the start's bundle adjustment; a window that leaves it uncertain
+    (`cfg.moving_start.init_max_bias_gyro_sigma`) is not used.
     """
+    start = cfg.moving_start
     t_ns = [f.t_ns for f in frames]
     held = [held_samples(imu, t_ns[i], t_ns[i + 1]) for i in range(len(frames) - 1)]
     R_B_C = T_B_C[:3, :3]
@@ -139,11 +144,12 @@ def moving_init(
     R_0_gyro = [np.eye(3)]
     for meas in gyro:
         R_0_gyro.append(R_0_gyro[-1] @ meas.R_b0)
-    structure = up_to_scale_structure(frames, cfg, R_0_gyro)
+    structure = up_to_scale_structure(frames, start, focal_px, R_0_gyro)
     if structure is None:
         return None
-    adjusted = bundle_adjust(frames, structure[0], cfg, structure[1], gyro, cfg.init_bias_gyro_sigma)
-    if adjusted is None or adjusted.bias_sigma > cfg.init_max_bias_gyro_sigma:
+    pixel_sigma = cfg.vision.pixel_sigma_px / focal_px
+    adjusted = bundle_adjust(frames, structure[0], pixel_sigma, structure[1], gyro, start.init_bias_gyro_sigma)
+    if adjusted is None or adjusted.bias_sigma > start.init_max_bias_gyro_sigma:
         log.info("moving init rejected: gyro bias not observable (sigma %s)", adjusted and adjusted.bias_sigma)
         return None
     T_C0_C, bias_gyro = adjusted.poses, adjusted.bias_gyro
@@ -151,7 +157,7 @@ def moving_init(
     deltas = [preintegrate(h, bias_gyro) for h in held]
     c = [T[:3, 3] for T in T_C0_C]
     s, g_C0, v_C0 = solve_scale_gravity_velocity(c, R_0_B, deltas, T_B_C[:3, 3], gravity)
-    if not np.isfinite(s) or s <= 0 or np.linalg.norm(bias_gyro) > cfg.max_bias_gyro:
+    if not np.isfinite(s) or s <= 0 or np.linalg.norm(bias_gyro) > cfg.health.max_bias_gyro:
         log.info("moving init rejected: scale %.3g, gyro bias %s", s, bias_gyro)
         return None
     # World frame: gravity along -z, so world +z is along -g.
@@ -174,9 +180,16 @@ class Initializer:
     """Buffers the first frames and decides static vs moving start automatically."""
 
     def __init__(
-        self, T_B_C: np.ndarray, gravity: float, cfg: BackendConfig, noise_sigmas: tuple[float, float]
+        self,
+        T_B_C: np.ndarray,
+        focal_px: float,
+        gravity: float,
+        cfg: BackendConfig,
+        noise_sigmas: tuple[float, float],
     ) -> None:
+        """`focal_px`: the camera's focal length, px (calibration)."""
         self.T_B_C, self.gravity, self.cfg = np.asarray(T_B_C, dtype=float), gravity, cfg
+        self.focal_px = focal_px
         self.noise_sigmas = noise_sigmas  # modelled IMU white noise per sample (gyro rad/s, accel m/s^2)
         self.frames: list[FrameObservations] = []
         self.attempts = 0
@@ -184,16 +197,18 @@ class Initializer:
     def add_frame(self, obs: FrameObservations, imu: ImuBatch) -> InitResult | None:
         """Offer one frame; returns the initial states once a start could be established."""
         cfg = self.cfg
+        still = cfg.stillness
         self.frames.append(obs)
         span = (obs.t_ns - self.frames[0].t_ns) * 1e-9
-        if span >= cfg.static_window_s - 1e-4:
-            window = imu.between(obs.t_ns - int(cfg.static_window_s * 1e9), obs.t_ns + 1)
-            if is_static(window, self.frames[0], obs, cfg, self.noise_sigmas):
+        if span >= still.static_window_s - 1e-4:
+            window = imu.between(obs.t_ns - int(still.static_window_s * 1e9), obs.t_ns + 1)
+            if is_static(window, self.frames[0], obs, still, self.focal_px, self.noise_sigmas):
                 return static_init(window, obs)
-        if span < cfg.init_window_s - 1e-4:
+        if span < cfg.moving_start.init_window_s - 1e-4:
             return None
         self.attempts += 1
-        result = moving_init(self._subsample(), imu, self.T_B_C, self.gravity, cfg, self.noise_sigmas[0])
+        sigma = self.noise_sigmas[0]
+        result = moving_init(self._subsample(), imu, self.T_B_C, self.gravity, cfg, self.focal_px, sigma)
         if result is None:
             if self.attempts % WARN_EVERY_ATTEMPTS == 0:
                 self._warn_no_start()
@@ -209,20 +224,20 @@ class Initializer:
             "uncertain (sigma above %.3g rad/s; rotate more); move with more translation and rotation, or tune "
             "init_window_s / init_min_parallax_px / init_max_bias_gyro_sigma",
             self.attempts,
-            self.cfg.init_window_s,
+            self.cfg.moving_start.init_window_s,
             shared,
             MIN_SHARED_TRACKS,
-            self.cfg.init_min_parallax_px,
-            self.cfg.init_max_bias_gyro_sigma,
+            self.cfg.moving_start.init_min_parallax_px,
+            self.cfg.moving_start.init_max_bias_gyro_sigma,
         )
 
     def _subsample(self) -> list[FrameObservations]:
         """Frames about one keyframe interval apart (always the first and the last)."""
         picked = [self.frames[0]]
         for f in self.frames[1:-1]:
-            if (f.t_ns - picked[-1].t_ns) * 1e-9 >= self.cfg.keyframe_interval_s - 1e-4:
+            if (f.t_ns - picked[-1].t_ns) * 1e-9 >= self.cfg.window.keyframe_interval_s - 1e-4:
                 picked.append(f)
-        if (self.frames[-1].t_ns - picked[-1].t_ns) * 1e-9 < 0.5 * self.cfg.keyframe_interval_s:
+        if (self.frames[-1].t_ns - picked[-1].t_ns) * 1e-9 < 0.5 * self.cfg.window.keyframe_interval_s:
             picked.pop()
         picked.append(self.frames[-1])
         return picked

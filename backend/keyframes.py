@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import WindowConfig
 from mdvio.types import FrameObservations
 
 
@@ -19,8 +19,9 @@ def median_flow_px(a: FrameObservations, b: FrameObservations, focal_px: float) 
 class KeyframePolicy:
     """Decides whether a frame becomes a keyframe, relative to the last keyframe's observations."""
 
-    def __init__(self, config: BackendConfig) -> None:
-        self.config = config
+    def __init__(self, config: WindowConfig, focal_px: float) -> None:
+        """`focal_px`: the camera's focal length, px (calibration)."""
+        self.config, self.focal_px = config, focal_px
 
     def is_keyframe(self, obs: FrameObservations, last: FrameObservations) -> bool:
         """True when enough time passed, or (after the minimum interval) too many tracks were lost."""
@@ -30,5 +31,5 @@ class KeyframePolicy:
             return True
         if dt < cfg.keyframe_min_interval_s - 1e-4:
             return False
-        _, shared = median_flow_px(obs, last, cfg.focal_px)
+        _, shared = median_flow_px(obs, last, self.focal_px)
         return len(last.track_ids) > 0 and shared < cfg.keyframe_min_tracked_ratio * len(last.track_ids)

@@ -7,12 +7,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import HealthConfig
 
 log = logging.getLogger(__name__)
 
 
-def divergence_reason(v_W: np.ndarray, bias_gyro: np.ndarray, bias_accel: np.ndarray, cfg: BackendConfig) -> str | None:
+def divergence_reason(v_W: np.ndarray, bias_gyro: np.ndarray, bias_accel: np.ndarray, cfg: HealthConfig) -> str | None:
     """Why the state looks diverged (speed or bias out of physical range, NaN), or None when healthy."""
     if not (np.all(np.isfinite(v_W)) and np.all(np.isfinite(bias_gyro)) and np.all(np.isfinite(bias_accel))):
         return "non-finite state"

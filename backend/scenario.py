@@ -6,12 +6,12 @@ world's points, the backend run over all of it, and the ATE (se3) against the tr
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
-from mdvio.backend.config import BackendConfig
-from mdvio.backend.estimator import VioEstimator
+from mdvio.backend.config import BackendConfig, ImuConfig, StillnessConfig, VisionConfig, replaced
+from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0, EUROC_T_B_C1
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
@@ -26,20 +26,24 @@ from mdvio.types import FrameObservations, StateEstimate
 # Independent per-frame noise inflates a track's apparent parallax, so keeping only high-parallax tracks at the
 # window edge selects noise and biases the scale: hence a low `keep_min_parallax_px` (`bench/bench_backend_seeds.py`).
 SYNTHETIC_CONFIG = BackendConfig(
-    pixel_sigma_px=1.0,
-    imu_noise_scale=1.0,
-    track_jitter_px=1.0,
-    zero_velocity_imu_sigmas=2.5,
-    keep_min_parallax_px=10.0,
-    keep_max_chi2_per_obs=float("inf"),  # its observations carry the modelled noise (chi2 ~ 2 each): no settling test
+    vision=VisionConfig(
+        pixel_sigma_px=1.0,
+        keep_min_parallax_px=10.0,
+        # its observations carry the modelled noise (chi2 ~ 2 each): no settling test
+        keep_max_chi2_per_obs=float("inf"),
+    ),
+    imu=ImuConfig(imu_noise_scale=1.0),
+    stillness=StillnessConfig(track_jitter_px=1.0, zero_velocity_imu_sigmas=2.5),
 )
 # Every camera frame a keyframe (20 Hz), for the acceptance runs (bench/). The simulated noise is independent frame
 # to frame, so the frames between 10 Hz keyframes are information, not redundancy: dropping them, not the window,
 # is what limits the 10 Hz runs. A track then spans twice the keyframes, so a smart factor keeps up to 50; the
 # shorter lag (32 keyframes) costs no accuracy and less time. Real tracks differ (a KLT track's error is correlated
 # frame to frame), so `BackendConfig` keeps 10 Hz keyframes. `bench/bench_backend_seeds.py --keyframes
-# every-frame|10hz [--set lag_s=70]` and `bench/bench_backend.py` (the eqvio file) measure both.
-FULL_RATE_CONFIG = replace(SYNTHETIC_CONFIG, keyframe_interval_s=0.05, max_track_keyframes=50, lag_s=1.6)
+# every-frame|10hz [--set window.lag_s=70]` and `bench/bench_backend.py` (the eqvio file) measure both.
+FULL_RATE_CONFIG = replaced(
+    SYNTHETIC_CONFIG, window={"keyframe_interval_s": 0.05, "lag_s": 1.6}, vision={"max_track_keyframes": 50}
+)
 KEYFRAME_RATES = {"every-frame": FULL_RATE_CONFIG, "10hz": SYNTHETIC_CONFIG}  # the benches' `--keyframes`
 # The tests' lean frontend (fast to run). The acceptance runs (bench/) simulate our own frontend's budget instead:
 # the tracks per frame and track lengths `vio run` reports (report.json `frontend`) on bench/bench_pipeline_seeds.py's
@@ -79,7 +83,7 @@ def run_synthetic(
     points = make_world("static", seed=seed).sample_static_points(20000, seed=seed)
     T_B_C1 = EUROC_T_B_C1 if stereo else None
     frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=seed, config=tracks, T_B_C1=T_B_C1)
-    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config, T_B_C1=T_B_C1)
+    est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE, config, T_B_C1=T_B_C1)
     est.add_imu(imu.imu)
     states, smoothed = run_frames(est, frames)
     gt_t = np.arange(0.0, duration_s + 1e-9, 0.05)

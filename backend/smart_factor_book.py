@@ -34,7 +34,7 @@ import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import VisionConfig
 from mdvio.backend.triangulation import parallax_rad, reprojection_errors, triangulate_dlt
 
 Slot = tuple[int, int]  # (keyframe index, camera: 0 left / mono, 1 right)
@@ -71,8 +71,11 @@ class FactorPlan:
 class SmartFactorBook:
     """Keeps one smart factor per usable track, covering only keyframes still in the window."""
 
-    def __init__(self, T_B_C: np.ndarray, config: BackendConfig, T_B_C1: np.ndarray | None = None) -> None:
-        self.config = config
+    def __init__(
+        self, T_B_C: np.ndarray, focal_px: float, config: VisionConfig, T_B_C1: np.ndarray | None = None
+    ) -> None:
+        """`focal_px`: the camera's focal length, px (calibration): the pixel tunables over it are normalised."""
+        self.config, self.focal_px = config, focal_px
         self.T_B_C = np.asarray(T_B_C, dtype=float)
         self.T_B_Cs = [self.T_B_C] + ([] if T_B_C1 is None else [np.asarray(T_B_C1, dtype=float)])
         self.calibration = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)  # normalised coordinates
@@ -82,23 +85,23 @@ class SmartFactorBook:
             self.rig = gtsam.CameraSetPinholePoseCal3_S2()
             for T in self.T_B_Cs:
                 self.rig.push_back(gtsam.PinholePoseCal3_S2(gtsam.Pose3(T), self.calibration))
-        self.noise = gtsam.noiseModel.Isotropic.Sigma(2, config.pixel_sigma)
+        self.noise = gtsam.noiseModel.Isotropic.Sigma(2, config.pixel_sigma_px / focal_px)
         huber = gtsam.noiseModel.mEstimator.Huber.Create(config.outlier_threshold_px / config.pixel_sigma_px)
         self.robust_noise = gtsam.noiseModel.Robust.Create(huber, self.noise)
-        self.params = self._smart_params(config)
+        self.params = self._smart_params(config, focal_px)
         self.tracks: dict[int, TrackRecord] = {}
         self.n_outliers = 0
         self.n_landmarks = 0  # tracks that became landmark variables when their oldest keyframe left the window
 
     @staticmethod
-    def _smart_params(config: BackendConfig) -> gtsam.SmartProjectionParams:
+    def _smart_params(config: VisionConfig, focal_px: float) -> gtsam.SmartProjectionParams:
         params = gtsam.SmartProjectionParams(
             linMode=gtsam.LinearizationMode.HESSIAN, degMode=gtsam.DegeneracyMode.ZERO_ON_DEGENERACY
         )
         # Tolerances are in the measurement's units: normalised here, so scale px by 1/focal.
-        params.setRankTolerance(config.rank_tolerance_px / config.focal_px)
+        params.setRankTolerance(config.rank_tolerance_px / focal_px)
         params.setLandmarkDistanceThreshold(config.landmark_max_distance_m)
-        params.setDynamicOutlierRejectionThreshold(3.0 * config.outlier_threshold_px / config.focal_px)
+        params.setDynamicOutlierRejectionThreshold(3.0 * config.outlier_threshold_px / focal_px)
         return params
 
     def add_observations(
@@ -156,7 +159,7 @@ class SmartFactorBook:
         p_W, ok = triangulate_dlt(poses, xy, mask)
         _, z = reprojection_errors(poses, xy, p_W)
         # Low parallax stays shortened: its depth is too poorly known to start a landmark from.
-        parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, mask) * self.config.focal_px
+        parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, mask) * self.focal_px
         ok &= np.all((z > 0) | ~mask, axis=1) & (parallax_px >= self.config.keep_min_parallax_px)
         remove: list[int] = []
         for (tid, rec), good, p in zip(leaving.items(), ok, p_W, strict=True):
@@ -231,7 +234,7 @@ class SmartFactorBook:
         poses = np.stack([T_C_W[(keyframe, cam)] for _, cam, _, _ in seen])[:, None]
         xy = np.stack([xy for _, _, xy, _ in seen])[:, None]
         err, z = reprojection_errors(poses, xy, np.stack([p for *_, p in seen]))
-        inlier = (z[:, 0] > 0) & (err[:, 0] <= self.config.outlier_threshold_px / self.config.focal_px)
+        inlier = (z[:, 0] > 0) & (err[:, 0] <= self.config.outlier_threshold_px / self.focal_px)
         self.n_outliers += int((~inlier).sum())
         for (tid, cam, obs_xy, _), good in zip(seen, inlier, strict=True):
             if good:
@@ -344,9 +347,9 @@ class SmartFactorBook:
             return {}
         cfg = self.config
         poses, xy, keep = self._padded(rec_ks, T_C_W)
-        parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, keep) * cfg.focal_px
+        parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, keep) * self.focal_px
         active = np.flatnonzero(parallax_px >= cfg.min_parallax_px)
-        threshold = cfg.outlier_threshold_px / cfg.focal_px
+        threshold = cfg.outlier_threshold_px / self.focal_px
         usable: dict[int, tuple[Slot, ...]] = {}
         dropped: dict[int, list[Slot]] = {}
         while len(active):

@@ -7,7 +7,7 @@ import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import V
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import StillnessConfig
 from mdvio.backend.initialization import imu_spread_within_noise
 from mdvio.backend.keyframes import median_flow_px
 from mdvio.types import FrameObservations, ImuBatch
@@ -20,9 +20,10 @@ class StillnessDetector:
     a slow drift shows over the whole baseline) and the times of the priors it added, for the report and tests.
     """
 
-    def __init__(self, cfg: BackendConfig, gyro_sigma: float, accel_sigma: float) -> None:
-        """`gyro_sigma`, `accel_sigma`: modelled white noise of one IMU sample (rad/s, m/s^2)."""
-        self.cfg = cfg
+    def __init__(self, cfg: StillnessConfig, focal_px: float, gyro_sigma: float, accel_sigma: float) -> None:
+        """`focal_px`: the camera's focal length, px; `gyro_sigma`, `accel_sigma`: modelled white noise of one IMU
+        sample (rad/s, m/s^2)."""
+        self.cfg, self.focal_px = cfg, focal_px
         self.gyro_sigma, self.accel_sigma = gyro_sigma, accel_sigma
         self.recent_kf_obs: list[FrameObservations] = []  # keyframes of the last zero_velocity_baseline_s
         self.zero_velocity_times_s: list[float] = []  # sequence time of each zero-velocity prior, s
@@ -52,7 +53,7 @@ class StillnessDetector:
         self.recent_kf_obs = [
             o for o in self.recent_kf_obs if (obs.t_ns - o.t_ns) * 1e-9 <= cfg.zero_velocity_baseline_s
         ]
-        flows = [median_flow_px(obs, o, cfg.focal_px) for o in ((self.recent_kf_obs or [last_kf_obs])[0], last_kf_obs)]
+        flows = [median_flow_px(obs, o, self.focal_px) for o in ((self.recent_kf_obs or [last_kf_obs])[0], last_kf_obs)]
         self.recent_kf_obs.append(obs)
         flow_still = all(shared >= 5 and flow < cfg.still_flow_px for flow, shared in flows)
         if flow_still and self._imu_still(imu, obs.t_ns):

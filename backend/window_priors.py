@@ -7,7 +7,7 @@ import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import B, V, X
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import HealthConfig, PriorConfig
 
 
 def _sigmas(rot: float, pos: float) -> gtsam.noiseModel.Base:
@@ -27,8 +27,9 @@ def _first_pose_noise(R_W_B: np.ndarray, tilt_sigma: float, yaw_sigma: float, po
 class WindowPriors:
     """Builds the window's prior factors and tracks the oldest-pose prior, which moves with the window."""
 
-    def __init__(self, cfg: BackendConfig) -> None:
-        self.cfg = cfg
+    def __init__(self, cfg: PriorConfig, health: HealthConfig) -> None:
+        """`health` holds the priors a reset restarts from (`add_reset`)."""
+        self.cfg, self.health = cfg, health
         self.oldest_prior: tuple[int, int] | None = None  # (keyframe, factor index) of the oldest-pose prior
 
     def restart(self) -> None:
@@ -67,7 +68,7 @@ class WindowPriors:
         bias: gtsam.imuBias.ConstantBias,
     ) -> None:
         """Pose, velocity and bias priors on keyframe `k`, where a reset restarts the smoother."""
-        cfg = self.cfg
+        cfg = self.health
         graph.add(gtsam.PriorFactorPose3(X(k), pose, _sigmas(cfg.reset_pose_sigma_rad, cfg.reset_pose_sigma_m)))
         graph.add(
             gtsam.PriorFactorVector(V(k), velocity, gtsam.noiseModel.Isotropic.Sigma(3, cfg.reset_velocity_sigma_mps))

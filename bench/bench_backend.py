@@ -15,7 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from mdvio.backend.config import BackendConfig
-from mdvio.backend.estimator import VioEstimator
+from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
 from mdvio.backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_frames, run_synthetic, states_trajectory
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
@@ -28,7 +28,7 @@ GT_V101 = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance"
 def bench_eqvio() -> dict:
     """ATE (se3, sim3 scale) and per-keyframe time on GTSAM's eqvio file."""
     tracks = read_track_file(bundled_eqvio_path())
-    est = VioEstimator(tracks.T_B_C, EUROC_IMU_NOISE)
+    est = VioEstimator(tracks.T_B_C, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE)
     est.add_imu(tracks.imu)
     tic = time.perf_counter()
     states, smoothed = run_frames(est, tracks.frames)

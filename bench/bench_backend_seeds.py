@@ -4,11 +4,12 @@ Runs `backend.scenario.run_synthetic` (1 px, our frontend's 140 tracks per frame
 keyframe: `FULL_RATE_CONFIG`, or `BackendConfig`'s 10 Hz with `--keyframes 10hz`: `SYNTHETIC_CONFIG`) for static and
 moving starts over seeds, optionally with backend settings or the simulated tracks changed, and prints one JSON line
 per run and a summary line: the causal poses' ATE (`trajectory.txt`; also after a sim3 alignment, which forgives the
-scale error) and the smoothed keyframes' (`trajectory_smoothed.txt`). `--set lag_s=70` is a full batch (nothing
+scale error) and the smoothed keyframes' (`trajectory_smoothed.txt`). `--set window.lag_s=70` is a full batch (nothing
 marginalised): what the data allow at that keyframe rate.
 
 Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--starts static moving] [--duration 60]
-[--outliers 0.05] [--lifetime 30] [--tracks 140] [--keyframes every-frame|10hz] [--set lag_s=4.0 ...]`
+[--outliers 0.05] [--lifetime 30] [--tracks 140] [--keyframes every-frame|10hz] [--set window.lag_s=4.0 ...]`
+(`--set SECTION.FIELD=VALUE`: a `BackendConfig` section and one of its fields, as in `vio config --show`)
 """
 
 from __future__ import annotations
@@ -20,25 +21,32 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import BackendConfig, replaced, section_of
 from mdvio.backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic
 
+_SECTIONS = {f.name for f in fields(BackendConfig)}
 STARTS = {"static": 1.5, "moving": 0.0}  # seconds standing still before the motion
 
 
-def parse_overrides(items: list[str]) -> dict[str, float | int | bool]:
-    """`["lag_s=4.0", "keep_leaving_tracks=false"]` -> typed `BackendConfig` overrides; unknown names are errors."""
-    known = {f.name: f.type for f in fields(BackendConfig)}
-    out: dict[str, float | int | bool] = {}
+def parse_overrides(items: list[str]) -> dict[str, dict[str, object]]:
+    """`["window.lag_s=4.0", "vision.keep_leaving_tracks=false"]` -> typed overrides per `BackendConfig` section
+    (`replaced`'s arguments); unknown names are errors, an old flat name says its section."""
+    default = BackendConfig()
+    out: dict[str, dict[str, object]] = {}
     for item in items:
         name, _, value = item.partition("=")
-        if name not in known or not value:
-            raise SystemExit(f"--set {item!r}: expected NAME=VALUE with NAME one of BackendConfig's fields")
-        kind = str(known[name])  # annotations are strings here (postponed evaluation)
+        section, _, key = name.rpartition(".")
+        known = {f.name: f.type for f in fields(getattr(default, section))} if section in _SECTIONS else {}
+        if key not in known or not value:
+            moved = section_of(name)
+            hint = f" ({name} is in section {moved}: {moved}.{name})" if moved else ""
+            raise SystemExit(f"--set {item!r}: expected SECTION.FIELD=VALUE, a BackendConfig section's field{hint}")
+        kind = str(known[key])  # annotations are strings here (postponed evaluation)
         if kind == "bool":
-            out[name] = value.lower() in ("1", "true", "yes")
+            typed: object = value.lower() in ("1", "true", "yes")
         else:
-            out[name] = int(value) if kind == "int" else float(value)
+            typed = int(value) if kind == "int" else float(value)
+        out.setdefault(section, {})[key] = typed
     return out
 
 
@@ -47,7 +55,7 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--outliers", type=float, default=0.0, help="share of observations made outliers")
-    parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE", help="BackendConfig overrides")
+    parser.add_argument("--set", nargs="*", default=[], metavar="SECTION.FIELD=VALUE", help="BackendConfig overrides")
     parser.add_argument("--starts", nargs="+", choices=list(STARTS), default=list(STARTS), help="starts to run")
     parser.add_argument(
         "--lifetime",
@@ -58,7 +66,7 @@ def main() -> int:
     parser.add_argument("--tracks", type=int, default=FRONTEND_TRACKS.max_tracks, help="tracks kept per frame")
     parser.add_argument("--keyframes", choices=list(KEYFRAME_RATES), default="every-frame", help="keyframe rate")
     args = parser.parse_args()
-    config = replace(KEYFRAME_RATES[args.keyframes], **parse_overrides(args.set))
+    config = replaced(KEYFRAME_RATES[args.keyframes], **parse_overrides(args.set))
     tracks = replace(
         FRONTEND_TRACKS, outlier_fraction=args.outliers, mean_lifetime_frames=args.lifetime, max_tracks=args.tracks
     )

@@ -69,7 +69,7 @@ def _T_B_C_from_meta(meta: dict[str, str], path: Path) -> np.ndarray:
         raise InputError(f"{path}: meta rows lack the camera extrinsic {missing}")
     tx, ty, tz, qw, qx, qy, qz = (float(meta[k]) for k in keys)
     T_B_C = np.eye(4)
-    T_B_C[:3, :3] = rotations_from_quat([qw, qx, qy, qz], "wxyz")
+    T_B_C[:3, :3] = rotations_from_quat(np.array([qw, qx, qy, qz]), "wxyz")
     T_B_C[:3, 3] = (tx, ty, tz)
     return T_B_C
 

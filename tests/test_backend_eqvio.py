@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mdvio.backend.estimator import VioEstimator
+from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
 from mdvio.eval.evaluate import evaluate
@@ -20,7 +20,7 @@ def run():
     if not path.exists():
         pytest.skip(f"gtsam wheel has no {path}")
     tracks = read_track_file(path)
-    est = VioEstimator(tracks.T_B_C, EUROC_IMU_NOISE)
+    est = VioEstimator(tracks.T_B_C, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE)
     est.add_imu(tracks.imu)
     states = [s for f in tracks.frames for s in est.add_frame(f)]
     return tracks, est, states
@@ -71,7 +71,7 @@ def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
     tracks = read_track_file(path)
     t0 = tracks.frames[0].t_ns + int(skip_s * 1e9)
     keep = tracks.imu.t_ns >= t0 - int(0.05e9)
-    est = VioEstimator(tracks.T_B_C, EUROC_IMU_NOISE)
+    est = VioEstimator(tracks.T_B_C, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE)
     est.add_imu(type(tracks.imu)(tracks.imu.t_ns[keep], tracks.imu.gyro[keep], tracks.imu.accel[keep]))
     states = [s for f in tracks.frames if f.t_ns >= t0 for s in est.add_frame(f)]
     rep = est.report()

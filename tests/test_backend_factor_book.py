@@ -1,12 +1,11 @@
 """The smart-factor book at the window edge: a settled factor's track becomes a landmark, an unsettled one not."""
 
-from dataclasses import replace
-
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
 
-from mdvio.backend.config import BackendConfig
+from mdvio.backend.config import VisionConfig
+from mdvio.backend.estimator import NOMINAL_FOCAL_PX
 from mdvio.backend.smart_factor_book import SmartFactorBook
 
 P_W = np.array([0.5, -0.2, 5.0])  # one point 5 m ahead of a camera sliding sideways
@@ -24,7 +23,7 @@ def _xy(k: int, point: np.ndarray = P_W) -> np.ndarray:
 
 
 def _book_with_one_factor() -> SmartFactorBook:
-    book = SmartFactorBook(np.eye(4), replace(BackendConfig(), keep_max_chi2_per_obs=0.3))
+    book = SmartFactorBook(np.eye(4), NOMINAL_FOCAL_PX, VisionConfig(keep_max_chi2_per_obs=0.3))
     for k in range(4):
         book.add_observations(k, np.array([7]), _xy(k))
     plan = book.plan({k: _pose(k) for k in range(4)})
@@ -96,7 +95,7 @@ def test_track_whose_landmark_left_starts_a_new_factor():
 
 
 def test_track_budget_keeps_the_longest_lived_tracks():
-    book = SmartFactorBook(np.eye(4), replace(BackendConfig(), max_tracks_per_keyframe=2))
+    book = SmartFactorBook(np.eye(4), NOMINAL_FOCAL_PX, VisionConfig(max_tracks_per_keyframe=2))
     book.add_observations(0, np.array([9, 3, 5]), np.array([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0]]))
     assert sorted(book.tracks) == [3, 5]  # the frontend's ids grow with time: 9 is the youngest
     np.testing.assert_allclose(book.tracks[3].obs[0], [0.2, 0.0])

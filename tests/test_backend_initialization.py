@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from mdvio.backend.estimator import NOMINAL_FOCAL_PX
 from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_error
 from mdvio.backend.init_structure import up_to_scale_structure
 from mdvio.backend.initialization import Initializer, InitResult
@@ -30,7 +31,9 @@ def _walk(seed: int, duration: float = 3.0, bias_gyro0: np.ndarray | None = None
 
 
 def _start(sim, frames) -> tuple[InitResult | None, Initializer]:
-    init = Initializer(EUROC_T_B_C0, EUROC_IMU_NOISE.gravity, SYNTHETIC_CONFIG, (GYRO_SIGMA, ACCEL_SIGMA))
+    init = Initializer(
+        EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE.gravity, SYNTHETIC_CONFIG, (GYRO_SIGMA, ACCEL_SIGMA)
+    )
     for frame in frames:
         result = init.add_frame(frame, sim.imu)
         if result is not None:
@@ -58,7 +61,7 @@ def test_a_moving_start_finds_scale_gyro_bias_and_gravity(seed):
     result, init = _start(sim, frames)
     assert result is not None and result.mode == "moving" and init.attempts == 1
     t_last = result.frames[-1].t_ns * 1e-9
-    assert t_last == pytest.approx(SYNTHETIC_CONFIG.init_window_s, abs=0.06)
+    assert t_last == pytest.approx(SYNTHETIC_CONFIG.moving_start.init_window_s, abs=0.06)
     assert _scale_ratio(result, traj) == pytest.approx(1.0, abs=0.06)
     i = int(np.searchsorted(sim.imu.t_ns, result.frames[-1].t_ns))
     assert np.abs(result.bias_gyro - sim.bias_gyro[i]).max() < 0.010  # rad/s; the prior is 0.005 per axis
@@ -88,10 +91,10 @@ def test_the_structure_spans_frames_the_window_ends_do_not_share():
     # Seed 1's camera pans: its first and last alignment frames share 2 of 50 tracks, so a structure built on
     # that one pair could not start in this window; the incremental one places every frame.
     _, _, frames = _walk(1)
-    window = frames[: int(SYNTHETIC_CONFIG.init_window_s * 20) + 1 : 2]
+    window = frames[: int(SYNTHETIC_CONFIG.moving_start.init_window_s * 20) + 1 : 2]
     shared = np.intersect1d(window[0].track_ids, window[-1].track_ids)
     assert len(shared) < 5
-    structure = up_to_scale_structure(window, SYNTHETIC_CONFIG)
+    structure = up_to_scale_structure(window, SYNTHETIC_CONFIG.moving_start, NOMINAL_FOCAL_PX)
     assert structure is not None
     poses, j = structure
     assert len(poses) == len(window) and 0 < j < len(window) - 1

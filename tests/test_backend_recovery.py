@@ -1,12 +1,10 @@
 """Recovery from a diverged state: detect it once, re-initialise, and carry on from the last trusted pose."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
-from mdvio.backend.config import BackendConfig
-from mdvio.backend.estimator import VioEstimator
+from mdvio.backend.config import BackendConfig, replaced
+from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
 from mdvio.backend.initialization import WARN_EVERY_ATTEMPTS
 from mdvio.backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_frames
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
@@ -14,6 +12,7 @@ from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
 from mdvio.datasets.synthetic.world import make_world
+from mdvio.errors import InvalidValueError
 
 
 def _moving_walk(
@@ -24,7 +23,7 @@ def _moving_walk(
     sim = simulate_imu(traj, EUROC_IMU_NOISE, seed=3)
     points = make_world("static", seed=3).sample_static_points(20000, seed=3)
     frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=tracks)
-    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, config)
+    est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE, config)
     est.add_imu(sim.imu)
     return est, frames
 
@@ -37,7 +36,7 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
     sim.imu.accel[(t_s > 6.0) & (t_s < 6.6)] += [0.0, 60.0, 0.0]  # a knock: 0.6 s of nonsense acceleration
     points = make_world("static", seed=3).sample_static_points(20000, seed=3)
     frames = simulate_tracks(traj.T_W_B, duration, EUROC_T_B_C0, points, seed=3, config=DEFAULT_TRACKS)
-    est = VioEstimator(EUROC_T_B_C0, EUROC_IMU_NOISE, SYNTHETIC_CONFIG)
+    est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE, SYNTHETIC_CONFIG)
     est.add_imu(sim.imu)
     states, smoothed = run_frames(est, frames)
 
@@ -56,14 +55,14 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
     # The diverged window's keyframes get no smoothed pose (their estimates are what diverged); all others do.
     t_smoothed = np.array([s.t_ns for s in smoothed]) * 1e-9
     assert set(t_smoothed) <= set(t_state[[s.is_keyframe for s in states]])
-    lost = (t_smoothed > failures[0]["t_s"] - SYNTHETIC_CONFIG.lag_s + 0.2) & (t_smoothed <= failures[0]["t_s"])
+    lost = (t_smoothed > failures[0]["t_s"] - SYNTHETIC_CONFIG.window.lag_s + 0.2) & (t_smoothed <= failures[0]["t_s"])
     assert not lost.any() and t_smoothed[-1] > duration - 0.2
 
 
 def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
     # A 3 m/s velocity prior next to the datasheet-tight IMU leaves GTSAM's Cholesky short of rank in the very
     # first update (priors and IMU factors only); that must come back as a logged failure, not raise out of `add_frame`.
-    est, frames = _moving_walk(4.0, replace(SYNTHETIC_CONFIG, init_velocity_sigma_mps=3.0))
+    est, frames = _moving_walk(4.0, replaced(SYNTHETIC_CONFIG, priors={"init_velocity_sigma_mps": 3.0}))
     for f in frames:
         est.add_frame(f)
 
@@ -87,9 +86,11 @@ def test_a_start_that_cannot_succeed_is_said_not_silent(caplog):
 
 def test_an_alignment_window_longer_than_the_sliding_window_is_refused():
     # Its keyframes would leave the smoother in the very update that starts it (GTSAM raises a KeyError on x0).
-    with pytest.raises(ValueError, match=r"init_window_s \(3.0 s\) must be shorter than lag_s \(2.5 s\)"):
-        replace(SYNTHETIC_CONFIG, init_window_s=3.0)
-    assert replace(SYNTHETIC_CONFIG, init_window_s=3.0, lag_s=4.0).init_window_s == 3.0
+    refused = r"init_window_s \(3.0 s\) must be shorter than window.lag_s \(2.5 s\)"
+    with pytest.raises(InvalidValueError, match=refused):
+        replaced(SYNTHETIC_CONFIG, moving_start={"init_window_s": 3.0})
+    longer = replaced(SYNTHETIC_CONFIG, moving_start={"init_window_s": 3.0}, window={"lag_s": 4.0})
+    assert longer.moving_start.init_window_s == 3.0
 
 
 class _FailsNextUpdate:

@@ -4,12 +4,11 @@ starts, outliers, blackout. 20 s sequences with absolute ATE bounds; the 60 s ac
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import gtsam
 import numpy as np
 import pytest
 
+from mdvio.backend.config import replaced
 from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
 from mdvio.backend.scenario import DEFAULT_TRACKS, FRONTEND_TRACKS, FULL_RATE_CONFIG, SYNTHETIC_CONFIG, run_synthetic
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
@@ -64,7 +63,8 @@ def test_exact_measurements_give_an_exact_trajectory():
 def test_tracks_leaving_the_window_keep_their_information():
     # Near-exact data (0.01 px, exact IMU): shortening the factors of tracks whose oldest keyframe leaves the window
     # throws their information away and the window drifts; kept as landmarks, the lagged smoother matches a full
-    # batch (bench/bench_backend_seeds.py --set keep_leaving_tracks=false, or lag_s=70 for the batch, compares them).
+    # batch (bench/bench_backend_seeds.py --set vision.keep_leaving_tracks=false, or window.lag_s=70 for the batch,
+    # compares them).
     exact = TrackSimConfig(pixel_noise_px=0.01, max_tracks=50)
     kept = run_synthetic(20.0, static_start_s=1.5, tracks=exact, noise_free=True)
     dropped = run_synthetic(
@@ -72,7 +72,7 @@ def test_tracks_leaving_the_window_keep_their_information():
         static_start_s=1.5,
         tracks=exact,
         noise_free=True,
-        config=replace(SYNTHETIC_CONFIG, keep_leaving_tracks=False),
+        config=replaced(SYNTHETIC_CONFIG, vision={"keep_leaving_tracks": False}),
     )
     assert kept.est.book.n_landmarks > 50
     assert kept.result["ate"]["rmse"] < 0.004

@@ -38,7 +38,7 @@ def test_backend_process_gives_the_inline_trajectory(synthetic_dynamic_3s, tmp_p
 
 def test_backend_errors_reach_the_caller_and_the_child_serves_on(synthetic_dynamic_3s):
     seq = open_euroc(synthetic_dynamic_3s)
-    worker = BackendWorker(seq.cam0.T_B_C, seq.imu_sensor.noise, BackendConfig(), seq.imu)
+    worker = BackendWorker(seq.cam0.T_B_C, seq.cam0.camera.fx, seq.imu_sensor.noise, BackendConfig(), seq.imu)
     try:
         t_ns = seq.frames(0)[0].t_ns
         worker.submit("not a frame")  # the estimator raises AttributeError in the child
@@ -56,7 +56,7 @@ def test_backend_errors_reach_the_caller_and_the_child_serves_on(synthetic_dynam
 
 def test_a_killed_backend_is_an_error_not_a_hang(synthetic_dynamic_3s):
     seq = open_euroc(synthetic_dynamic_3s)
-    worker = BackendWorker(seq.cam0.T_B_C, seq.imu_sensor.noise, BackendConfig(), seq.imu)
+    worker = BackendWorker(seq.cam0.T_B_C, seq.cam0.camera.fx, seq.imu_sensor.noise, BackendConfig(), seq.imu)
     try:
         worker._process.kill()
         worker._process.join(timeout=10)
@@ -72,7 +72,9 @@ def test_a_killed_backend_is_an_error_not_a_hang(synthetic_dynamic_3s):
 
 def test_report_with_frames_in_flight_says_so(synthetic_dynamic_3s):
     seq = open_euroc(synthetic_dynamic_3s)
-    worker = BackendWorker(seq.cam0.T_B_C, seq.imu_sensor.noise, BackendConfig(), seq.imu, separate_process=False)
+    worker = BackendWorker(
+        seq.cam0.T_B_C, seq.cam0.camera.fx, seq.imu_sensor.noise, BackendConfig(), seq.imu, separate_process=False
+    )
     worker.submit(FrameObservations(seq.frames(0)[0].t_ns, np.arange(3), np.zeros((3, 2))))
     assert worker.report() == {"unavailable": "1 frames still pending"}  # a failed run's report is still written
     worker.collect()
@@ -81,7 +83,7 @@ def test_report_with_frames_in_flight_says_so(synthetic_dynamic_3s):
 
 def test_a_hung_backend_is_stopped_not_waited_for(synthetic_dynamic_3s):
     seq = open_euroc(synthetic_dynamic_3s)
-    worker = BackendWorker(seq.cam0.T_B_C, seq.imu_sensor.noise, BackendConfig(), seq.imu)
+    worker = BackendWorker(seq.cam0.T_B_C, seq.cam0.camera.fx, seq.imu_sensor.noise, BackendConfig(), seq.imu)
     try:
         os.kill(worker._process.pid, signal.SIGSTOP)  # alive, never answers
         worker.submit(FrameObservations(seq.frames(0)[0].t_ns, np.arange(3), np.zeros((3, 2))))
@@ -118,7 +120,7 @@ class _SignalWhile:
 @pytest.mark.parametrize("method", ["send", "recv"])
 def test_an_interrupt_mid_message_keeps_the_pipe_in_step(synthetic_dynamic_3s, method):
     seq = open_euroc(synthetic_dynamic_3s)
-    worker = BackendWorker(seq.cam0.T_B_C, seq.imu_sensor.noise, BackendConfig(), seq.imu)
+    worker = BackendWorker(seq.cam0.T_B_C, seq.cam0.camera.fx, seq.imu_sensor.noise, BackendConfig(), seq.imu)
     t_ns = seq.frames(0)[0].t_ns
     obs = [FrameObservations(t_ns + k * 50_000_000, np.arange(3), np.zeros((3, 2))) for k in range(2)]
     try:

@@ -21,10 +21,10 @@ def test_show_round_trips_through_yaml(tmp_path):
 
 def test_override_changes_only_named_keys(tmp_path):
     path = tmp_path / "c.yaml"
-    path.write_text("frontend:\n  fast_threshold: 12\nbackend:\n  lag_s: 4\n")
+    path.write_text("frontend:\n  fast_threshold: 12\nbackend:\n  window:\n    lag_s: 4\n")
     config, default = load_config(path), load_config()
-    assert config.frontend.fast_threshold == 12 and config.backend.lag_s == 4.0
-    assert isinstance(config.backend.lag_s, float)
+    assert config.frontend.fast_threshold == 12 and config.backend.window.lag_s == 4.0
+    assert isinstance(config.backend.window.lag_s, float)
     assert config.frontend.max_features == default.frontend.max_features
 
 
@@ -36,6 +36,10 @@ def test_override_changes_only_named_keys(tmp_path):
         ("frontend:\n  fast_threshold: fast\n", "expected a number"),
         ("frontend: [1, 2]\n", "must be a mapping"),
         ("frontend: {fast_threshold: 1\n", "not valid YAML"),
+        ("backend:\n  imu: {no_such_knob: 1}\n", r"backend\.imu: unknown key 'no_such_knob'"),
+        ("backend:\n  imu: 5\n", "section 'imu' must be a mapping"),
+        # a flat key of the old layout would otherwise be ignored silently: it names its new section
+        ("backend:\n  lag_s: 3\n", "key 'lag_s' moved to section 'window'"),
     ],
 )
 def test_bad_config_names_file_and_key(tmp_path, text, match):
@@ -50,4 +54,6 @@ def test_config_command_prints_comments(capsys):
     assert main(["config", "--show"]) == 0
     out = capsys.readouterr().out
     assert re.search(r"^  fast_threshold: \d+  # \S", out, re.MULTILINE)
-    assert re.search(r"^  lag_s: [\d.]+  # \S", out, re.MULTILINE)
+    assert re.search(r"^  window:  # \S", out, re.MULTILINE)
+    assert re.search(r"^    lag_s: [\d.]+  # \S", out, re.MULTILINE)
+    assert "focal_px" not in out  # calibration, not a tunable

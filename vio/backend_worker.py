@@ -68,6 +68,7 @@ def _serve(
     parent_end: Connection | None,
     parent_pid: int,
     T_B_C: np.ndarray,
+    focal_px: float,
     noise: ImuNoise,
     config: BackendConfig,
     imu: ImuBatch,
@@ -81,7 +82,7 @@ def _serve(
     _die_with_parent(parent_pid)
     if parent_end is not None:  # a forked child holds a copy of the parent's end: while it is open, no EOF comes
         parent_end.close()
-    estimator = VioEstimator(T_B_C, noise, config, T_B_C1)
+    estimator = VioEstimator(T_B_C, focal_px, noise, config, T_B_C1)
     estimator.add_imu(imu)
     while True:
         try:
@@ -99,13 +100,14 @@ def _serve(
 class BackendWorker:
     """Runs `VioEstimator.add_frame` on submitted frames in order; `collect` returns the oldest one's states.
 
-    `separate_process=False` runs the estimator inline, at `collect` (same results, no overlap). `T_B_C1`: the
-    right camera, for stereo observations.
+    `separate_process=False` runs the estimator inline, at `collect` (same results, no overlap). `focal_px`: the
+    left camera's focal length, px (calibration); `T_B_C1`: the right camera, for stereo observations.
     """
 
     def __init__(
         self,
         T_B_C: np.ndarray,
+        focal_px: float,
         noise: ImuNoise,
         config: BackendConfig,
         imu: ImuBatch,
@@ -123,12 +125,12 @@ class BackendWorker:
             ctx = multiprocessing.get_context("fork") if "fork" in methods else multiprocessing.get_context("spawn")
             self._conn, child = ctx.Pipe()
             parent_end = self._conn if ctx.get_start_method() == "fork" else None
-            args = (child, parent_end, os.getpid(), T_B_C, noise, config, imu, T_B_C1)
+            args = (child, parent_end, os.getpid(), T_B_C, focal_px, noise, config, imu, T_B_C1)
             self._process = ctx.Process(target=_serve, args=args, daemon=True)
             self._process.start()
             child.close()
         else:
-            self._estimator = VioEstimator(T_B_C, noise, config, T_B_C1)
+            self._estimator = VioEstimator(T_B_C, focal_px, noise, config, T_B_C1)
             self._estimator.add_imu(imu)
 
     @property

@@ -8,7 +8,6 @@ window) and `report.json` is refreshed every few seconds and on any stop (see `v
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import time
 from collections import Counter, deque
@@ -85,11 +84,11 @@ class _Loop:
         self.seq, self.config, self.out, self.duration_s = seq, config, out, duration_s
         self.T_B_C = seq.cam0.T_B_C
         self.shift_ns = round(seq.cam0.timeshift_cam_imu_s * 1e9)
-        backend_cfg = dataclasses.replace(config.backend, focal_px=float(seq.cam0.camera.fx))
         self.backend = BackendWorker(  # before the frontend loads MD-Net: the child is forked from a lean process
             self.T_B_C,
+            float(seq.cam0.camera.fx),
             seq.imu_sensor.noise,
-            backend_cfg,
+            config.backend,
             seq.imu,
             separate_process=config.run.backend_process,
             T_B_C1=seq.cam1.T_B_C if config.run.stereo and seq.cam1 is not None else None,

@@ -15,7 +15,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from mdvio.backend.config import BackendConfig
-from mdvio.backend.estimator import VioEstimator
+from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.datasets.track_file import read_track_file
@@ -41,11 +41,12 @@ def run_track_file(
     sequence, out_dir = Path(sequence), Path(out_dir)
     tracks = read_track_file(sequence)
     config = config or BackendConfig()
-    if tracks.intrinsics[0] == tracks.intrinsics[0]:  # not NaN: express pixel tunables with the real focal
-        config = dataclasses.replace(config, focal_px=float(tracks.intrinsics[0]))
-    estimator = VioEstimator(tracks.T_B_C, imu_noise, config)
+    fx = float(tracks.intrinsics[0])
+    focal_px = fx if fx == fx else NOMINAL_FOCAL_PX  # NaN: the file names no intrinsics
+    estimator = VioEstimator(tracks.T_B_C, focal_px, imu_noise, config)
     estimator.add_imu(tracks.imu)
     base = {"sequence": str(sequence), "frames": len(tracks.frames), "imu_noise": dataclasses.asdict(imu_noise)}
+    base["focal_px"] = focal_px  # calibration, not config: recorded beside it
     with RunOutput(out_dir, base) as out:
         try:
             for frame in tqdm(tracks.frames, desc="vio run", unit="frame", disable=not progress, leave=False):
