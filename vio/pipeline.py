@@ -116,6 +116,21 @@ class _Loop:
             self.counts["undecodable_image"] += 1
             log.warning("frame %d: image %s does not decode; skipped", frame.t_ns, frame.path)
             return
+        camera = self.seq.cam0.camera
+        if image.shape != (camera.height, camera.width) or (right is not None and right.shape != image.shape):
+            # KLT and the calibration need every frame at the calibrated size; one odd frame is skipped, not fatal,
+            # but a sequence that starts at another size does not match its calibration at all
+            if self.counts["frames_processed"] == 0:
+                raise InputError(
+                    f"{frame.path}: image is {image.shape[1]}x{image.shape[0]}, the calibration (sensor.yaml) says "
+                    f"{camera.width}x{camera.height}"
+                )
+            self.counts["wrong_size_image"] += 1
+            log.warning(
+                "frame %d: image %s is %dx%d, the calibration says %dx%d; skipped",
+                frame.t_ns, frame.path, image.shape[1], image.shape[0], camera.width, camera.height,
+            )  # fmt: skip
+            return
         t_ns = frame.t_ns + self.shift_ns
         prior = None
         if self.prev_t_ns is not None:
@@ -196,6 +211,7 @@ class _Loop:
         return {
             "frames_processed": self.counts["frames_processed"],
             "undecodable_images": self.counts["undecodable_image"],
+            "wrong_size_images": self.counts["wrong_size_image"],
             "realtime_factor": round(duration_s / wall, 3) if wall > 0 else None,
             "stages_ms": self.times.summary(),
             "frontend": frontend,
