@@ -6,7 +6,7 @@ comes from the sequence's calibration, as the estimator's `focal_px` argument.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -144,15 +144,6 @@ class BackendConfig:
                 f"moving_start.init_window_s ({self.moving_start.init_window_s} s) must be shorter than "
                 f"window.lag_s ({self.window.lag_s} s): a moving start's keyframes all enter the sliding window at once"
             )
-
-
-def section_of(name: str) -> str | None:
-    """The `BackendConfig` section that holds the field `name` (a flat key of the old layout), or None."""
-    default = BackendConfig()
-    for section in fields(default):
-        if name in {f.name for f in fields(getattr(default, section.name))}:
-            return section.name
-    return None
 
 
 def replaced(config: BackendConfig, **sections: dict[str, object]) -> BackendConfig:

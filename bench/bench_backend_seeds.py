@@ -17,37 +17,35 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import fields, replace
+from dataclasses import replace
 
 import numpy as np
+import yaml
 
-from mdvio.backend.config import BackendConfig, replaced, section_of
+from mdvio.backend.config import BackendConfig
 from mdvio.backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic
+from mdvio.errors import MdvioError
+from mdvio.vio.config import PipelineConfig, apply_overrides
 
-_SECTIONS = {f.name for f in fields(BackendConfig)}
 STARTS = {"static": 1.5, "moving": 0.0}  # seconds standing still before the motion
 
 
-def parse_overrides(items: list[str]) -> dict[str, dict[str, object]]:
-    """`["window.lag_s=4.0", "vision.keep_leaving_tracks=false"]` -> typed overrides per `BackendConfig` section
-    (`replaced`'s arguments); unknown names are errors, an old flat name says its section."""
-    default = BackendConfig()
-    out: dict[str, dict[str, object]] = {}
+def with_overrides(base: BackendConfig, items: list[str]) -> BackendConfig:
+    """`base` with `["window.lag_s=4.0", "vision.keep_leaving_tracks=false"]` applied, checked and typed as a
+    `--config` file's `backend:` section is (unknown names, and old flat ones, are one-line errors)."""
+    overrides: dict = {}
     for item in items:
         name, _, value = item.partition("=")
         section, _, key = name.rpartition(".")
-        known = {f.name: f.type for f in fields(getattr(default, section))} if section in _SECTIONS else {}
-        if key not in known or not value:
-            moved = section_of(name)
-            hint = f" ({name} is in section {moved}: {moved}.{name})" if moved else ""
-            raise SystemExit(f"--set {item!r}: expected SECTION.FIELD=VALUE, a BackendConfig section's field{hint}")
-        kind = str(known[key])  # annotations are strings here (postponed evaluation)
-        if kind == "bool":
-            typed: object = value.lower() in ("1", "true", "yes")
-        else:
-            typed = int(value) if kind == "int" else float(value)
-        out.setdefault(section, {})[key] = typed
-    return out
+        if not value:
+            raise SystemExit(f"--set {item!r}: expected SECTION.FIELD=VALUE")
+        # a flat name goes in as it is: the config loader says which section it moved to
+        target = overrides.setdefault(section, {}) if section else overrides
+        target[key] = yaml.safe_load(value)
+    try:
+        return apply_overrides(PipelineConfig(backend=base), {"backend": overrides}, "--set").backend
+    except MdvioError as err:
+        raise SystemExit(str(err)) from None
 
 
 def main() -> int:
@@ -66,7 +64,7 @@ def main() -> int:
     parser.add_argument("--tracks", type=int, default=FRONTEND_TRACKS.max_tracks, help="tracks kept per frame")
     parser.add_argument("--keyframes", choices=list(KEYFRAME_RATES), default="every-frame", help="keyframe rate")
     args = parser.parse_args()
-    config = replaced(KEYFRAME_RATES[args.keyframes], **parse_overrides(args.set))
+    config = with_overrides(KEYFRAME_RATES[args.keyframes], args.set)
     tracks = replace(
         FRONTEND_TRACKS, outlier_fraction=args.outliers, mean_lifetime_frames=args.lifetime, max_tracks=args.tracks
     )
