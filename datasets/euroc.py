@@ -128,9 +128,9 @@ def _count_frames_outside_imu(sequence: EurocSequence) -> None:
         count(sequence.warnings, f"cam{cam}.frame_outside_imu", ((t_ns < t0) | (t_ns > t1)).sum())
 
 
-def open_euroc(root: str | Path, quiet: bool = False) -> EurocSequence:
+def open_euroc(root: str | Path) -> EurocSequence:
     """Read the sequence in `root` (the folder holding `mav0/`, or `mav0` itself). Repairs are counted in
-    `warnings` and logged once each, unless `quiet` (a second reader of the same sequence)."""
+    `warnings` and logged, one line per kind."""
     mav0 = _find_mav0(Path(root))
     warnings: Counter = Counter()
     cam0_dir = _require_dir(mav0 / "cam0", "every EuRoC sequence has cam0")
@@ -153,6 +153,6 @@ def open_euroc(root: str | Path, quiet: bool = False) -> EurocSequence:
     )
     _check_not_empty(sequence)
     _count_frames_outside_imu(sequence)
-    for kind, n in sorted(warnings.items()) if not quiet else ():
+    for kind, n in sorted(warnings.items()):
         logger.warning("%s: %s x %d", mav0, kind, n)
     return sequence

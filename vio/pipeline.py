@@ -223,10 +223,16 @@ def _sequence_duration_s(frames: list) -> float:
     return (frames[-1].t_ns - frames[0].t_ns) * 1e-9 if len(frames) > 1 else 0.0
 
 
-def run_sequence(sequence: str | Path, out_dir: str | Path, config: PipelineConfig | None = None) -> dict:
-    """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`."""
+def run_sequence(
+    sequence: str | Path,
+    out_dir: str | Path,
+    config: PipelineConfig | None = None,
+    seq: EurocSequence | None = None,
+) -> dict:
+    """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`.
+    `seq`: the folder already opened by the caller (it is then not read again)."""
     config = config or PipelineConfig()
-    seq = open_euroc(sequence)
+    seq = seq or open_euroc(sequence)
     pairs = _frame_pairs(seq, config)
     frames = [left for left, _ in pairs]
     duration = _sequence_duration_s(frames)

@@ -66,8 +66,9 @@ def _run_folder(sequence: Path, out: Path, config, plot: bool) -> dict:
     from mdvio.vio.run_output import write_json_atomic
     from mdvio.vio.run_scoring import score_run
 
-    report = run_sequence(sequence, out, config)
-    truth = open_euroc(sequence, quiet=True).groundtruth  # the run itself has logged the reader's warnings
+    seq = open_euroc(sequence)  # read once: the run and its scoring share it
+    report = run_sequence(sequence, out, config, seq)
+    truth = seq.groundtruth
     report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
     report["eval_smoothed"] = score_run(out / "trajectory_smoothed.txt", truth)
     if plot and truth is None:
