@@ -88,6 +88,7 @@ class VioEstimator:
         self.kf_t_s: dict[int, float] = {}
         self.last_kf_obs: FrameObservations | None = None
         self.smoother: gtsam.IncrementalFixedLagSmoother | None = None
+        self.estimate = gtsam.Values()  # the window's current values; empty until the first start
 
     # ------------------------------------------------------------------ public API
 

@@ -129,3 +129,11 @@ def test_a_solver_failure_resets_from_the_last_good_state():
     assert max(err) < 0.3
     # The window the failure cut short is written smoothed from its last good estimate: no keyframe is missing.
     assert [s.t_ns for s in smoothed] == [s.t_ns for s in states if s.is_keyframe]
+
+
+def test_finishing_before_initialization_gives_no_keyframes_and_no_error():
+    # a run shorter than the start needs (e.g. `--max-frames 8`) ends with an estimator that never started
+    est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE)
+    assert not est.initialized
+    assert est.finish() == []
+    assert est.report()["keyframes"] == 0
