@@ -6,89 +6,130 @@ comes from the sequence's calibration, as the estimator's `focal_px` argument.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from mdvio.errors import InvalidValueError
+from mdvio.tunables import Tunables, section, tunable
 
 
 @dataclass
-class WindowConfig:
+class WindowConfig(Tunables):
     """The sliding window and when a frame becomes a keyframe."""
 
-    lag_s: float = 2.5  # fixed-lag smoother window, s
-    relinearize_threshold: float = 0.01  # iSAM2 relinearizes a variable whose update exceeds this (tangent units)
-    keyframe_interval_s: float = 0.1  # a keyframe at least this often, s
-    keyframe_min_interval_s: float = 0.05  # never two keyframes closer than this, s
-    keyframe_min_tracked_ratio: float = 0.5  # keyframe early when fewer of the last keyframe's tracks survive
+    lag_s: float = tunable(2.5, "fixed-lag smoother window", unit="s", gt=0)
+    relinearize_threshold: float = tunable(
+        0.01, "iSAM2 relinearizes a variable whose update exceeds this", unit="tangent units", gt=0
+    )
+    keyframe_interval_s: float = tunable(0.1, "a keyframe at least this often", unit="s", gt=0)
+    keyframe_min_interval_s: float = tunable(0.05, "never two keyframes closer than this", unit="s")
+    keyframe_min_tracked_ratio: float = tunable(
+        0.5, "keyframe early when fewer than this share of the last keyframe's tracks survive", le=1
+    )
 
 
 @dataclass
-class VisionConfig:
+class VisionConfig(Tunables):
     """Observations, smart factors and the landmarks they become."""
 
-    pixel_sigma_px: float = 2.0  # reprojection noise of one observation, px (eqvio meta: 3.7 px^2 variance)
-    rank_tolerance_px: float = 0.5  # triangulation rank tolerance (GTSAM's default 1.0 assumes px units!), px
-    outlier_threshold_px: float = 3.0  # observation dropped when its reprojection error exceeds this, px
-    min_track_keyframes: int = 3  # a track becomes a factor once seen in this many keyframes
-    min_parallax_px: float = 3.0  # ... and once its observations spread over this many px
-    landmark_max_distance_m: float = 40.0  # triangulated points farther than this are degenerate, m
-    keep_leaving_tracks: bool = True  # a factor losing a keyframe to the window edge lives on as a landmark
-    keep_min_parallax_px: float = 40.0  # ... if its rays spread over this many px
-    # (a low-parallax track's depth is too poorly known to start a landmark from)
-    keep_max_chi2_per_obs: float = 0.3  # ... and if settled: whitened squared error per observation below this
-    # at the current poses (~1.1 px RMS at 2 px sigma). An unsettled landmark drags the window's poses
-    # (`bench/bench_pipeline_seeds.py`, `bench/bench_backend.py --quick` on the eqvio file)
-    max_track_keyframes: int = 25  # longest observation list one smart factor keeps (oldest dropped first)
-    max_tracks_per_keyframe: int = 0  # a keyframe's observations the backend takes, oldest tracks first; 0 = all.
-    # A cap for speed, not accuracy (`bench/bench_pipeline_seeds.py --config` compares caps)
+    pixel_sigma_px: float = tunable(2.0, "reprojection noise of one observation", unit="px", gt=0)
+    # GTSAM's default tolerance (1.0) assumes pixel coordinates; the factors work in normalised ones
+    rank_tolerance_px: float = tunable(0.5, "triangulation rank tolerance", unit="px", gt=0)
+    outlier_threshold_px: float = tunable(
+        3.0, "an observation is dropped when its reprojection error exceeds this", unit="px", gt=0
+    )
+    min_track_keyframes: int = tunable(3, "a track becomes a factor once seen in this many keyframes", ge=2)
+    min_parallax_px: float = tunable(3.0, "... and once its observations spread over this many px", unit="px")
+    landmark_max_distance_m: float = tunable(
+        40.0, "triangulated points farther than this are degenerate", unit="m", gt=0
+    )
+    keep_leaving_tracks: bool = tunable(
+        True, "a factor losing a keyframe to the window edge lives on as a landmark (if the two bounds below allow)"
+    )
+    # a low-parallax track's depth is too poorly known to start a landmark from
+    keep_min_parallax_px: float = tunable(40.0, "... if its rays spread over this many px", unit="px")
+    # an unsettled landmark drags the window's poses (`bench/bench_pipeline_seeds.py`, `bench/bench_backend.py`)
+    keep_max_chi2_per_obs: float = tunable(
+        0.3,
+        "... and if settled: whitened squared error per observation below this, at the current poses; .inf: no test",
+        gt=0,
+        inf_ok=True,
+    )
+    max_track_keyframes: int = tunable(
+        25, "longest observation list one smart factor keeps (oldest dropped first)", ge=2
+    )
+    # a cap for speed, not accuracy (`bench/bench_pipeline_seeds.py --config` compares caps)
+    max_tracks_per_keyframe: int = tunable(
+        0, "a keyframe's observations the backend takes, oldest tracks first; 0 = all"
+    )
 
 
 @dataclass
-class ImuConfig:
+class ImuConfig(Tunables):
     """The IMU noise model the preintegration uses."""
 
-    imu_noise_scale: float = 5.0  # inflate the datasheet densities (motor vibration, unmodelled effects)
-    # tuned on the real eqvio file (`bench/bench_backend.py --quick`)
-    integration_sigma: float = 1e-3  # preintegration position noise density, m/sqrt(s)
-    # It decorrelates p from v in the preintegrated covariance; much smaller, a datasheet-tight IMU's covariance
+    # motor vibration and unmodelled effects; tuned on the real eqvio file (`bench/bench_backend.py --quick`)
+    imu_noise_scale: float = tunable(5.0, "factor on the datasheet noise densities", gt=0)
+    # it decorrelates p from v in the preintegrated covariance; much smaller, a datasheet-tight IMU's covariance
     # is too near singular for Cholesky (resets in `bench/bench_backend_seeds.py`)
+    integration_sigma: float = tunable(1e-3, "preintegration position noise density", unit="m/sqrt(s)", gt=0)
 
 
 @dataclass
-class PriorConfig:
+class PriorConfig(Tunables):
     """Priors on a start's first keyframe and on the oldest keyframe of the window."""
 
-    prior_yaw_sigma_rad: float = 1e-3  # first pose's yaw (gauge), rad
-    prior_tilt_sigma_rad: float = 1e-3  # first pose's roll/pitch after a static start (gravity from the accel), rad
-    init_tilt_sigma_rad: float = 0.05  # ... after a visual-inertial alignment, rad
-    # (its gravity is off by degrees; a tight prior would keep that tilt and bias the accel instead:
-    # `bench/bench_backend_seeds.py --starts moving`)
-    prior_pose_pos_sigma_m: float = 1e-3  # first pose (gauge), m
-    prior_velocity_sigma_mps: float = 0.05  # first velocity, m/s (moving starts use `init_velocity_sigma_mps`)
-    init_velocity_sigma_mps: float = 0.3  # velocity prior after a visual-inertial alignment, m/s
-    prior_bias_gyro_sigma: float = 5e-3  # rad/s
-    prior_bias_accel_sigma: float = 0.1  # m/s^2
-    oldest_pose_rot_sigma_rad: float = 0.05  # weak prior on the oldest pose kept (conditioning), rad
-    oldest_pose_pos_sigma_m: float = 0.1  # m
+    prior_yaw_sigma_rad: float = tunable(1e-3, "first pose's yaw (gauge)", unit="rad", gt=0)
+    prior_tilt_sigma_rad: float = tunable(
+        1e-3, "first pose's roll/pitch after a static start (gravity from the accel)", unit="rad", gt=0
+    )
+    # its gravity is off by degrees; a tight prior would keep that tilt and bias the accel instead
+    # (`bench/bench_backend_seeds.py --starts moving`)
+    init_tilt_sigma_rad: float = tunable(0.05, "... after a visual-inertial alignment", unit="rad", gt=0)
+    prior_pose_pos_sigma_m: float = tunable(1e-3, "first pose's position (gauge)", unit="m", gt=0)
+    prior_velocity_sigma_mps: float = tunable(
+        0.05, "first velocity after a static start (moving starts: init_velocity_sigma_mps)", unit="m/s", gt=0
+    )
+    init_velocity_sigma_mps: float = tunable(0.3, "velocity prior after a visual-inertial alignment", unit="m/s", gt=0)
+    prior_bias_gyro_sigma: float = tunable(5e-3, "first gyro bias", unit="rad/s", gt=0)
+    prior_bias_accel_sigma: float = tunable(0.1, "first accelerometer bias", unit="m/s^2", gt=0)
+    oldest_pose_rot_sigma_rad: float = tunable(
+        0.05, "weak prior on the oldest pose kept (conditioning): rotation", unit="rad", gt=0
+    )
+    oldest_pose_pos_sigma_m: float = tunable(0.1, "... and position", unit="m", gt=0)
 
 
 @dataclass
-class StillnessConfig:
+class StillnessConfig(Tunables):
     """When the body counts as still: zero-velocity priors, and a static start."""
 
-    zero_velocity_flow_px: float = 0.3  # median flow over the baseline below this -> zero-velocity prior, px
-    zero_velocity_baseline_s: float = 0.5  # compare with the keyframe this long ago (motion grows, noise not), s
-    zero_velocity_sigma_mps: float = 0.01  # m/s
-    zero_velocity_imu_sigmas: float = 10.0  # still only if every gyro/accel axis' std over the baseline is below
-    # this many (modelled, i.e. scaled) white-noise sigmas per sample: slow motion the flow misses shows here;
-    # 10 x (5 x datasheet) lets running motors' vibration (eqvio, EuRoC V1_01) count as still
-    track_jitter_px: float = 0.0  # known frame-to-frame noise of a track position per axis, px (simulated tracks);
-    # the still-flow threshold is raised by the median flow this noise alone gives (1.18 * sqrt(2) * jitter)
-    static_window_s: float = 0.5  # IMU window a static start averages, s
-    static_gyro_std_max: float = 0.1  # gyro std in that window below this (and tiny flow) -> static, rad/s
-    static_accel_std_max: float = 0.6  # accel-norm std below this (motors vibrate), m/s^2
+    zero_velocity_flow_px: float = tunable(
+        0.3, "median flow over the baseline below this -> zero-velocity prior", unit="px"
+    )
+    zero_velocity_baseline_s: float = tunable(
+        0.5, "compare with the keyframe this long ago (motion grows with it, noise does not)", unit="s", gt=0
+    )
+    zero_velocity_sigma_mps: float = tunable(0.01, "zero-velocity prior", unit="m/s", gt=0)
+    # slow motion the flow misses shows in the IMU; 10 x (5 x datasheet) lets running motors' vibration
+    # (eqvio, EuRoC V1_01) count as still
+    zero_velocity_imu_sigmas: float = tunable(
+        10.0,
+        "still only if every gyro/accel axis' std over the baseline is below this many modelled (scaled) "
+        "white-noise sigmas per sample",
+        gt=0,
+    )
+    track_jitter_px: float = tunable(
+        0.0,
+        "known frame-to-frame noise of a track position per axis (simulated tracks); raises the still-flow "
+        "threshold by the median flow this noise alone gives",
+        unit="px",
+    )
+    static_window_s: float = tunable(0.5, "IMU window a static start averages", unit="s", gt=0)
+    static_gyro_std_max: float = tunable(
+        0.1, "gyro std in that window below this (and tiny flow) -> static start", unit="rad/s", gt=0
+    )
+    static_accel_std_max: float = tunable(0.6, "accel-norm std below this (motors vibrate)", unit="m/s^2", gt=0)
 
     @property
     def still_flow_px(self) -> float:
@@ -100,43 +141,49 @@ class StillnessConfig:
 
 
 @dataclass
-class MovingStartConfig:
+class MovingStartConfig(Tunables):
     """The visual-inertial alignment that starts the estimator while the body moves."""
 
-    init_window_s: float = 1.5  # frames the visual-inertial alignment uses, s
-    init_refine_iterations: int = 5  # smoother iterations over the aligned frames' tracks before they go out
-    init_min_parallax_px: float = 10.0  # parallax between the first alignment frame and its two-view partner, px
-    init_max_rotation_gap_deg: float = 20.0  # the two-view rotation may differ this much from the gyro's at zero
-    # bias, deg (bias up to 0.1 rad/s over 1.5 s: 9 deg, plus bas-relief); an essential matrix that decomposed
+    init_window_s: float = tunable(1.5, "frames the visual-inertial alignment uses", unit="s", gt=0)
+    init_refine_iterations: int = tunable(5, "smoother iterations over the aligned frames' tracks before they go out")
+    init_min_parallax_px: float = tunable(
+        10.0, "parallax between the first alignment frame and its two-view partner", unit="px", gt=0
+    )
+    # a gyro bias up to 0.1 rad/s over 1.5 s gives 9 deg, plus bas-relief; an essential matrix that decomposed
     # into nonsense is off by far more
-    init_bias_gyro_sigma: float = 0.1  # gyro bias prior of the start's bundle adjustment, rad/s (EuRoC: 0.077)
-    init_max_bias_gyro_sigma: float = 0.004  # a start whose window leaves the gyro bias less certain waits, rad/s:
+    init_max_rotation_gap_deg: float = tunable(
+        20.0, "the two-view rotation may differ this much from the gyro's at zero bias", unit="deg", gt=0
+    )
+    init_bias_gyro_sigma: float = tunable(0.1, "gyro bias prior of the start's bundle adjustment", unit="rad/s", gt=0)
     # a start on an uncertain bias diverges (`pytest tests/test_backend_eqvio.py -k in_flight` cuts the eqvio file)
+    init_max_bias_gyro_sigma: float = tunable(
+        0.004, "a start whose window leaves the gyro bias less certain than this waits", unit="rad/s", gt=0
+    )
 
 
 @dataclass
-class HealthConfig:
+class HealthConfig(Tunables):
     """What counts as divergence, and the priors a reset restarts the smoother with."""
 
-    max_bias_gyro: float = 0.3  # |b_g| above this means divergence, rad/s
-    max_bias_accel: float = 1.5  # |b_a| above this means divergence, m/s^2
-    max_speed_mps: float = 30.0  # |v| above this means divergence, m/s
-    reset_pose_sigma_rad: float = 0.01  # prior on the pose a reset restarts from, rad
-    reset_pose_sigma_m: float = 0.01  # m
-    reset_velocity_sigma_mps: float = 0.2  # m/s
+    max_bias_gyro: float = tunable(0.3, "|b_g| above this means divergence", unit="rad/s", gt=0)
+    max_bias_accel: float = tunable(1.5, "|b_a| above this means divergence", unit="m/s^2", gt=0)
+    max_speed_mps: float = tunable(30.0, "|v| above this means divergence", unit="m/s", gt=0)
+    reset_pose_sigma_rad: float = tunable(0.01, "prior on the pose a reset restarts from: rotation", unit="rad", gt=0)
+    reset_pose_sigma_m: float = tunable(0.01, "... and position", unit="m", gt=0)
+    reset_velocity_sigma_mps: float = tunable(0.2, "... and velocity", unit="m/s", gt=0)
 
 
 @dataclass
-class BackendConfig:
+class BackendConfig(Tunables):
     """Tunables of the sliding-window VIO. Defaults fit EuRoC-like data (20 Hz camera, 200 Hz IMU)."""
 
-    window: WindowConfig = field(default_factory=WindowConfig)  # sliding window / keyframes
-    vision: VisionConfig = field(default_factory=VisionConfig)  # observations, smart factors, landmarks
-    imu: ImuConfig = field(default_factory=ImuConfig)  # IMU noise model
-    priors: PriorConfig = field(default_factory=PriorConfig)  # start and window priors
-    stillness: StillnessConfig = field(default_factory=StillnessConfig)  # zero-velocity priors, static start
-    moving_start: MovingStartConfig = field(default_factory=MovingStartConfig)  # visual-inertial alignment
-    health: HealthConfig = field(default_factory=HealthConfig)  # divergence checks, reset priors
+    window: WindowConfig = section(WindowConfig, "sliding window and keyframes")
+    vision: VisionConfig = section(VisionConfig, "observations, smart factors, landmarks")
+    imu: ImuConfig = section(ImuConfig, "IMU noise model")
+    priors: PriorConfig = section(PriorConfig, "start and window priors")
+    stillness: StillnessConfig = section(StillnessConfig, "zero-velocity priors, static start")
+    moving_start: MovingStartConfig = section(MovingStartConfig, "visual-inertial alignment of a moving start")
+    health: HealthConfig = section(HealthConfig, "divergence checks, reset priors")
 
     def __post_init__(self) -> None:
         if self.moving_start.init_window_s >= self.window.lag_s:

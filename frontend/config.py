@@ -3,60 +3,78 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 from mdvio.frontend.motion_filter import DropRule
+from mdvio.tunables import Tunables, tunable
 
-VERIFY_REFERENCES = ("last", "first")
+ClassifierName = Literal["mdnet", "oracle", "none"]  # oracle: the label images of a synthetic sequence
+Descriptor = Literal["mdnet", "orb", "freak", "none"]
+VerifyReference = Literal["last", "first"]
+CLASSIFIERS: tuple[str, ...] = get_args(ClassifierName)
+DESCRIPTORS: tuple[str, ...] = get_args(Descriptor)
 
 
 @dataclass
-class FrontendConfig:
+class FrontendConfig(Tunables):
     """Every knob of the frontend pipeline."""
 
     # FAST detection
-    fast_threshold: int = 20  # FAST intensity difference, grey levels (0-255)
-    max_features: int = 200  # cap on live tracks per frame
-    grid_rows: int = 6  # bucketing grid (rows x cols) for an even spread
-    grid_cols: int = 8
-    min_distance_px: int = 12  # new corners keep this far from existing tracks, pixels
-    border_px: int = 16  # no corner closer to the image border, pixels (half a HardNet window)
-    redetect_ratio: float = 0.7  # detect new corners when live tracks < ratio * max_features
-    detect_interval_frames: int = 3  # ... but at most every this many frames (each detection runs MD-Net)
-    starved_ratio: float = 0.3  # ... unless live tracks < ratio * max_features: then detect at once
+    fast_threshold: int = tunable(20, "FAST intensity difference", unit="grey levels", le=255)
+    max_features: int = tunable(200, "cap on live tracks per frame", gt=0)
+    grid_rows: int = tunable(6, "rows of the bucketing grid that spreads corners evenly", gt=0)
+    grid_cols: int = tunable(8, "... and its columns", gt=0)
+    min_distance_px: int = tunable(12, "new corners keep this far from existing tracks", unit="px")
+    border_px: int = tunable(16, "no corner closer to the image border (half a HardNet window)", unit="px")
+    redetect_ratio: float = tunable(0.7, "detect new corners when live tracks < ratio * max_features", le=1)
+    detect_interval_frames: int = tunable(
+        3, "... but at most every this many frames (each detection runs MD-Net)", gt=0
+    )
+    starved_ratio: float = tunable(0.3, "... unless live tracks < ratio * max_features: then detect at once", le=1)
 
     # KLT tracking
-    klt_win_px: int = 21  # window side, pixels
-    klt_levels: int = 3  # pyramid levels above the base image
-    fb_max_px: float = 0.5  # forward-backward tolerance, pixels
+    klt_win_px: int = tunable(21, "KLT window side", unit="px", gt=0)
+    klt_levels: int = tunable(3, "pyramid levels above the base image")
+    fb_max_px: float = tunable(0.5, "forward-backward tolerance", unit="px", gt=0)
 
     # stereo (only when the caller gives a right image)
-    stereo_win_px: int = 15  # KLT window left -> right, pixels
-    stereo_max_epipolar_px: float = 1.5  # Sampson distance bound of a left/right pair, pixels
+    stereo_win_px: int = tunable(15, "KLT window left -> right", unit="px", gt=0)
+    stereo_max_epipolar_px: float = tunable(1.5, "Sampson distance bound of a left/right pair", unit="px", gt=0)
 
     # two-view RANSAC
-    ransac_threshold_px: float = 1.0  # Sampson distance bound, pixels (divided by the focal length)
-    ransac_confidence: float = 0.999  # success probability of the 5-point RANSAC
-    use_rotation_prior: bool = True  # use the IMU rotation (2-point RANSAC) when the caller gives it
+    ransac_threshold_px: float = tunable(1.0, "Sampson distance bound (divided by the focal length)", unit="px", gt=0)
+    ransac_confidence: float = tunable(0.999, "success probability of the 5-point RANSAC", gt=0, le=1)
+    use_rotation_prior: bool = tunable(True, "use the IMU rotation (2-point RANSAC) when the caller gives it")
 
     # classification (MD-Net or the label oracle) and the motion filter
-    classify_every_n: int = 5  # also classify on every n-th frame (re-check tracks); 0 = only when detecting
-    motion_filter: bool = True  # drop corners not classified static (False = ablation "off")
-    # drop a corner whose P(unstable) / P(moving) reaches these (both None: the paper's argmax rule); picked on
-    # half of CamVid val by bench/filter_rule_sweep.py, see frontend/motion_filter.py for why two bounds
-    drop_unstable_at: float | None = 0.75
-    drop_moving_at: float | None = 0.25
-    prob_smoothing: float = 0.5  # weight of the newest class probabilities when a track is re-classified (0-1]
+    classify_every_n: int = tunable(5, "also classify on every n-th frame (re-check tracks); 0 = only when detecting")
+    motion_filter: bool = tunable(True, "drop corners not classified static (false: the ablation's 'off')")
+    # both None: the paper's argmax rule; picked on half of CamVid val by bench/filter_rule_sweep.py, see
+    # frontend/motion_filter.py for why two bounds
+    drop_unstable_at: float | None = tunable(
+        0.75, "drop a corner whose P(unstable) reaches this; null: never for this class", le=1
+    )
+    drop_moving_at: float | None = tunable(
+        0.25, "drop a corner whose P(moving) reaches this; null: never (both null: argmax)", le=1
+    )
+    prob_smoothing: float = tunable(
+        0.5, "weight of the newest class probabilities when a track is re-classified", gt=0, le=1
+    )
 
     # descriptors, for track verification on classified frames
-    descriptor: str = "mdnet"  # mdnet | orb | freak | none
+    descriptor: Descriptor = tunable("mdnet", "descriptor verifying tracks: mdnet | orb | freak | none")
     # KLT tracks drift and views change as a track ages; a reference that follows the track is blind to both
     # (bench/bench_track_drift.py), but whether "first" buys accuracy depends on the weights and the bound
     # (bench/bench_pipeline_seeds.py), so the default keeps "last"
-    verify_reference: str = "last"  # last | first: compare with the track's last check or its first descriptor
-    descriptor_max_distance: float | None = None  # drop bound; None = the descriptor's own (MD-Net: L2 1.0)
+    verify_reference: VerifyReference = tunable(
+        "last", "compare with the track's last check (last) or its first descriptor (first)"
+    )
+    descriptor_max_distance: float | None = tunable(
+        None, "drop bound of the descriptor distance; null: the descriptor's own (MD-Net: L2 1.0)", gt=0
+    )
 
     # inference
-    torch_threads: int = 2  # torch.set_num_threads for MD-Net
+    torch_threads: int = tunable(2, "torch.set_num_threads for MD-Net", gt=0)
 
     @property
     def drop_rule(self) -> DropRule | None:

@@ -11,8 +11,8 @@ import cv2
 import numpy as np
 
 from mdvio.frontend.classifiers import ImageAnalysis
+from mdvio.frontend.config import DESCRIPTORS
 
-DESCRIPTOR_NAMES = ("mdnet", "orb", "freak", "none")
 KEYPOINT_SIZE_PX = 31.0  # ORB's default patch size; FREAK ignores it at scale 1
 
 
@@ -99,4 +99,4 @@ def make_descriptor(name: str) -> DescriptorExtractor | None:
         return OpenCvBinaryDescriptor("freak", max_distance=128.0)  # of 512 bits
     if name == "none":
         return None
-    raise ValueError(f"unknown descriptor {name!r}; choose one of {DESCRIPTOR_NAMES}")
+    raise ValueError(f"unknown descriptor {name!r}; choose one of {DESCRIPTORS}")

@@ -21,7 +21,7 @@ import torch
 
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
-from mdvio.frontend.config import VERIFY_REFERENCES, FrontendConfig
+from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
 from mdvio.frontend.fast import config_corners
 from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet
@@ -114,8 +114,6 @@ class Frontend:
         self.classifier = classifier
         self.descriptor = descriptor
         self.descriptor_net = descriptor_net
-        if self.config.verify_reference not in VERIFY_REFERENCES:
-            raise InputError(f"verify_reference {self.config.verify_reference!r}: choose one of {VERIFY_REFERENCES}")
         needs_net = descriptor is not None and descriptor.name == "mdnet"
         if needs_net and not isinstance(classifier, MDNetClassifier) and descriptor_net is None:
             raise MdvioError("--descriptor mdnet needs MD-Net: use the mdnet classifier or give descriptor_net")

@@ -10,7 +10,7 @@ import pytest
 
 from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
-from mdvio.errors import InputError
+from mdvio.errors import InvalidValueError
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.frontend import build_frontend
 
@@ -56,6 +56,6 @@ def test_verification_against_the_first_descriptor_drops_drifting_tracks(synthet
         assert drifting > 0.95
 
 
-def test_an_unknown_verification_reference_is_a_one_line_input_error():
-    with pytest.raises(InputError, match="verify_reference 'birth'"):
-        build_frontend(_camera(), FrontendConfig(verify_reference="birth"), "none")
+def test_an_unknown_verification_reference_is_refused_when_the_config_is_built():
+    with pytest.raises(InvalidValueError, match="verify_reference: 'birth' is not one of last, first"):
+        FrontendConfig(verify_reference="birth")

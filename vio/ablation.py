@@ -5,11 +5,13 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 from mdvio.eval.errors import MdvioError
 from mdvio.eval.evaluate import Comparison, compare
 from mdvio.eval.trajectory import Trajectory
 from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.frontend.config import Descriptor
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline import run_sequence
 from mdvio.vio.run_output import write_json_atomic
@@ -21,7 +23,7 @@ class Variant:
 
     name: str
     motion_filter: bool
-    descriptor: str
+    descriptor: Descriptor
 
 
 DESCRIPTORS = ("mdnet", "orb", "freak")
@@ -33,7 +35,7 @@ def parse_variant(key: str) -> Variant:
     descriptor, _, switch = key.partition("-")
     if descriptor not in DESCRIPTORS or switch not in ("on", "off"):
         raise MdvioError(f"variant {key!r}: expected <descriptor>-<on|off> with descriptor in {', '.join(DESCRIPTORS)}")
-    return Variant(f"{descriptor}, filter {switch}", switch == "on", descriptor)
+    return Variant(f"{descriptor}, filter {switch}", switch == "on", cast(Descriptor, descriptor))
 
 
 VARIANTS = tuple(parse_variant(k) for k in DEFAULT_VARIANTS)

@@ -1,17 +1,16 @@
 """The one built-in pipeline configuration: frontend + backend + run tunables, printable and overridable by YAML.
 
-`vio config --show` prints it as YAML with each tunable's comment (its meaning and unit, taken from the
-dataclass source); `vio run --config FILE` overrides any subset of it, nested as printed (the backend's tunables
+`vio config --show` prints it as YAML with each tunable's meaning and unit (field metadata: `mdvio.tunables`);
+`vio run --config FILE` overrides any subset of it, nested as printed (the backend's tunables
 by section: `backend: {imu: {imu_noise_scale: 4.0}}`). Unknown keys are user errors, and so is a backend key of the
-old flat layout (it names its section), which would otherwise change nothing.
+old flat layout (it names its section), which would otherwise change nothing. Values are checked once, when
+the sections are built: a type, a bound or a mode the field refuses is an error naming the file and the key.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import inspect
-import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,51 +18,50 @@ import yaml
 
 from mdvio.backend.config import BackendConfig
 from mdvio.errors import InputError, InvalidValueError
-from mdvio.frontend.config import FrontendConfig
-from mdvio.frontend.mdnet import DEFAULT_PRESET
+from mdvio.frontend.config import ClassifierName, FrontendConfig
+from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS
+from mdvio.tunables import Tunables, describe, section, tunable
 
 
 @dataclass
-class RunConfig:
+class RunConfig(Tunables):
     """Tunables of the `vio run` pipeline itself."""
 
-    classifier: str = "mdnet"  # mdnet | oracle (synthetic label images) | none
-    weights: str | None = None  # MD-Net weights file; None = the packaged default
-    preset: str = DEFAULT_PRESET  # MD-Net preset of the packaged weights: cpu-street | cpu-hires | cpu | cpu-fine
-    mdnet_input_scale: float | None = None  # image scale MD-Net runs at; None = its weights' own
-    stereo: bool = False  # also track into cam1 (EuRoC stereo): the right rays give tracks their depth
-    max_frames: int | None = None  # stop after this many camera frames; None = whole sequence
-    progress: bool = True  # show a progress bar on stderr
-    backend_process: bool = True  # backend in a child process, overlapping the frontend (same results as inline)
-    backend_lag_frames: int = 3  # the backend may run this many frames behind the frontend (evens out the stalls)
+    classifier: ClassifierName = tunable("mdnet", "corner classifier: mdnet | oracle (synthetic label images) | none")
+    weights: str | None = tunable(None, "MD-Net weights file; null: the packaged default")
+    preset: str = tunable(
+        DEFAULT_PRESET, f"MD-Net preset of the packaged weights: {' | '.join(PRESETS)}", choices=tuple(PRESETS)
+    )
+    mdnet_input_scale: float | None = tunable(
+        None, "image scale MD-Net runs at; null: its weights' own", ge=0.1, le=2.0
+    )
+    stereo: bool = tunable(False, "also track into cam1 (EuRoC stereo): the right rays give tracks their depth")
+    max_frames: int | None = tunable(None, "stop after this many camera frames; null: the whole sequence", gt=0)
+    progress: bool = tunable(True, "show a progress bar on stderr")
+    backend_process: bool = tunable(
+        True, "run the backend in a child process, overlapping the frontend (same results as inline)"
+    )
+    backend_lag_frames: int = tunable(
+        3, "the backend may run this many frames behind the frontend (evens out the stalls)"
+    )
 
 
 @dataclass
-class PipelineConfig:
+class PipelineConfig(Tunables):
     """Everything `vio run` can be told, in three sections."""
 
-    run: RunConfig = field(default_factory=RunConfig)
-    frontend: FrontendConfig = field(default_factory=FrontendConfig)
-    backend: BackendConfig = field(default_factory=BackendConfig)
-
-
-def _field_comments(cls: type) -> dict[str, str]:
-    """Trailing `# comment` of each field in the dataclass source (the tunable's meaning and unit)."""
-    try:
-        source = inspect.getsource(cls)
-    except (OSError, TypeError):
-        return {}
-    pattern = re.compile(r"^\s+(\w+)\s*:[^=#]*=[^#]*#\s*(.+)$")
-    return {m.group(1): m.group(2).strip() for m in map(pattern.match, source.splitlines()) if m}
+    run: RunConfig = section(RunConfig, "the run itself")
+    frontend: FrontendConfig = section(FrontendConfig, "corners, classification, tracking, verification")
+    backend: BackendConfig = section(BackendConfig, "the sliding-window estimator")
 
 
 def _section_yaml(section: Any, indent: str) -> list[str]:
-    """One line per field, `indent` deep; a field that is itself a section (the backend's) nests its fields."""
-    comments = _field_comments(type(section))
+    """One line per field, `indent` deep, with its documentation and unit; a sub-section nests its fields."""
     lines = []
     for f in dataclasses.fields(section):
         current = getattr(section, f.name)
-        comment = f"  # {comments[f.name]}" if f.name in comments else ""
+        text = describe(type(section), f)
+        comment = f"  # {text}" if text else ""
         if dataclasses.is_dataclass(current):
             lines += [f"{indent}{f.name}:{comment}", *_section_yaml(current, indent + "  ")]
             continue
@@ -91,7 +89,7 @@ def _moved_to(section: Any, key: str) -> str | None:
 
 
 def _apply(section: Any, values: dict, where: str) -> Any:
-    """A copy of `section` with `values` set (type-checked); built anew, so its `__post_init__` validates it."""
+    """A copy of `section` with `values` set, built anew so that its `__post_init__` checks every value."""
     known = {f.name: f for f in dataclasses.fields(section)}
     changes = {}
     for key, value in values.items():
@@ -107,17 +105,13 @@ def _apply(section: Any, values: dict, where: str) -> Any:
             if not isinstance(value, dict):
                 raise InputError(f"{where}.{key}: section {key!r} must be a mapping")
             value = _apply(current, value, f"{where}.{key}")
-        elif isinstance(current, bool) and not isinstance(value, bool):
-            raise InputError(f"{where}.{key}: expected true or false, got {value!r}")
-        elif isinstance(current, (int, float)) and not isinstance(current, bool):
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise InputError(f"{where}.{key}: expected a number, got {value!r}")
-            value = float(value) if isinstance(current, float) else value
+        elif isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)  # YAML's `4` for a float field
         changes[key] = value
     try:
         return dataclasses.replace(section, **changes)
-    except InvalidValueError as err:
-        raise InvalidValueError(f"{where}: {err}") from None
+    except InvalidValueError as err:  # its message starts with the field's name
+        raise InvalidValueError(f"{where}.{err}") from None
 
 
 def apply_overrides(config: PipelineConfig, overrides: dict, source: str = "config") -> PipelineConfig:
@@ -144,7 +138,11 @@ def load_config(path: str | Path | None = None) -> PipelineConfig:
     if not path.is_file():
         raise InputError(f"{path}: config file not found")
     try:
-        overrides = yaml.safe_load(path.read_text()) or {}
+        overrides = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except OSError as err:
+        raise InputError(f"{path}: cannot read ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise InputError(f"{path}: not UTF-8 text (byte {err.start})") from None
     except yaml.YAMLError as err:
         raise InputError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
     return apply_overrides(config, overrides, str(path))

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mdvio.errors import MdvioError
+from mdvio.errors import InvalidValueError, MdvioError
+from mdvio.frontend.config import CLASSIFIERS, DESCRIPTORS
 
 HELP = "Run visual-inertial odometry on a sequence; writes DIR/trajectory.txt (TUM) and DIR/report.json."
 
@@ -25,13 +26,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--descriptor",
-        choices=("mdnet", "orb", "freak", "none"),
+        choices=DESCRIPTORS,
         default=None,
         help="descriptor verifying tracks (default: mdnet)",
     )
     parser.add_argument(
         "--classifier",
-        choices=("mdnet", "oracle", "none"),
+        choices=CLASSIFIERS,
         default=None,
         help="corner classifier (default: mdnet; oracle reads synthetic label images)",
     )
@@ -54,7 +55,10 @@ def _config(args: argparse.Namespace):
         config.frontend.descriptor = args.descriptor
     for key in ("classifier", "weights", "max_frames"):
         if getattr(args, key) is not None:
-            setattr(config.run, key, getattr(args, key))
+            try:
+                setattr(config.run, key, getattr(args, key))
+            except InvalidValueError as err:  # the config's own check, worded for the flag
+                raise InvalidValueError(f"--{key.replace('_', '-')}: {str(err).partition(': ')[2]}") from None
     config.run.stereo = config.run.stereo or args.stereo
     config.run.progress = not args.quiet
     return config
