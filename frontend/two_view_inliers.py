@@ -20,9 +20,8 @@ from mdvio.frontend.fast import config_corners
 from mdvio.frontend.motion_filter import static_mask
 
 METHODS = ("mdnet-on", "mdnet-off", "orb", "freak")
-RANSAC_PX = 1.0
-RANSAC_CONFIDENCE = 0.999
 MIN_MATCHES = 8  # the fundamental matrix's 8-point minimum
+_PIPELINE = FrontendConfig()  # the table scores the pipeline's own RANSAC bound and confidence
 
 
 @dataclass
@@ -67,7 +66,7 @@ def inlier_ratio(a: FrameFeatures, b: FrameFeatures, binary: bool) -> tuple[floa
         return None, len(matches)
     pa = np.array([a.uv[m.queryIdx] for m in matches], np.float64)
     pb = np.array([b.uv[m.trainIdx] for m in matches], np.float64)
-    _, mask = cv2.findFundamentalMat(pa, pb, cv2.FM_RANSAC, RANSAC_PX, RANSAC_CONFIDENCE)
+    _, mask = cv2.findFundamentalMat(pa, pb, cv2.FM_RANSAC, _PIPELINE.ransac_threshold_px, _PIPELINE.ransac_confidence)
     return (float(mask.mean()) if mask is not None else 0.0), len(matches)
 
 

@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from mdvio.errors import InputError
+from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px
@@ -23,7 +24,7 @@ from mdvio.frontend.train.data import to_tensor
 
 THRESHOLDS_PX = (1, 3, 5)
 N_CORNERS = 500
-FAST_THRESHOLD = 20  # the pipeline's detector settings (frontend.fast)
+FAST_THRESHOLD = FrontendConfig().fast_threshold  # the pipeline's detector setting
 BORDER_PX = 20  # ORB drops keypoints closer than ~16 px to the border; keep one corner set for all methods
 METHODS = ("mdnet", "teacher", "orb", "sift")
 
