@@ -40,6 +40,8 @@ class FrontendConfig(Tunables):
     # stereo (only when the caller gives a right image)
     stereo_win_px: int = tunable(15, "KLT window left -> right", unit="px", gt=0)
     stereo_max_epipolar_px: float = tunable(1.5, "Sampson distance bound of a left/right pair", unit="px", gt=0)
+    # looser than the temporal one: the two exposures differ and the right image is only brightness-matched
+    stereo_fb_max_px: float = tunable(1.0, "forward-backward tolerance of a left -> right match", unit="px", gt=0)
 
     # two-view RANSAC
     ransac_threshold_px: float = tunable(1.0, "Sampson distance bound (divided by the focal length)", unit="px", gt=0)

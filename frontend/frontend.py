@@ -163,7 +163,9 @@ class Frontend:
                     xy,
                     self.stereo,
                     cfg.stereo_win_px,
-                    max_epipolar_px=cfg.stereo_max_epipolar_px,
+                    cfg.klt_levels,
+                    cfg.stereo_fb_max_px,
+                    cfg.stereo_max_epipolar_px,
                 )
             stats.stereo_matched = int(np.isfinite(xy_right).all(axis=1).sum())
         self.tracks.age += 1
@@ -332,7 +334,7 @@ def make_classifier(
     weights: str | Path | None = None,
     preset: str = DEFAULT_PRESET,
     labels_dir: str | Path | None = None,
-    torch_threads: int = 2,
+    torch_threads: int = FrontendConfig().torch_threads,
     random_init_seed: int | None = None,
     input_scale: float | None = None,
 ) -> Classifier | None:

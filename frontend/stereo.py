@@ -10,7 +10,10 @@ import cv2
 import numpy as np
 
 from mdvio.calib.camera import CameraModel
+from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.tracker import track_klt
+
+_DEFAULT = FrontendConfig()  # the defaults of a caller without a config are the pipeline's
 
 
 @dataclass(frozen=True)
@@ -58,10 +61,10 @@ def match_stereo(
     uv_left: np.ndarray,
     xy_left: np.ndarray,
     rig: StereoRig,
-    win_px: int = 15,
-    levels: int = 3,
-    fb_max_px: float = 1.0,
-    max_epipolar_px: float = 1.5,
+    win_px: int = _DEFAULT.stereo_win_px,
+    levels: int = _DEFAULT.klt_levels,
+    fb_max_px: float = _DEFAULT.stereo_fb_max_px,
+    max_epipolar_px: float = _DEFAULT.stereo_max_epipolar_px,
 ) -> np.ndarray:
     """The right camera's normalised coordinates `(N, 2)` of the left tracks (pixels `uv_left`, normalised
     `xy_left`), NaN where unmatched.

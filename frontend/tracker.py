@@ -5,16 +5,20 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from mdvio.frontend.config import FrontendConfig
+
+_DEFAULT = FrontendConfig()  # the defaults of a caller without a config are the pipeline's
+
 
 def track_klt(
     prev_image: np.ndarray,
     cur_image: np.ndarray,
     prev_uv: np.ndarray,
     predicted_uv: np.ndarray | None = None,
-    win_px: int = 21,
-    levels: int = 3,
-    fb_max_px: float = 0.5,
-    border_px: float = 8.0,
+    win_px: int = _DEFAULT.klt_win_px,
+    levels: int = _DEFAULT.klt_levels,
+    fb_max_px: float = _DEFAULT.fb_max_px,
+    border_px: float = _DEFAULT.border_px / 2,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Track `prev_uv` from `prev_image` into `cur_image`.
 
