@@ -4,8 +4,8 @@ What messy real data gets (each counted in `EurocSequence.warnings` under `"<sen
 - IMU longer than the images: kept whole, the pipeline crops;
 - a `data.csv` row whose image file is missing: skipped (`camN.missing_image`);
 - an image that does not decode: kept, `Frame.load()` returns None (the pipeline counts it);
-- duplicate timestamps: the first row kept (`.duplicate_timestamp`); backwards ones dropped (`.backwards_timestamp`);
 - malformed rows or NaN values: dropped (`.malformed_row`, `.nan_row`);
+- then the streams' checks and repairs (order, duplicates, gaps, overlap, physical limits): `datasets.stream_checks`;
 - no `state_groundtruth_estimate0/data.csv`: a TUM `groundtruth.txt` beside `mav0/` is used if present
   (`groundtruth.from_tum`), else `groundtruth` is None;
 - no `cam0` or `imu0`, an unreadable `data.csv` or a malformed `sensor.yaml`: InputError naming file and field.
@@ -24,8 +24,9 @@ import numpy as np
 
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml, read_euroc_imu_yaml
 from mdvio.calib.sensors import CameraSensor, ImuSensor
-from mdvio.datasets.euroc_csv import count, monotonic_mask, parse_numbers, read_rows
+from mdvio.datasets.euroc_csv import count, parse_numbers, read_rows
 from mdvio.datasets.euroc_groundtruth import GroundTruth, read_groundtruth
+from mdvio.datasets.stream_checks import StreamSummary, check_streams
 from mdvio.errors import InputError
 from mdvio.types import Frame, ImuBatch
 
@@ -54,6 +55,7 @@ class EurocSequence:
     groundtruth: GroundTruth | None
     warnings: Counter = field(default_factory=Counter)
     frame_lists: dict[int, list[Frame]] = field(default_factory=dict, repr=False)
+    streams: StreamSummary | None = None  # set by `check_streams`, which every reader ends with
 
     @property
     def mav0(self) -> Path:
@@ -88,44 +90,26 @@ def _require_dir(path: Path, what: str) -> Path:
 
 
 def _read_frames(cam_dir: Path, cam_id: int, warnings: Counter) -> list[Frame]:
-    """The frames listed in `camN/data.csv` whose image file exists, in time order."""
+    """The frames listed in `camN/data.csv` whose image file exists, in file order (`check_streams` orders them)."""
     sensor = cam_dir.name
     t_ns, fields = read_rows(cam_dir / "data.csv", 1, sensor, warnings)
     paths = [cam_dir / "data" / row[0] for row in fields]
     exists = np.array([p.is_file() for p in paths], dtype=bool)
     count(warnings, f"{sensor}.missing_image", (~exists).sum())
-    keep = np.flatnonzero(exists)
-    keep = keep[monotonic_mask(t_ns[keep], sensor, warnings)]
-    return [Frame(int(t_ns[i]), cam_id, str(paths[i]), loader=load_gray) for i in keep]
+    return [Frame(int(t_ns[i]), cam_id, str(paths[i]), loader=load_gray) for i in np.flatnonzero(exists)]
 
 
 def _read_imu(imu_dir: Path, sensor: ImuSensor, warnings: Counter) -> ImuBatch:
     """`imu0/data.csv` (t, w_x, w_y, w_z, a_x, a_y, a_z) in the body frame.
 
     A non-identity `T_B_I` rotates the samples into the body; its lever arm is ignored (the body is the IMU in
-    EuRoC and in everything mdvio writes).
+    EuRoC and in everything mdvio writes). In file order: `check_streams` orders the samples.
     """
     name = imu_dir.name
     t_ns, fields = read_rows(imu_dir / "data.csv", 6, name, warnings)
     t_ns, values = parse_numbers(t_ns, fields, 6, name, warnings)
-    keep = monotonic_mask(t_ns, name, warnings)
     R_B_I = sensor.T_B_I[:3, :3]
-    return ImuBatch(t_ns[keep], values[keep, :3] @ R_B_I.T, values[keep, 3:6] @ R_B_I.T)
-
-
-def _check_not_empty(sequence: EurocSequence) -> None:
-    if len(sequence.imu) < 2:
-        raise InputError(f"{sequence.mav0 / 'imu0' / 'data.csv'}: fewer than 2 usable IMU samples")
-    for cam, frames in sequence.frame_lists.items():
-        if not frames:
-            raise InputError(f"{sequence.mav0 / f'cam{cam}' / 'data.csv'}: no usable frames")
-
-
-def _count_frames_outside_imu(sequence: EurocSequence) -> None:
-    t0, t1 = sequence.imu.t_ns[0], sequence.imu.t_ns[-1]
-    for cam, frames in sequence.frame_lists.items():
-        t_ns = np.array([f.t_ns for f in frames])
-        count(sequence.warnings, f"cam{cam}.frame_outside_imu", ((t_ns < t0) | (t_ns > t1)).sum())
+    return ImuBatch(t_ns, values[:, :3] @ R_B_I.T, values[:, 3:6] @ R_B_I.T)
 
 
 def open_euroc(root: str | Path) -> EurocSequence:
@@ -151,8 +135,7 @@ def open_euroc(root: str | Path) -> EurocSequence:
         warnings=warnings,
         frame_lists=frame_lists,
     )
-    _check_not_empty(sequence)
-    _count_frames_outside_imu(sequence)
+    check_streams(sequence)
     for kind, n in sorted(warnings.items()):
         logger.warning("%s: %s x %d", mav0, kind, n)
     return sequence
