@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mdvio.errors import InputError
+from mdvio.errors import InputError, not_text_error
 
 
 def count(warnings: Counter, key: str, n: int) -> None:
@@ -30,6 +30,8 @@ def read_rows(path: Path, n_values: int, sensor: str, warnings: Counter) -> tupl
         lines = path.read_text().splitlines()
     except OSError as err:
         raise InputError(f"{path}: cannot read ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise not_text_error(path, err) from None
     t_ns, fields = [], []
     for line in lines:
         line = line.strip()

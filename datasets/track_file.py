@@ -8,13 +8,14 @@ The file mixes three row types under one header: `meta` (key, value), `imu` (gyr
 from __future__ import annotations
 
 import csv
+import io
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from mdvio.errors import InputError
+from mdvio.errors import InputError, not_text_error
 from mdvio.eval.trajectory_io import rotations_from_quat
 from mdvio.types import FrameObservations, ImuBatch
 
@@ -104,20 +105,25 @@ def read_track_file(path: str | os.PathLike) -> TrackFile:
     imu_t_rows: list[int] = []
     imu_v_rows: list[list[float]] = []
     feats: list[tuple[int, int, int, float, float]] = []
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        if not reader.fieldnames or "row_type" not in reader.fieldnames:
-            raise InputError(f"{path}: not a track replay file (no row_type column)")
-        for line, row in enumerate(reader, start=2):
-            kind = row["row_type"]
-            if kind == "meta":
-                meta[row["key"]] = row["value"]
-            elif kind == "imu":
-                imu_t_rows.append(_t_ns(row["t_abs"], path, line))
-                imu_v_rows.append(_floats(row, _IMU_COLUMNS, path, line))
-            elif kind == "vision_feature":
-                f_idx, lm, u, v = _floats(row, _FEATURE_COLUMNS, path, line)
-                feats.append((int(f_idx), _t_ns(row["t_abs"], path, line), int(lm), u, v))
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise InputError(f"{path}: cannot read ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise not_text_error(path, err) from None
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    if not reader.fieldnames or "row_type" not in reader.fieldnames:
+        raise InputError(f"{path}: not a track replay file (no row_type column)")
+    for line, row in enumerate(reader, start=2):
+        kind = row["row_type"]
+        if kind == "meta":
+            meta[row["key"]] = row["value"]
+        elif kind == "imu":
+            imu_t_rows.append(_t_ns(row["t_abs"], path, line))
+            imu_v_rows.append(_floats(row, _IMU_COLUMNS, path, line))
+        elif kind == "vision_feature":
+            f_idx, lm, u, v = _floats(row, _FEATURE_COLUMNS, path, line)
+            feats.append((int(f_idx), _t_ns(row["t_abs"], path, line), int(lm), u, v))
     if meta.get("measurement_space", "normalized") != "normalized":
         raise InputError(f"{path}: measurement_space {meta['measurement_space']!r}, only 'normalized' is supported")
     if len(imu_t_rows) < 2 or not feats:

@@ -14,6 +14,7 @@ from typing import TextIO
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from mdvio.errors import OutputError, not_text_error
 from mdvio.eval.errors import TrajectoryFileError
 from mdvio.eval.geodesy import geodetic_to_enu
 from mdvio.eval.trajectory import Trajectory
@@ -41,24 +42,29 @@ def _read_table(path: Path) -> _Table:
     rows: list[list[float]] = []
     numbers: list[int] = []
     ncols: int | None = None
-    with path.open() as f:
-        for lineno, raw in enumerate(f, start=1):
-            line = raw.strip()
-            if not line:
-                continue
-            if line.startswith("#") or (not rows and re.match(r"^[A-Za-z_\"]", line)):
-                header = header or line.lstrip("#").strip()
-                continue
-            tokens = [t for t in _SPLIT.split(line) if t]
-            if ncols is None:
-                ncols, comma = len(tokens), "," in line
-            elif len(tokens) != ncols:
-                raise TrajectoryFileError(f"{path}:{lineno}: {len(tokens)} columns, expected {ncols}")
-            try:
-                rows.append([float(t) for t in tokens])
-            except ValueError:
-                raise TrajectoryFileError(f"{path}:{lineno}: not a number in {line[:60]!r}") from None
-            numbers.append(lineno)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise TrajectoryFileError(f"{path}: cannot read ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise TrajectoryFileError(str(not_text_error(path, err))) from None
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("#") or (not rows and re.match(r"^[A-Za-z_\"]", line)):
+            header = header or line.lstrip("#").strip()
+            continue
+        tokens = [t for t in _SPLIT.split(line) if t]
+        if ncols is None:
+            ncols, comma = len(tokens), "," in line
+        elif len(tokens) != ncols:
+            raise TrajectoryFileError(f"{path}:{lineno}: {len(tokens)} columns, expected {ncols}")
+        try:
+            rows.append([float(t) for t in tokens])
+        except ValueError:
+            raise TrajectoryFileError(f"{path}:{lineno}: not a number in {line[:60]!r}") from None
+        numbers.append(lineno)
     if not rows:
         raise TrajectoryFileError(f"{path}: no poses in file")
     table = np.asarray(rows, dtype=float)
@@ -229,10 +235,13 @@ class TumWriter:
         self.count = 0
 
     def __enter__(self) -> TumWriter:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = self.path.open("w")
-        self._file.write(self.HEADER)
-        self._file.flush()
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = self.path.open("w")
+            self._file.write(self.HEADER)
+            self._file.flush()
+        except OSError as err:
+            raise OutputError(f"{self.path}: cannot write ({err.strerror})") from None
         return self
 
     def write(self, t_s: float, T_W_B: np.ndarray) -> None:
@@ -240,8 +249,11 @@ class TumWriter:
         if self._file is None:
             self.__enter__()
         assert self._file is not None  # opened by __enter__
-        self._file.write(_tum_line(t_s, np.asarray(T_W_B, dtype=float)))
-        self._file.flush()
+        try:
+            self._file.write(_tum_line(t_s, np.asarray(T_W_B, dtype=float)))
+            self._file.flush()
+        except OSError as err:
+            raise OutputError(f"{self.path}: cannot write ({err.strerror})") from None
         self.count += 1
 
     def close(self) -> None:
@@ -251,8 +263,11 @@ class TumWriter:
         file keeps `count` (the report's `poses_written`) equal to what is on disk.
         """
         if self._file is not None:
-            self._file.close()
-            self._file = None
+            file, self._file = self._file, None
+            try:
+                file.close()
+            except OSError as err:
+                raise OutputError(f"{self.path}: cannot write ({err.strerror})") from None
             with self.path.open() as f:
                 self.count = sum(1 for line in f if line.strip() and not line.startswith("#"))
 

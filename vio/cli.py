@@ -1,4 +1,7 @@
-"""The `vio` command: parses flags, dispatches to a sub-command module, turns user errors into one line."""
+"""The `vio` command: parses flags, dispatches to a sub-command module, turns user errors into one line.
+
+Exit codes: 0 done, 2 a refused input or an unwritable output (`MdvioError`, or an OSError about a named file),
+3 a run that ended without a usable estimate (`EstimateFailedError`), 130 interrupted."""
 
 from __future__ import annotations
 
@@ -66,6 +69,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args._run(args) or 0)
     except MdvioError as err:
         print(f"vio {args.command}: error: {err}", file=sys.stderr)
+        return err.exit_code
+    except OSError as err:
+        if err.filename is None:  # not about a file the user named or one we write: a bug, keep its traceback
+            raise
+        print(f"vio {args.command}: error: {err.filename}: {err.strerror}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"vio {args.command}: interrupted", file=sys.stderr)

@@ -2,11 +2,14 @@
 as each leaves the sliding window, and a `report.json` that is valid at any stop.
 
 Ctrl-C, SIGTERM and crashes all end in the same `finally`: the poses already written stay, and the report says
-how the run ended (`status`: ok, interrupted or crashed: ...).
+how the run ended (`status`: ok, failed or diverged (`EstimateFailedError`, with its `failure_reason`), interrupted
+or crashed: ...). A file that cannot be written (full disk, read-only) is an `OutputError` naming it; a report that
+cannot be finished is removed rather than left saying "running".
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -18,16 +21,23 @@ from typing import Any
 
 import numpy as np
 
+from mdvio.errors import EstimateFailedError, OutputError
 from mdvio.eval.trajectory_io import TumWriter
 from mdvio.types import StateEstimate
 from mdvio.vio.interrupts import raise_interrupt
 
 
 def write_json_atomic(path: Path, data: dict) -> None:
-    """Write JSON through a temporary file and a rename, so a reader never sees half a report."""
+    """Write JSON through a temporary file and a rename, so a reader never sees half a report; OutputError (and no
+    temporary file left) when it cannot be written."""
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+        os.replace(tmp, path)
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise OutputError(f"{path}: cannot write ({err.strerror})") from None
 
 
 def _json_default(value: object) -> object:
@@ -67,13 +77,21 @@ class RunOutput:
         return self.out_dir / "report.json"
 
     def __enter__(self) -> RunOutput:
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.writer.__enter__()
-        self.smoothed_writer.__enter__()
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            self.writer.__enter__()
+            self.smoothed_writer.__enter__()
+        except OSError as err:
+            raise OutputError(f"{err.filename or self.out_dir}: cannot write ({err.strerror})") from None
         self._tic = time.perf_counter()
         self.report["status"] = "running"
         self._old_sigterm = signal.signal(signal.SIGTERM, raise_interrupt)
-        self.save()
+        try:
+            self.save()
+        except BaseException:
+            self._close_writers()
+            signal.signal(signal.SIGTERM, self._old_sigterm or signal.SIG_DFL)
+            raise
         return self
 
     def write(self, state: StateEstimate) -> None:
@@ -99,11 +117,26 @@ class RunOutput:
     def __exit__(self, exc_type: type | None, exc: BaseException | None, tb: object) -> None:
         if exc_type is None:
             self.report["status"] = "ok"
+        elif isinstance(exc, EstimateFailedError):
+            self.report["status"] = exc.status
+            self.report["failure_reason"] = exc.reason
         elif issubclass(exc_type, KeyboardInterrupt):
             self.report["status"] = "interrupted"
         else:
             self.report["status"] = f"crashed: {exc_type.__name__}: {exc}"
         signal.signal(signal.SIGTERM, self._old_sigterm or signal.SIG_DFL)
-        self.writer.close()
-        self.smoothed_writer.close()
-        self.save()
+        try:
+            self._close_writers()
+            self.save()
+        except (OSError, OutputError):
+            with contextlib.suppress(OSError):  # a report that says "running" after the run ended would lie
+                self.report_path.unlink(missing_ok=True)
+            if exc_type is None or not issubclass(exc_type, OutputError):
+                raise
+
+    def _close_writers(self) -> None:
+        try:
+            self.writer.close()
+            self.smoothed_writer.close()
+        except OSError as err:
+            raise OutputError(f"{self.out_dir}: cannot write the trajectory ({err.strerror})") from None
