@@ -24,6 +24,7 @@ from gtsam.symbol_shorthand import B, V, X
 
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.estimator_stats import EstimatorStats
+from mdvio.backend.imu_gaps import imu_gap_between
 from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
 from mdvio.backend.initialization import Initializer, InitResult, anchored
 from mdvio.backend.keyframes import KeyframePolicy
@@ -33,6 +34,7 @@ from mdvio.backend.smoothed_output import SmoothedOutput, state_estimate, window
 from mdvio.backend.stillness import StillnessDetector
 from mdvio.backend.window_priors import WindowPriors
 from mdvio.calib.imu_noise import ImuNoise
+from mdvio.datasets.stream_checks import IMU_SPLIT_GAP_S
 from mdvio.types import FrameObservations, ImuBatch, StateEstimate
 
 # The focal length (px) for callers with no camera calibration to take it from: the simulated scenarios and tests
@@ -88,6 +90,10 @@ class VioEstimator:
         self.kf_t_s: dict[int, float] = {}
         self.last_kf_obs: FrameObservations | None = None
         self.smoother: gtsam.IncrementalFixedLagSmoother | None = None
+        self.estimate = gtsam.Values()  # the window's values: empty until the first start (`finish` may come first)
+        self.prev_frame_t_ns: int | None = None
+        self.gap_end_ns = np.iinfo(np.int64).min  # the end of the last IMU gap the run was split at
+        self.frames_in_imu_gap = 0
 
     # ------------------------------------------------------------------ public API
 
@@ -108,6 +114,8 @@ class VioEstimator:
         """Process one camera frame; returns the estimates it produced (none before initialization)."""
         if self.t0_ns is None:
             self.t0_ns = obs.t_ns
+        if self._split_at_imu_gap(obs):
+            return []
         if self.smoother is None:
             result = self.initializer.add_frame(obs, self.imu)
             return self._start(result) if result is not None else []
@@ -156,9 +164,32 @@ class VioEstimator:
             "smoothed_keyframes": self.output.n_smoothed,
             "failures": self.failures.events,
             "resets": self.failures.n_resets,
+            "frames_in_imu_gap": self.frames_in_imu_gap,
+            "initialized_at_end": self.initialized,
         }
 
     # ------------------------------------------------------------------ start / reset
+
+    def _split_at_imu_gap(self, obs: FrameObservations) -> bool:
+        """Split the run at an IMU gap since the previous frame: the estimate so far is closed (its window's
+        keyframes released as smoothed) and a new one initialises after the gap. True for a frame inside the gap,
+        which has no IMU to place it with."""
+        prev, self.prev_frame_t_ns = self.prev_frame_t_ns, obs.t_ns
+        if prev is not None:
+            gap = imu_gap_between(self.imu, prev, obs.t_ns, round(IMU_SPLIT_GAP_S * 1e9))
+            if gap is not None and gap[1] > self.gap_end_ns:
+                self.gap_end_ns = gap[1]
+                detail = f"no IMU for {(gap[1] - gap[0]) * 1e-9:.3f} s"
+                if self.smoother is not None:
+                    self.output.release_all(self.estimate)
+                    self._reinitialize(obs, detail, kind="imu_gap")
+                else:
+                    self.failures.record(self._rel_s(obs.t_ns), "imu_gap", detail, "restart initialization")
+                    self.initializer = Initializer(self.T_B_C, self.focal_px, self.gravity, self.cfg, self.imu_sigmas)
+        if obs.t_ns < self.gap_end_ns:
+            self.frames_in_imu_gap += 1
+            return True
+        return False
 
     def _rel_s(self, t_ns: int) -> float:
         assert self.t0_ns is not None, "t0_ns is set by the first add_frame"

@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from mdvio.backend.imu_gaps import imu_gap_between
 from mdvio.datasets.euroc import EurocSequence, open_euroc
+from mdvio.datasets.stream_checks import IMU_SPLIT_GAP_S, check_streams
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.frontend import FrameStats, Frontend, build_frontend, summarize
 from mdvio.frontend.stereo import StereoRig
@@ -28,7 +30,9 @@ from mdvio.vio.filter_watch import FilterWatch
 from mdvio.vio.gyro_prior import body_rotation, camera_rotation
 from mdvio.vio.kept_true_class import KeptTrueClass
 from mdvio.vio.prefetch import Prefetcher, load_pair
+from mdvio.vio.run_health import run_health
 from mdvio.vio.run_output import RunOutput
+from mdvio.vio.run_verdict import run_verdict
 from mdvio.vio.stage_times import StageTimes
 
 log = logging.getLogger(__name__)
@@ -75,6 +79,16 @@ def _frame_pairs(seq: EurocSequence, config: PipelineConfig) -> list[tuple[Frame
         raise InputError(f"{seq.mav0}: --stereo needs a second camera (mav0/cam1), and there is none")
     right = {f.t_ns: f for f in seq.frames(1)}
     return [(f, right.get(f.t_ns)) for f in left]
+
+
+def _checked_pairs(seq: EurocSequence, config: PipelineConfig) -> list[tuple[Frame, Frame | None]]:
+    """The frame pairs to run, after the streams' checks (a sequence from any reader gets them here, once);
+    InputError, before any output exists, when there is nothing to run."""
+    if seq.streams is None:
+        check_streams(seq)
+    if config.run.max_frames is not None and config.run.max_frames < 1:
+        raise InputError(f"max_frames is {config.run.max_frames}: a run needs at least 1 frame")
+    return _frame_pairs(seq, config)
 
 
 class _Loop:
@@ -133,7 +147,7 @@ class _Loop:
             return
         t_ns = frame.t_ns + self.shift_ns
         prior = None
-        if self.prev_t_ns is not None:
+        if self.prev_t_ns is not None and not self._imu_gap_since_previous(t_ns):
             R_B0_B1 = body_rotation(self.seq.imu, self.prev_t_ns, t_ns, self._bias_for_frontend())
             prior = camera_rotation(R_B0_B1, self.T_B_C)
         self.times.current = "frontend"
@@ -159,6 +173,11 @@ class _Loop:
             self.last_save = time.perf_counter()
         self.prev_t_ns = t_ns
         self.counts["frames_processed"] += 1
+
+    def _imu_gap_since_previous(self, t_ns: int) -> bool:
+        """Whether the IMU has a hole since the previous frame: its rotation is then no prior for the tracker."""
+        assert self.prev_t_ns is not None
+        return imu_gap_between(self.seq.imu, self.prev_t_ns, t_ns, round(IMU_SPLIT_GAP_S * 1e9)) is not None
 
     def drain(self) -> None:
         """Wait for every frame the backend still has and write their poses."""
@@ -208,6 +227,7 @@ class _Loop:
         frontend["track_length_frames"] = self.track_lengths.summary()
         if self.kept_true_class is not None:
             frontend["kept_true_class"] = self.kept_true_class.summary()
+        backend = self.backend.report(self.wait_s)
         return {
             "frames_processed": self.counts["frames_processed"],
             "undecodable_images": self.counts["undecodable_image"],
@@ -215,7 +235,8 @@ class _Loop:
             "realtime_factor": round(duration_s / wall, 3) if wall > 0 else None,
             "stages_ms": self.times.summary(),
             "frontend": frontend,
-            "backend": self.backend.report(self.wait_s),
+            "backend": backend,
+            "health": run_health(self.seq, self.counts, backend),
         }
 
 
@@ -233,7 +254,7 @@ def run_sequence(
     `seq`: the folder already opened by the caller (it is then not read again)."""
     config = config or PipelineConfig()
     seq = seq or open_euroc(sequence)
-    pairs = _frame_pairs(seq, config)
+    pairs = _checked_pairs(seq, config)
     frames = [left for left, _ in pairs]
     duration = _sequence_duration_s(frames)
     base = {
@@ -267,4 +288,8 @@ def run_sequence(
             finally:
                 out.report.update(loop.summary(duration))
                 loop.backend.close()
+        out.report["poses_written"] = out.writer.count
+        failure = run_verdict(out.report)
+        if failure is not None:  # the report says why (status, failure_reason); the CLI prints it and exits 3
+            raise failure
     return out.report

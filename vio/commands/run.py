@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mdvio.errors import MdvioError
+from mdvio.errors import InvalidValueError, MdvioError
 
 HELP = "Run visual-inertial odometry on a sequence; writes DIR/trajectory.txt (TUM) and DIR/report.json."
 
@@ -47,6 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _config(args: argparse.Namespace):
     from mdvio.vio.config import load_config
 
+    if args.max_frames is not None and args.max_frames < 1:
+        raise InvalidValueError(f"--max-frames {args.max_frames}: a run needs at least 1 frame")
     config = load_config(args.config)
     if args.motion_filter is not None:
         config.frontend.motion_filter = args.motion_filter == "on"
@@ -60,13 +62,11 @@ def _config(args: argparse.Namespace):
     return config
 
 
-def _run_folder(sequence: Path, out: Path, config, plot: bool) -> dict:
-    from mdvio.datasets.euroc import open_euroc
+def _run_folder(sequence: Path, seq, out: Path, config, plot: bool) -> dict:
     from mdvio.vio.pipeline import run_sequence
     from mdvio.vio.run_output import write_json_atomic
     from mdvio.vio.run_scoring import score_run
 
-    seq = open_euroc(sequence)  # read once: the run and its scoring share it
     report = run_sequence(sequence, out, config, seq)
     truth = seq.groundtruth
     report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
@@ -86,11 +86,17 @@ def run(args: argparse.Namespace) -> int:
     if not sequence.exists():
         raise MdvioError(f"{sequence}: no such file or folder")
     config = _config(args)
-    from mdvio.vio.output_folder import staged_output
+    from mdvio.vio.output_folder import check_output_folder, staged_output
 
+    seq = None
+    if sequence.is_dir():  # read (and its streams checked) once, before anything is written
+        from mdvio.datasets.euroc import open_euroc
+
+        check_output_folder(out, args.overwrite)  # a refused --out is said before a long read
+        seq = open_euroc(sequence)
     with staged_output(out, args.overwrite) as staging:
-        if sequence.is_dir():
-            report = _run_folder(sequence, staging, config, args.plot)
+        if seq is not None:
+            report = _run_folder(sequence, seq, staging, config, args.plot)
         else:
             from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
 
