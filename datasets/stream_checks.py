@@ -38,9 +38,10 @@ MAX_OUT_OF_RANGE_SHARE = 0.01
 # A stream with more than this share of its rows out of order was written in another order (sorted back); below
 # it, the backwards rows are glitches (dropped: their stamps cannot be trusted).
 SORT_IF_UNORDERED_SHARE = 0.1
-# Holding one IMU sample across a longer hole invents motion (0.5 a t^2 of any unmodelled acceleration): the run is
-# split there instead. Shorter holes (a few dropped samples) are integrated as the preintegration always does.
-IMU_SPLIT_GAP_S = 0.2
+# Holding one IMU sample across a longer hole invents motion (0.5 a t^2 of any unmodelled acceleration, growing
+# with the square of the hole): the run is split there instead. Shorter holes (dropped samples, a short stall) are
+# integrated as the preintegration always does; the visual factors around them absorb the error.
+IMU_SPLIT_GAP_S = 0.5
 # Holes longer than this many median sample periods are counted as short gaps (dropped samples).
 SHORT_GAP_PERIODS = 3.0
 # An accelerometer at rest reads gravity and none is in free fall for a whole sequence: below this it is not working.

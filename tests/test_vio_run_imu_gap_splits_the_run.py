@@ -13,7 +13,6 @@ import pytest
 
 from mdvio.backend.imu_gaps import imu_gap_between
 from mdvio.datasets.euroc import open_euroc
-from mdvio.datasets.stream_checks import IMU_SPLIT_GAP_S
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.types import ImuBatch
 from mdvio.vio.cli import main
@@ -41,7 +40,7 @@ def _with_imu_hole(tmp_path: Path) -> tuple[Path, int, int]:
 def test_imu_gap_between_finds_only_holes_longer_than_the_limit():
     t_ns = np.array([0, 5, 10, 400, 405], dtype=np.int64) * 1_000_000
     imu = ImuBatch(t_ns, np.zeros((5, 3)), np.zeros((5, 3)))
-    limit = round(IMU_SPLIT_GAP_S * 1e9)
+    limit = 200_000_000
     assert imu_gap_between(imu, 0, 8_000_000, limit) is None
     assert imu_gap_between(imu, 6_000_000, 402_000_000, limit) == (10_000_000, 400_000_000)
     assert imu_gap_between(imu, 100_000_000, 200_000_000, limit) == (10_000_000, 400_000_000)  # inside the hole
