@@ -47,6 +47,32 @@ def read_kalibr_camchain(path: str | Path, default_rate_hz: float = EUROC_CAM0_R
     return [_read_kalibr_camera(doc[name], f"{path}: {name}", name, default_rate_hz) for name in names]
 
 
+def read_kalibr_camchain_topics(path: str | Path) -> list[str | None]:
+    """The `rostopic` of each camera of a Kalibr camchain, in `cam0, cam1, ...` order (None where absent)."""
+    path = Path(path)
+    doc = load_yaml(path)
+    names = sorted((k for k in doc if k.startswith("cam") and k[3:].isdigit()), key=lambda k: int(k[3:]))
+    return [_topic_of(doc[name], f"{path}: {name}") for name in names]
+
+
+def read_kalibr_imu_topic(path: str | Path) -> str | None:
+    """The `rostopic` of a Kalibr `imu.yaml` (flat or an `imu0:` block), None where absent."""
+    path = Path(path)
+    doc = load_yaml(path)
+    if "imu0" in doc and isinstance(doc["imu0"], dict):
+        return _topic_of(doc["imu0"], f"{path}: imu0")
+    return _topic_of(doc, str(path))
+
+
+def _topic_of(entry: object, where: str) -> str | None:
+    if not isinstance(entry, dict) or "rostopic" not in entry:
+        return None
+    topic = entry["rostopic"]
+    if not isinstance(topic, str) or not topic.strip():
+        raise InputError(f"{where}: field 'rostopic' must be a topic name, got {topic!r}")
+    return topic.strip()
+
+
 def _format_matrix_rows(T: np.ndarray, indent: str) -> str:
     return "".join(f"{indent}- {fmt_list(row)}\n" for row in np.asarray(T, dtype=float))
 

@@ -31,7 +31,7 @@ from mdvio.types import Frame, ImuBatch
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["EurocSequence", "GroundTruth", "load_gray", "open_euroc"]
+__all__ = ["EurocSequence", "GroundTruth", "count_frames_outside_imu", "load_gray", "open_euroc"]
 
 
 def load_gray(path: str) -> np.ndarray | None:
@@ -44,9 +44,14 @@ def load_gray(path: str) -> np.ndarray | None:
 
 @dataclass
 class EurocSequence:
-    """A sequence as read from disk: calibration, all IMU samples, frame lists per camera, ground truth."""
+    """A sequence as read from disk: calibration, all IMU samples, frame lists per camera, ground truth.
 
-    root: Path  # the folder holding mav0/
+    `source` is `"euroc"` for a folder or `"bag"` for a ROS bag (`datasets.ros_bag`), whose `root` is the bag
+    and which has no `mav0/` folder (so no label images); `inputs` says where each stream came from (topics,
+    calibration files), for the report.
+    """
+
+    root: Path  # the folder holding mav0/, or the bag
     cam0: CameraSensor
     cam1: CameraSensor | None
     imu_sensor: ImuSensor
@@ -54,11 +59,19 @@ class EurocSequence:
     groundtruth: GroundTruth | None
     warnings: Counter = field(default_factory=Counter)
     frame_lists: dict[int, list[Frame]] = field(default_factory=dict, repr=False)
+    source: str = "euroc"
+    inputs: dict[str, str] = field(default_factory=dict)
 
     @property
     def mav0(self) -> Path:
-        """The `mav0/` folder."""
-        return self.root / "mav0"
+        """The `mav0/` folder; for a bag, the bag itself (what messages about the sequence name)."""
+        return self.root / "mav0" if self.source == "euroc" else self.root
+
+    @property
+    def labels_dir(self) -> Path | None:
+        """The motion-label images of cam0 (`mav0/cam0/labels`, as `vio synth` writes), None where there are none."""
+        labels = self.mav0 / "cam0" / "labels"
+        return labels if self.source == "euroc" and labels.is_dir() else None
 
     def camera(self, cam: int = 0) -> CameraSensor:
         """The calibration of camera `cam` (0 or 1); InputError when the sequence has no such camera."""
@@ -121,10 +134,12 @@ def _check_not_empty(sequence: EurocSequence) -> None:
             raise InputError(f"{sequence.mav0 / f'cam{cam}' / 'data.csv'}: no usable frames")
 
 
-def _count_frames_outside_imu(sequence: EurocSequence) -> None:
+def count_frames_outside_imu(sequence: EurocSequence) -> None:
+    """Count (`camN.frame_outside_imu`) the frames whose stamp on the IMU clock lies outside the IMU samples."""
     t0, t1 = sequence.imu.t_ns[0], sequence.imu.t_ns[-1]
     for cam, frames in sequence.frame_lists.items():
-        t_ns = np.array([f.t_ns for f in frames])
+        shift_ns = round(sequence.camera(cam).timeshift_cam_imu_s * 1e9)  # t_imu = t_cam + shift
+        t_ns = np.array([f.t_ns for f in frames]) + shift_ns
         count(sequence.warnings, f"cam{cam}.frame_outside_imu", ((t_ns < t0) | (t_ns > t1)).sum())
 
 
@@ -152,7 +167,7 @@ def open_euroc(root: str | Path) -> EurocSequence:
         frame_lists=frame_lists,
     )
     _check_not_empty(sequence)
-    _count_frames_outside_imu(sequence)
+    count_frames_outside_imu(sequence)
     for kind, n in sorted(warnings.items()):
         logger.warning("%s: %s x %d", mav0, kind, n)
     return sequence

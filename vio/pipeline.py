@@ -50,7 +50,8 @@ _INTERRUPTED_WAIT_S = 15.0  # after Ctrl-C, how long a silent backend may keep t
 
 def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
     run = config.run
-    labels = seq.mav0 / "cam0" / "labels" if run.classifier == "oracle" else None
+    # a folder without labels gets the oracle's own "not found" error; a bag has no label images at all
+    labels = seq.mav0 / "cam0" / "labels" if run.classifier == "oracle" and seq.source == "euroc" else None
     frontend = build_frontend(
         seq.cam0.camera,
         config.frontend,
@@ -98,8 +99,7 @@ class _Loop:
         self.frame_stats: list[FrameStats] = []
         self.track_lengths = TrackLengths()
         self.filter_watch = FilterWatch()
-        labels_dir = seq.mav0 / "cam0" / "labels"
-        self.kept_true_class = KeptTrueClass(labels_dir) if labels_dir.is_dir() else None
+        self.kept_true_class = KeptTrueClass(seq.labels_dir) if seq.labels_dir is not None else None
         self.counts: Counter = Counter()
         self.prev_t_ns: int | None = None
         self.bias_gyro = np.zeros(3)
@@ -230,7 +230,7 @@ def run_sequence(
     seq: EurocSequence | None = None,
 ) -> dict:
     """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`.
-    `seq`: the folder already opened by the caller (it is then not read again)."""
+    `seq`: the folder or bag already opened by the caller (it is then not read again)."""
     config = config or PipelineConfig()
     seq = seq or open_euroc(sequence)
     pairs = _frame_pairs(seq, config)
@@ -245,7 +245,10 @@ def run_sequence(
         "descriptor": config.frontend.descriptor,
         "stereo": config.run.stereo,
         "reader_warnings": dict(seq.warnings),
+        "timeshift_cam_imu_s": seq.cam0.timeshift_cam_imu_s,  # t_imu = t_cam + shift; trajectories are on the IMU clock
     }
+    if seq.inputs:
+        base["inputs"] = dict(seq.inputs)
     with RunOutput(out_dir, base) as out:
         loop = _Loop(seq, config, out, duration)
         frames_ahead = Prefetcher(pairs, load=load_pair)
