@@ -1,4 +1,4 @@
-"""`vio run`: estimate the trajectory of a recorded sequence (EuRoC/ASL folder, or a feature-track replay CSV)."""
+"""`vio run`: estimate the trajectory of a recorded sequence (EuRoC/ASL folder, ROS bag, or a track replay CSV)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ HELP = "Run visual-inertial odometry on a sequence; writes DIR/trajectory.txt (T
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of `vio run`."""
     parser.add_argument(
-        "--sequence", required=True, help="EuRoC/ASL folder (real or from `vio synth`), or a feature-track replay CSV"
+        "--sequence",
+        required=True,
+        help="EuRoC/ASL folder (real or from `vio synth`), ROS 1 .bag, ROS 2 bag folder, .mcap, or a track replay CSV",
     )
     parser.add_argument("--out", required=True, help="output folder for trajectory.txt and report.json")
     parser.add_argument(
@@ -40,6 +42,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--stereo", action="store_true", help="also use the right camera (EuRoC cam1): stereo matches give depth"
     )
+    parser.add_argument(
+        "--calib", default=None, help="Kalibr camchain-imucam.yaml (needed for a bag; replaces a folder's cameras)"
+    )
+    parser.add_argument("--imu-calib", default=None, help="Kalibr imu.yaml (noise model; replaces a folder's imu0)")
+    parser.add_argument("--image-topic", default=None, help="bag: the (left) camera's topic (default: found)")
+    parser.add_argument("--image-topic-right", default=None, help="bag, --stereo: the right camera's topic")
+    parser.add_argument("--imu-topic", default=None, help="bag: the IMU topic (default: found)")
+    parser.add_argument(
+        "--gt-topic", default=None, help="bag: ground-truth pose topic for the scoring (default: the only one)"
+    )
     parser.add_argument("--plot", action="store_true", help="write DIR/trajectory.png (with ground truth if any)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -60,13 +72,30 @@ def _config(args: argparse.Namespace):
     return config
 
 
-def _run_folder(sequence: Path, out: Path, config, plot: bool) -> dict:
-    from mdvio.datasets.euroc import open_euroc
+def _bag_topics(args: argparse.Namespace, stereo: bool):
+    from mdvio.datasets.open_sequence import BagTopics
+
+    return BagTopics(
+        calib=Path(args.calib) if args.calib else None,
+        imu_calib=Path(args.imu_calib) if args.imu_calib else None,
+        image=args.image_topic,
+        image_right=args.image_topic_right,
+        imu=args.imu_topic,
+        groundtruth=args.gt_topic,
+        stereo=stereo,
+    )
+
+
+def _run_recording(sequence: Path, out: Path, config, args: argparse.Namespace) -> dict:
+    """A folder or a bag: read once (the run and its scoring share it), run, score against its ground truth."""
+    from mdvio.datasets.open_sequence import open_sequence
+
+    seq = open_sequence(sequence, _bag_topics(args, config.run.stereo))  # before the heavy imports: errors come fast
     from mdvio.vio.pipeline import run_sequence
     from mdvio.vio.run_output import write_json_atomic
     from mdvio.vio.run_scoring import score_run
 
-    seq = open_euroc(sequence)  # read once: the run and its scoring share it
+    plot = args.plot
     report = run_sequence(sequence, out, config, seq)
     truth = seq.groundtruth
     report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
@@ -86,11 +115,15 @@ def run(args: argparse.Namespace) -> int:
     if not sequence.exists():
         raise MdvioError(f"{sequence}: no such file or folder")
     config = _config(args)
+    for flag in ("calib", "imu_calib"):
+        if getattr(args, flag) and not Path(getattr(args, flag)).is_file():
+            raise MdvioError(f"--{flag.replace('_', '-')} {getattr(args, flag)}: no such file")
+    from mdvio.datasets.ros_bag import is_bag
     from mdvio.vio.output_folder import staged_output
 
     with staged_output(out, args.overwrite) as staging:
-        if sequence.is_dir():
-            report = _run_folder(sequence, staging, config, args.plot)
+        if sequence.is_dir() or is_bag(sequence):
+            report = _run_recording(sequence, staging, config, args)
         else:
             from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
 

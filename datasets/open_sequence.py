@@ -1,0 +1,52 @@
+"""Open what `vio run --sequence` names: an EuRoC/ASL folder or a ROS bag, with Kalibr calibration where given.
+
+A folder keeps its `sensor.yaml` files unless `--calib` / `--imu-calib` replace them (then the IMU samples are
+rotated into the body by the new `T_B_I`); a bag needs `--calib`, since it carries no calibration.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mdvio.calib.kalibr_yaml import read_kalibr_camchain, read_kalibr_imu
+from mdvio.datasets.euroc import EurocSequence, count_frames_outside_imu, open_euroc
+from mdvio.datasets.ros_bag import BagTopics, is_bag, open_bag
+from mdvio.errors import InputError
+from mdvio.types import ImuBatch
+
+__all__ = ["BagTopics", "is_bag", "open_sequence"]
+
+
+def _with_kalibr(seq: EurocSequence, want: BagTopics) -> EurocSequence:
+    """The folder's sequence with the Kalibr cameras and IMU of `want` in place of its `sensor.yaml` files."""
+    if want.calib is not None:
+        cameras = read_kalibr_camchain(want.calib)
+        seq.cam0 = cameras[0]
+        seq.cam1 = cameras[1] if len(cameras) > 1 and seq.cam1 is not None else None
+        if seq.cam1 is None:
+            seq.frame_lists.pop(1, None)
+        seq.inputs["calib"] = str(want.calib)
+    if want.imu_calib is not None:
+        sensor = read_kalibr_imu(want.imu_calib)
+        R = sensor.T_B_I[:3, :3] @ seq.imu_sensor.T_B_I[:3, :3].T  # old body -> IMU -> new body
+        seq.imu = ImuBatch(seq.imu.t_ns, seq.imu.gyro @ R.T, seq.imu.accel @ R.T)
+        seq.imu_sensor = sensor
+        seq.inputs["imu_calib"] = str(want.imu_calib)
+    seq.warnings.pop("cam0.frame_outside_imu", None)
+    seq.warnings.pop("cam1.frame_outside_imu", None)
+    count_frames_outside_imu(seq)  # the time offset may have changed
+    return seq
+
+
+def open_sequence(path: str | Path, want: BagTopics | None = None) -> EurocSequence:
+    """The sequence at `path` (folder or bag) with the calibration and topics of `want`."""
+    path, want = Path(path), want or BagTopics()
+    if is_bag(path):
+        return open_bag(path, want)
+    topic_flags = [want.image, want.image_right, want.imu, want.groundtruth]
+    if any(flag is not None for flag in topic_flags):
+        raise InputError(f"{path}: --image-topic, --imu-topic and --gt-topic are for bags, and this is a folder")
+    seq = open_euroc(path)
+    if want.calib is None and want.imu_calib is None:
+        return seq
+    return _with_kalibr(seq, want)
