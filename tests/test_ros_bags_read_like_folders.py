@@ -9,7 +9,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from mdvio.calib.kalibr_yaml import write_kalibr_camchain, write_kalibr_imu
 from mdvio.datasets.bag_images import image_to_gray
 from mdvio.datasets.bag_writer import BagLayout, write_bag
 from mdvio.datasets.euroc import open_euroc
@@ -37,8 +36,7 @@ def excerpt():
 def bags(excerpt, tmp_path_factory) -> SimpleNamespace:
     """The excerpt as each kind of bag (40 frames: enough for the runs), plus its Kalibr files."""
     root = tmp_path_factory.mktemp("bags")
-    write_kalibr_camchain(root / "camchain-imucam.yaml", [excerpt.cam0, excerpt.cam1])
-    write_kalibr_imu(root / "imu.yaml", excerpt.imu_sensor)
+    assert main(["calib", "--from", "euroc", str(excerpt.root), "--to", "kalibr", str(root)]) == 0
     paths = {}
     for name, layout in LAYOUTS.items():
         layout.max_frames = 40
@@ -63,6 +61,12 @@ def test_bag_gives_the_folders_frames_imu_and_groundtruth(excerpt, bags, name):
     for bag_frame, folder_frame in zip(frames, folder, strict=True):
         np.testing.assert_array_equal(bag_frame.load(), folder_frame.load())
     assert frames[0].loader.__self__.restarts == 0  # read front to back once, no seek per frame
+
+
+def test_bare_mcap_file_reads_as_its_bag_folder(bags):
+    mcap = next(bags.paths["ros2_mcap"].glob("*.mcap"))
+    seq = open_sequence(mcap, BagTopics(calib=bags.calib))
+    assert len(seq.frames(0)) == 40 and seq.frames(0)[7].load().shape == (480, 752)
 
 
 def test_frames_asked_out_of_order_still_decode_right(excerpt, bags):
