@@ -137,7 +137,9 @@ class _Loop:
             R_B0_B1 = body_rotation(self.seq.imu, self.prev_t_ns, t_ns, self._bias_for_frontend())
             prior = camera_rotation(R_B0_B1, self.T_B_C)
         self.times.current = "frontend"
-        obs, stats = self.frontend.process(t_ns, image, prior, right)
+        # the frontend keys per-image data (label files) by the camera's stamp; the backend works on the IMU clock
+        obs, stats = self.frontend.process(frame.t_ns, image, prior, right)
+        obs.t_ns = t_ns
         for name, ms in stats.times_ms.items():
             self.times.add(_STAGE_NAMES.get(name, name), ms)
         self.frame_stats.append(stats)

@@ -4,7 +4,10 @@ Layout under `out_dir`:
     mav0/cam0/{sensor.yaml, data.csv, data/<t_ns>.png, labels/<t_ns>.png (motion ids 0/1/2/255)}
     mav0/imu0/{sensor.yaml, data.csv}
     mav0/state_groundtruth_estimate0/data.csv     (IMU rate, with velocity and the true biases)
-    groundtruth.txt                               (TUM, T_W_B at the camera stamps)
+    groundtruth.txt                               (TUM, T_W_B at each frame's time on the IMU clock)
+
+With `time_offset_s` (Kalibr's `timeshift_cam_imu`, t_imu = t_cam + shift), the images are those of the offset-free
+sequence, stamped by a camera clock that is `time_offset_s` behind the IMU's; `cam0/sensor.yaml` states the offset.
     cityscapes/{leftImg8bit,gtFine}/train/<city>/<city>_000000_<k>_{leftImg8bit,gtFine_labelIds}.png
 """
 
@@ -56,6 +59,7 @@ class SynthConfig:
     camera_rate_hz: float = EUROC_CAM0_RATE_HZ
     t0_ns: int = DEFAULT_T0_NS
     cityscapes_every: int = 1  # write every k-th frame into cityscapes/ (0: none)
+    time_offset_s: float = 0.0  # camera-IMU offset, t_imu = t_cam + time_offset_s
 
     def resolved_duration_s(self) -> float:
         """The duration, the preset's default when unset."""
@@ -99,13 +103,17 @@ def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = 
     scene = make_scene(config, world)
     traj, camera = scene.trajectory, scene.camera
     assert traj is not None  # make_scene always gives the scene a trajectory
-    sensor = CameraSensor(camera, EUROC_T_B_C0, config.camera_rate_hz, name="cam0")
+    sensor = CameraSensor(
+        camera, EUROC_T_B_C0, config.camera_rate_hz, timeshift_cam_imu_s=config.time_offset_s, name="cam0"
+    )
     imu = simulate_imu(traj, config.imu_noise, config.seed, t0_ns=config.t0_ns)
     mav0 = Path(out_dir) / "mav0"
     _write_imu_and_groundtruth(mav0, traj, imu, config)
-    cam_t_ns = camera_stamps_ns(duration_s, config.camera_rate_hz, config.t0_ns)
-    write_tum_exact(Path(out_dir) / "groundtruth.txt", cam_t_ns, traj.sample((cam_t_ns - config.t0_ns) * 1e-9).T_W_B())
-    _write_frames(out_dir, sensor, scene, cam_t_ns, config, progress)
+    seen_t_ns = camera_stamps_ns(duration_s, config.camera_rate_hz, config.t0_ns)  # on the IMU clock
+    write_tum_exact(
+        Path(out_dir) / "groundtruth.txt", seen_t_ns, traj.sample((seen_t_ns - config.t0_ns) * 1e-9).T_W_B()
+    )
+    _write_frames(out_dir, sensor, scene, seen_t_ns, config, progress)
     return Path(out_dir)
 
 
@@ -125,7 +133,9 @@ def _write_imu_and_groundtruth(mav0: Path, traj, imu, config: SynthConfig) -> No
     write_groundtruth_csv(gt_dir, imu.imu.t_ns, motion.T_W_B(), motion.v_W, imu.bias_gyro, imu.bias_accel)
 
 
-def _write_frames(out_dir, sensor, scene: SyntheticScene, cam_t_ns: np.ndarray, config: SynthConfig, progress) -> None:
+def _write_frames(out_dir, sensor, scene: SyntheticScene, seen_t_ns: np.ndarray, config: SynthConfig, progress) -> None:
+    """Render each frame at its IMU-clock time `seen_t_ns`; files and data.csv carry the camera's stamp."""
+    cam_t_ns = seen_t_ns - round(config.time_offset_s * 1e9)
     cam_dir = Path(out_dir) / "mav0" / "cam0"
     for sub in ("data", "labels"):
         (cam_dir / sub).mkdir(parents=True, exist_ok=True)
@@ -137,8 +147,8 @@ def _write_frames(out_dir, sensor, scene: SyntheticScene, cam_t_ns: np.ndarray, 
         for d in cs_dirs:
             d.mkdir(parents=True, exist_ok=True)
     stamps = tqdm(cam_t_ns, desc="vio synth", unit="frame", disable=not progress)
-    for k, t_ns in enumerate(stamps):
-        frame = scene.render((int(t_ns) - config.t0_ns) * 1e-9)
+    for k, (t_ns, seen_ns) in enumerate(zip(stamps, seen_t_ns, strict=True)):
+        frame = scene.render((int(seen_ns) - config.t0_ns) * 1e-9)
         write_png(cam_dir / "data" / f"{int(t_ns)}.png", frame.gray)
         write_png(cam_dir / "labels" / f"{int(t_ns)}.png", frame.motion_labels)
         if config.cityscapes_every > 0 and k % config.cityscapes_every == 0:

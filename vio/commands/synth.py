@@ -13,6 +13,7 @@ from mdvio.datasets.synthetic.sequence import SynthConfig, check_output_dir, gen
 from mdvio.errors import MdvioError
 
 HELP = "Generate a synthetic street sequence (EuRoC layout, motion labels, Cityscapes labelIds, ground truth)."
+MAX_TIME_OFFSET_S = 1.0  # camera-IMU offsets are milliseconds; a second is a unit mistake
 MAX_DURATION_S = 3600.0  # an hour of 20 Hz frames is 72,000 PNGs: beyond that a typo, not a sequence
 
 
@@ -25,6 +26,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--motion", default="handheld", help=f"one of {', '.join(STYLES)} (default handheld)")
     parser.add_argument("--distortion", default="radtan", help="radtan (EuRoC cam0) or none")
     parser.add_argument("--static-start", type=float, default=0.0, help="seconds the body stays still at the start")
+    parser.add_argument(
+        "--time-offset",
+        type=float,
+        default=0.0,
+        help="camera-IMU offset S in seconds, t_imu = t_cam + S (Kalibr's timeshift_cam_imu; default 0)",
+    )
     parser.add_argument("--imu-yaml", type=Path, default=None, help="an EuRoC imu0/sensor.yaml for the noise levels")
     parser.add_argument(
         "--cityscapes-every", type=int, default=1, help="copy every k-th frame to cityscapes/ (0: none)"
@@ -43,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
         raise MdvioError(f"--duration {args.duration}: must be > 0 and at most {MAX_DURATION_S:.0f} seconds")
     if not (math.isfinite(args.static_start) and args.static_start >= 0):
         raise MdvioError(f"--static-start {args.static_start}: must be >= 0 seconds")
+    if not (math.isfinite(args.time_offset) and abs(args.time_offset) <= MAX_TIME_OFFSET_S):
+        raise MdvioError(f"--time-offset {args.time_offset}: must be within +-{MAX_TIME_OFFSET_S} seconds")
     if args.cityscapes_every < 0:
         raise MdvioError(f"--cityscapes-every {args.cityscapes_every}: must be >= 0")
     check_output_dir(args.out, args.overwrite)
@@ -55,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
         distortion=args.distortion,
         static_start_s=args.static_start,
         cityscapes_every=args.cityscapes_every,
+        time_offset_s=args.time_offset,
     )
     if args.imu_yaml is not None:
         config.imu_noise = read_euroc_imu_yaml(args.imu_yaml).noise

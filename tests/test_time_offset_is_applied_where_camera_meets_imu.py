@@ -1,0 +1,41 @@
+"""A camera stamped 15 ms behind the IMU (`vio synth --time-offset 0.015`) tracks as well as an offset-free one when
+the calibration states the offset, and clearly worse when it does not; report.json states the offset used."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from mdvio.vio.cli import main
+
+ORACLE = ["--classifier", "oracle", "--descriptor", "orb", "--quiet"]
+SYNTH = ["synth", "--duration", "8", "--seed", "3", "--cityscapes-every", "0", "--no-progress"]
+
+
+def _ate(sequence, out, *flags) -> tuple[float, dict]:
+    assert main(["run", "--sequence", str(sequence), "--out", str(out), *ORACLE, *flags]) == 0
+    report = json.loads((out / "report.json").read_text())
+    return report["eval"]["se3"]["ate_rmse_m"], report
+
+
+@pytest.mark.slow
+def test_time_offset_in_the_calibration_recovers_the_offset_free_accuracy(tmp_path):
+    assert main([*SYNTH, "--out", str(tmp_path / "s0")]) == 0
+    assert main([*SYNTH, "--out", str(tmp_path / "s15"), "--time-offset", "0.015"]) == 0
+    stamps0 = np.loadtxt(tmp_path / "s0/mav0/cam0/data.csv", delimiter=",", usecols=0, dtype=np.int64)
+    stamps15 = np.loadtxt(tmp_path / "s15/mav0/cam0/data.csv", delimiter=",", usecols=0, dtype=np.int64)
+    np.testing.assert_array_equal(stamps0 - stamps15, 15_000_000)  # the camera clock is behind: t_imu = t_cam + S
+
+    free, _ = _ate(tmp_path / "s0", tmp_path / "r0")
+    known, report = _ate(tmp_path / "s15", tmp_path / "r15")  # cam0/sensor.yaml states the offset
+    assert report["timeshift_cam_imu_s"] == 0.015
+    assert known == pytest.approx(free, rel=0.10)
+
+    assert main(["calib", "--from", "euroc", str(tmp_path / "s15"), "--to", "kalibr", str(tmp_path / "k")]) == 0
+    camchain = tmp_path / "k" / "camchain-imucam.yaml"
+    camchain.write_text(camchain.read_text().replace("timeshift_cam_imu: 0.015", "timeshift_cam_imu: 0.0"))
+    unknown, report = _ate(tmp_path / "s15", tmp_path / "r15_unknown", "--calib", str(camchain))
+    assert report["timeshift_cam_imu_s"] == 0.0
+    assert unknown > 2 * free
