@@ -66,11 +66,20 @@ def _read_topic(reader: Any, path: Path, topic: str, warnings: Counter) -> tuple
     return stamps, T_W_B
 
 
-def read_bag_poses(path: str | Path, topic: str) -> tuple[np.ndarray, np.ndarray]:
-    """`(t_ns (N,), T_W_B (N, 4, 4))` of the pose topic `topic` of the bag at `path`."""
-    reader = open_reader(Path(path))
+def read_bag_poses(path: str | Path, topic: str | None) -> tuple[np.ndarray, np.ndarray]:
+    """`(t_ns (N,), T_W_B (N, 4, 4))` of the pose topic `topic` of the bag at `path` (None: its only pose topic)."""
+    path = Path(path)
+    reader = open_reader(path)
     try:
-        return _read_topic(reader, Path(path), topic, Counter())
+        if topic is None:
+            found = sorted(name for name, info in reader.topics.items() if info.msgtype in POSE_TYPES)
+            if len(found) != 1:
+                raise InputError(
+                    f"{path}: {len(found) or 'no'} pose topics; choose one with --gt-topic; "
+                    f"the bag has: {topic_listing(reader.topics)}"
+                )
+            topic = found[0]
+        return _read_topic(reader, path, topic, Counter())
     finally:
         reader.close()
 

@@ -10,6 +10,7 @@ from mdvio.errors import InputError
 from mdvio.eval.align import ALIGN_MODES
 from mdvio.eval.evaluate import compare
 from mdvio.eval.report import format_table, json_safe
+from mdvio.eval.trajectory import Trajectory
 from mdvio.eval.trajectory_io import FORMATS, read_trajectory
 
 HELP = "Evaluate a trajectory against ground truth (TUM, EuRoC CSV, KITTI, RTK lat/lon/alt or x/y/z CSV)."
@@ -17,7 +18,10 @@ HELP = "Evaluate a trajectory against ground truth (TUM, EuRoC CSV, KITTI, RTK l
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of `vio eval` (evo-like)."""
-    parser.add_argument("--gt", required=True, help="ground-truth trajectory file")
+    parser.add_argument("--gt", required=True, help="ground-truth trajectory file, or a ROS bag (with --gt-topic)")
+    parser.add_argument(
+        "--gt-topic", default=None, help="pose topic of a --gt bag (PoseStamped, TransformStamped, Odometry)"
+    )
     parser.add_argument("--est", required=True, help="estimated trajectory file (e.g. trajectory.txt, TUM)")
     parser.add_argument("--align", choices=ALIGN_MODES, default="se3", help="alignment (default: se3)")
     parser.add_argument("--n-align", type=int, default=None, help="align on the first N pairs only (default: all)")
@@ -33,9 +37,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the result as JSON instead of a table")
 
 
+def _read_groundtruth(args: argparse.Namespace) -> Trajectory:
+    """`--gt` as a trajectory file, or the pose topic of a bag (as evo's `--gt_topic` reads it)."""
+    from mdvio.datasets.ros_bag import is_bag
+
+    if is_bag(args.gt):
+        from mdvio.datasets.bag_poses import read_bag_poses
+
+        t_ns, T_W_B = read_bag_poses(args.gt, args.gt_topic)
+        return Trajectory.from_T(t_ns * 1e-9, T_W_B)
+    if args.gt_topic is not None:
+        raise InputError(f"--gt-topic {args.gt_topic}: --gt {args.gt} is not a bag (.bag, .mcap, ROS 2 folder)")
+    return read_trajectory(args.gt, args.gt_format, args.gt_times, args.time_unit)
+
+
 def run(args: argparse.Namespace) -> int:
     """Read both trajectories, compare them, print and optionally save the result."""
-    gt = read_trajectory(args.gt, args.gt_format, args.gt_times, args.time_unit)
+    gt = _read_groundtruth(args)
     est = read_trajectory(args.est, args.est_format, args.est_times, args.time_unit)
     cmp = compare(gt, est, args.align, args.n_align, args.max_dt, args.rpe_delta, args.rpe_unit)
     summary = dict(cmp.summary, gt=str(args.gt), est=str(args.est))
