@@ -45,9 +45,14 @@ def load_gray(path: str) -> np.ndarray | None:
 
 @dataclass
 class EurocSequence:
-    """A sequence as read from disk: calibration, all IMU samples, frame lists per camera, ground truth."""
+    """A sequence as read from disk: calibration, all IMU samples, frame lists per camera, ground truth.
 
-    root: Path  # the folder holding mav0/
+    `source` is `"euroc"` for a folder or `"bag"` for a ROS bag (`datasets.ros_bag`), whose `root` is the bag
+    and which has no `mav0/` folder (so no label images); `inputs` says where each stream came from (topics,
+    calibration files), for the report.
+    """
+
+    root: Path  # the folder holding mav0/, or the bag
     cam0: CameraSensor
     cam1: CameraSensor | None
     imu_sensor: ImuSensor
@@ -56,11 +61,19 @@ class EurocSequence:
     warnings: Counter = field(default_factory=Counter)
     frame_lists: dict[int, list[Frame]] = field(default_factory=dict, repr=False)
     streams: StreamSummary | None = None  # set by `check_streams`, which every reader ends with
+    source: str = "euroc"
+    inputs: dict[str, str] = field(default_factory=dict)
 
     @property
     def mav0(self) -> Path:
-        """The `mav0/` folder."""
-        return self.root / "mav0"
+        """The `mav0/` folder; for a bag, the bag itself (what messages about the sequence name)."""
+        return self.root / "mav0" if self.source == "euroc" else self.root
+
+    @property
+    def labels_dir(self) -> Path | None:
+        """The motion-label images of cam0 (`mav0/cam0/labels`, as `vio synth` writes), None where there are none."""
+        labels = self.mav0 / "cam0" / "labels"
+        return labels if self.source == "euroc" and labels.is_dir() else None
 
     def camera(self, cam: int = 0) -> CameraSensor:
         """The calibration of camera `cam` (0 or 1); InputError when the sequence has no such camera."""

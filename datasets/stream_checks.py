@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -90,7 +89,7 @@ def _median_rate_hz(t_ns: np.ndarray) -> float:
     return 1e9 / float(np.median(np.diff(t_ns))) if len(t_ns) > 1 else 0.0
 
 
-def _checked_imu(imu: ImuBatch, source: Path, warnings: Counter) -> ImuBatch:
+def _checked_imu(imu: ImuBatch, source: str, warnings: Counter) -> ImuBatch:
     """The IMU in time order without non-finite or impossible samples; InputError when it cannot be used."""
     finite = np.all(np.isfinite(imu.gyro), axis=1) & np.all(np.isfinite(imu.accel), axis=1)
     count(warnings, "imu0.nan_row", (~finite).sum())
@@ -131,13 +130,21 @@ def _checked_frames(seq: EurocSequence) -> None:
         t_ns = np.array([f.t_ns for f in frames], dtype=np.int64)
         seq.frame_lists[cam] = [frames[i] for i in order_rows(t_ns, f"cam{cam}", seq.warnings)]
         if not seq.frame_lists[cam]:
-            raise InputError(f"{seq.mav0 / f'cam{cam}' / 'data.csv'}: no usable frames")
+            raise InputError(f"{stream_source(seq, f'cam{cam}')}: no usable frames")
+
+
+def stream_source(seq: EurocSequence, sensor: str) -> str:
+    """Where `sensor`'s stream (`cam0`, `cam1`, `imu0`) comes from, for messages: its CSV, or its bag topic."""
+    if seq.source == "bag":
+        key = {"cam0": "image_topic", "cam1": "image_topic_right", "imu0": "imu_topic"}[sensor]
+        return f"{seq.mav0}: topic {seq.inputs.get(key, sensor)}"
+    return str(seq.mav0 / sensor / "data.csv")
 
 
 def check_streams(seq: EurocSequence) -> StreamSummary:
     """Check and repair `seq`'s IMU and frame lists in place, set and return `seq.streams`; InputError when the
     streams cannot be used. Running it again on a checked sequence changes nothing."""
-    imu_source = seq.mav0 / "imu0" / "data.csv"
+    imu_source = stream_source(seq, "imu0")
     seq.imu = _checked_imu(seq.imu, imu_source, seq.warnings)
     _checked_frames(seq)
     t_imu = seq.imu.t_ns

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+from collections import Counter
 from pathlib import Path
 
 import cv2
@@ -11,6 +12,7 @@ import pytest
 
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc_groundtruth import read_groundtruth
 from mdvio.datasets.motion_labels import MOTION_LUT
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
@@ -129,7 +131,9 @@ def test_overwrite_over_a_longer_sequence_leaves_no_frame_of_it(tmp_path) -> Non
 
 def test_loop_preset_ends_where_it_started(tmp_path) -> None:
     config = SynthConfig(preset="loop", seed=2, duration_s=1.5, motion="mav", cityscapes_every=0)
-    gt = open_euroc(generate_sequence(config, tmp_path, progress=False)).groundtruth
+    # a block in 1.5 s is beyond any real IMU (the streams' checks refuse it): read only the ground truth
+    gt = read_groundtruth(generate_sequence(config, tmp_path, progress=False) / "mav0", Counter())
+    assert gt is not None
     np.testing.assert_allclose(gt.T_W_B[-1], gt.T_W_B[0], atol=1e-9)
     assert np.linalg.norm(gt.T_W_B[len(gt) // 2, :3, 3] - gt.T_W_B[0, :3, 3]) > 10.0  # it went round the block
     assert not (tmp_path / "cityscapes").exists()
