@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from mdvio.datasets.bag_reader import open_reader, topic_listing
-from mdvio.datasets.euroc_csv import count, drop_nonfinite, monotonic_mask
+from mdvio.datasets.euroc_csv import count, drop_nonfinite, order_rows
 from mdvio.datasets.euroc_groundtruth import GroundTruth
 from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import rotations_from_quat
@@ -56,7 +56,7 @@ def _read_topic(reader: Any, path: Path, topic: str, warnings: Counter) -> tuple
     stamps, values = drop_nonfinite(np.asarray(t_ns, dtype=np.int64), np.reshape(rows, (-1, 7)), GT_SENSOR, warnings)
     order = np.argsort(stamps, kind="stable")
     stamps, values = stamps[order], values[order]
-    keep = monotonic_mask(stamps, GT_SENSOR, warnings)
+    keep = order_rows(stamps, GT_SENSOR, warnings)
     stamps, values = stamps[keep], values[keep]
     if len(stamps) < 2:
         raise InputError(f"{path}: ground-truth topic {topic}: fewer than 2 usable poses")

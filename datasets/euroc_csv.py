@@ -20,6 +20,14 @@ def count(warnings: Counter, key: str, n: int) -> None:
         warnings[key] += int(n)
 
 
+_INT64_MIN, _INT64_MAX = int(np.iinfo(np.int64).min), int(np.iinfo(np.int64).max)
+
+
+def fits_int64(stamp: int) -> bool:
+    """Whether an integer-ns stamp fits the int64 every stream is stored in (a longer one is a malformed row)."""
+    return _INT64_MIN <= stamp <= _INT64_MAX
+
+
 def read_rows(path: Path, n_values: int, sensor: str, warnings: Counter) -> tuple[np.ndarray, list[list[str]]]:
     """Rows of a comma-separated file with an integer-ns timestamp first and at least `n_values` more fields.
 
@@ -42,7 +50,7 @@ def read_rows(path: Path, n_values: int, sensor: str, warnings: Counter) -> tupl
             stamp = int(parts[0])
         except ValueError:
             stamp = None
-        if stamp is None or len(parts) < n_values + 1:
+        if stamp is None or not fits_int64(stamp) or len(parts) < n_values + 1:
             warnings[f"{sensor}.malformed_row"] += 1
             continue
         t_ns.append(stamp)
@@ -72,18 +80,29 @@ def drop_nonfinite(t_ns: np.ndarray, values: np.ndarray, sensor: str, warnings: 
     return t_ns[finite], values[finite]
 
 
-def monotonic_mask(t_ns: np.ndarray, sensor: str, warnings: Counter) -> np.ndarray:
-    """`(N,)` bool: the rows to keep so that timestamps strictly increase, in file order.
+# A stream with more than this share of its rows out of order was written in another order (sorted back); below
+# it, the backwards rows are glitches (dropped: their stamps cannot be trusted).
+SORT_IF_UNORDERED_SHARE = 0.1
 
-    A row equal to the latest kept timestamp is a duplicate (the first one is kept, `"<sensor>.duplicate_timestamp"`);
-    a row earlier than it went backwards and is dropped (`"<sensor>.backwards_timestamp"`). Earlier rows are never
-    dropped for a later one, so one row stamped far in the future also drops everything until time catches up.
+
+def order_rows(t_ns: np.ndarray, sensor: str, warnings: Counter) -> np.ndarray:
+    """Indices of the rows to keep, in time order, with strictly increasing stamps.
+
+    A stream mostly out of order (a CSV written backwards, shuffled rows) is sorted (`"<sensor>.sorted_rows"`);
+    in an ordered one a row earlier than the latest kept went backwards and is dropped
+    (`"<sensor>.backwards_timestamp"`). Of repeated stamps the first row is kept (`"<sensor>.duplicate_timestamp"`).
     """
     if len(t_ns) == 0:
-        return np.zeros(0, dtype=bool)
+        return np.zeros(0, dtype=int)
     latest_before = np.concatenate([[np.iinfo(np.int64).min], np.maximum.accumulate(t_ns)[:-1]])
-    duplicate = t_ns == latest_before
     backwards = t_ns < latest_before
+    if backwards.sum() > SORT_IF_UNORDERED_SHARE * len(t_ns):
+        count(warnings, f"{sensor}.sorted_rows", backwards.sum())
+        order = np.argsort(t_ns, kind="stable")
+        repeat = np.concatenate([[False], np.diff(t_ns[order]) == 0])
+        count(warnings, f"{sensor}.duplicate_timestamp", repeat.sum())
+        return order[~repeat]
+    duplicate = t_ns == latest_before
     count(warnings, f"{sensor}.duplicate_timestamp", duplicate.sum())
     count(warnings, f"{sensor}.backwards_timestamp", backwards.sum())
-    return ~(duplicate | backwards)
+    return np.flatnonzero(~(duplicate | backwards))

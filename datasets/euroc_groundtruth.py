@@ -16,7 +16,7 @@ import numpy as np
 
 from mdvio.calib.transform import inv_T, validate_T
 from mdvio.calib.yaml_fields import load_yaml, require_matrix
-from mdvio.datasets.euroc_csv import count, drop_nonfinite, monotonic_mask, parse_numbers, read_rows
+from mdvio.datasets.euroc_csv import count, drop_nonfinite, fits_int64, order_rows, parse_numbers, read_rows
 from mdvio.errors import InputError, not_text_error
 from mdvio.eval.trajectory_io import rotations_from_quat
 
@@ -63,8 +63,10 @@ def read_asl_groundtruth(gt_dir: Path, warnings: Counter) -> GroundTruth:
     """`state_groundtruth_estimate0/data.csv`, expressed for the body (`T_W_B = T_W_S @ inv(T_B_S)`)."""
     t_ns, fields = read_rows(gt_dir / "data.csv", 16, GT_SENSOR, warnings)
     t_ns, values = parse_numbers(t_ns, fields, 16, GT_SENSOR, warnings)
-    keep = monotonic_mask(t_ns, GT_SENSOR, warnings)
+    keep = order_rows(t_ns, GT_SENSOR, warnings)
     t_ns, values = t_ns[keep], values[keep]
+    if len(t_ns) < 2:
+        raise InputError(f"{gt_dir / 'data.csv'}: fewer than 2 usable ground-truth poses")
     T_W_S = _poses(values[:, 0:3], values[:, 3:7], "wxyz")
     T_W_B = T_W_S @ inv_T(_T_B_S(gt_dir))
     return GroundTruth(t_ns, T_W_B, values[:, 7:10], values[:, 10:13], values[:, 13:16], source="asl")
@@ -92,13 +94,13 @@ def read_tum_groundtruth(path: Path, warnings: Counter) -> GroundTruth:
             stamp, values = _seconds_to_ns(parts[0]), [float(v) for v in parts[1:8]]
         except (InvalidOperation, ValueError):
             stamp, values = None, []
-        if stamp is None or len(values) != 7:
+        if stamp is None or not fits_int64(stamp) or len(values) != 7:
             count(warnings, f"{GT_SENSOR}.malformed_row", 1)
             continue
         t_ns.append(stamp)
         rows.append(values)
     t_ns, values = drop_nonfinite(np.asarray(t_ns, dtype=np.int64), np.reshape(rows, (-1, 7)), GT_SENSOR, warnings)
-    keep = monotonic_mask(t_ns, GT_SENSOR, warnings)
+    keep = order_rows(t_ns, GT_SENSOR, warnings)
     t_ns, values = t_ns[keep], values[keep]
     if len(t_ns) < 2:
         raise InputError(f"{path}: fewer than 2 usable ground-truth poses")

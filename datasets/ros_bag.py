@@ -30,7 +30,7 @@ from mdvio.datasets.bag_images import IMAGE_TYPES, BagImageStream, header_stamp_
 from mdvio.datasets.bag_poses import read_bag_groundtruth
 from mdvio.datasets.bag_reader import open_reader, topic_listing
 from mdvio.datasets.euroc import EurocSequence
-from mdvio.datasets.euroc_csv import count, monotonic_mask
+from mdvio.datasets.euroc_csv import count, order_rows
 from mdvio.datasets.stream_checks import check_streams
 from mdvio.errors import InputError
 from mdvio.types import Frame, ImuBatch
@@ -137,7 +137,7 @@ def _read_imu(reader: Any, topic: str, sensor: ImuSensor, warnings: Counter) -> 
     finite = np.all(np.isfinite(samples), axis=1)
     count(warnings, "imu0.nan_row", (~finite).sum())
     stamps, samples = stamps[finite], samples[finite]
-    keep = monotonic_mask(stamps, "imu0", warnings)
+    keep = order_rows(stamps, "imu0", warnings)
     R_B_I = sensor.T_B_I[:3, :3]
     return ImuBatch(stamps[keep], samples[keep, :3] @ R_B_I.T, samples[keep, 3:6] @ R_B_I.T)
 
@@ -166,13 +166,13 @@ def _frames(stream: BagImageStream, cam: int, pairs: list, warnings: Counter) ->
     sensor = f"cam{cam}"
     pairs = sorted(pairs, key=lambda p: p[1])  # bag order first, so "backwards" means as recorded
     t_ns = np.array([p[0] for p in pairs], dtype=np.int64)
-    keep = monotonic_mask(t_ns, sensor, warnings)
+    keep = order_rows(t_ns, sensor, warnings)
     frames = []
-    for (stamp, ordinal), kept in zip(pairs, keep, strict=True):
-        if kept:
-            key = f"{stream.path}:{stream.topics[cam]}@{stamp}"
-            stream.add(key, ordinal)
-            frames.append(Frame(int(stamp), cam, key, loader=stream.load))
+    for i in keep:
+        stamp, ordinal = pairs[i]
+        key = f"{stream.path}:{stream.topics[cam]}@{stamp}"
+        stream.add(key, ordinal)
+        frames.append(Frame(int(stamp), cam, key, loader=stream.load))
     return frames
 
 

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mdvio.datasets.euroc_csv import count
+from mdvio.datasets.euroc_csv import count, order_rows
 from mdvio.errors import InputError
 from mdvio.types import ImuBatch
 
@@ -34,9 +34,6 @@ MAX_ACCEL_MPS2 = 50 * 9.81
 MAX_GYRO_RADPS = 35.0
 # A few glitches are dropped; more than this share of the samples means the whole stream is suspect (wrong units).
 MAX_OUT_OF_RANGE_SHARE = 0.01
-# A stream with more than this share of its rows out of order was written in another order (sorted back); below
-# it, the backwards rows are glitches (dropped: their stamps cannot be trusted).
-SORT_IF_UNORDERED_SHARE = 0.1
 # Holding one IMU sample across a longer hole invents motion (0.5 a t^2 of any unmodelled acceleration, growing
 # with the square of the hole): the run is split there instead. Shorter holes (dropped samples, a short stall) are
 # integrated as the preintegration always does; the visual factors around them absorb the error.
@@ -65,24 +62,6 @@ class StreamSummary:
             "overlap_s": round(self.overlap_s, 3),
             "imu_gaps": [{"t_ns": a, "gap_s": round((b - a) * 1e-9, 4)} for a, b in self.imu_gaps],
         }
-
-
-def order_rows(t_ns: np.ndarray, sensor: str, warnings: Counter) -> np.ndarray:
-    """Indices of the rows to keep, in time order, with strictly increasing stamps (see the module docstring)."""
-    if len(t_ns) == 0:
-        return np.zeros(0, dtype=int)
-    latest_before = np.concatenate([[np.iinfo(np.int64).min], np.maximum.accumulate(t_ns)[:-1]])
-    backwards = t_ns < latest_before
-    if backwards.sum() > SORT_IF_UNORDERED_SHARE * len(t_ns):
-        count(warnings, f"{sensor}.sorted_rows", backwards.sum())
-        order = np.argsort(t_ns, kind="stable")
-        repeat = np.concatenate([[False], np.diff(t_ns[order]) == 0])
-        count(warnings, f"{sensor}.duplicate_timestamp", repeat.sum())
-        return order[~repeat]
-    duplicate = t_ns == latest_before
-    count(warnings, f"{sensor}.duplicate_timestamp", duplicate.sum())
-    count(warnings, f"{sensor}.backwards_timestamp", backwards.sum())
-    return np.flatnonzero(~(duplicate | backwards))
 
 
 def _median_rate_hz(t_ns: np.ndarray) -> float:

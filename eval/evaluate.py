@@ -57,6 +57,9 @@ def compare(
         InvalidValueError: `n_align` below 2, `max_dt` negative or not finite, `rpe_delta` not a positive number.
     """
     _check_settings(n_align, max_dt, rpe_delta)
+    for name, trajectory in (("ground truth", gt), ("estimate", est)):
+        if len(trajectory.t_s) == 0:
+            raise EvaluationError(f"the {name} holds no poses")
     gt_idx, est_idx = associate(gt.t_s, est.t_s, max_dt)
     if len(gt_idx) == 0:
         raise EvaluationError(

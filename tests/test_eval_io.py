@@ -128,3 +128,12 @@ def test_tum_writer_counts_what_is_on_disk_after_close(tmp_path):
             writer.write(0.1 * i, np.eye(4))
         writer.count -= 1  # what an interrupt between a line's write and its count leaves
     assert writer.count == 3 == len(read_trajectory(tmp_path / "traj.txt"))
+
+
+def test_comparing_with_an_empty_trajectory_is_an_evaluation_error():
+    from mdvio.eval.errors import EvaluationError
+    from mdvio.eval.trajectory import Trajectory
+
+    empty = Trajectory(np.zeros(0), np.zeros((0, 4, 4)))
+    with pytest.raises(EvaluationError, match="ground truth holds no poses"):
+        compare(empty, empty)

@@ -104,6 +104,24 @@ def test_a_whole_run_on_sorted_back_streams_is_sound(synthetic_dynamic_3s, tmp_p
     assert report["eval"]["se3"]["ate_rmse_m"] < 0.1
 
 
+def test_a_stamp_too_long_for_int64_is_a_dropped_row(tmp_path):
+    seq = _copy_real(tmp_path)
+    _rewrite(seq / "mav0" / "imu0" / "data.csv", lambda rows: ["9" * 26 + rows[4][rows[4].index(",") :], *rows])
+    repaired = open_euroc(seq)
+    assert repaired.warnings["imu0.malformed_row"] == 1
+    np.testing.assert_array_equal(repaired.imu.t_ns, open_euroc(shared_path("euroc_v101_micro")).imu.t_ns)
+
+
+def test_a_ground_truth_file_in_descending_order_is_sorted_back(tmp_path):
+    seq = _copy_real(tmp_path)
+    clean = open_euroc(seq).groundtruth
+    _rewrite(seq / "groundtruth.txt", lambda rows: rows[::-1])
+    repaired = open_euroc(seq)
+    assert clean is not None and repaired.groundtruth is not None
+    np.testing.assert_array_equal(repaired.groundtruth.t_ns, clean.t_ns)
+    assert repaired.warnings["groundtruth.sorted_rows"] > 0
+
+
 # ---------------------------------------------------------------- unusable: one line, exit 2, nothing written
 
 
@@ -167,6 +185,14 @@ def test_open_euroc_refuses_what_check_streams_refuses(tmp_path):
     _rewrite(seq / "mav0" / "imu0" / "data.csv", lambda rows: rows[:1])
     with pytest.raises(InputError, match="fewer than 2"):
         open_euroc(seq)
+
+
+def test_a_ground_truth_csv_without_a_usable_row_is_one_line(tmp_path, capsys):
+    seq = _copy_real(tmp_path)
+    (seq / "groundtruth.txt").unlink()
+    (seq / "mav0" / "state_groundtruth_estimate0").mkdir()
+    (seq / "mav0" / "state_groundtruth_estimate0" / "data.csv").write_text("garbage\n")
+    _refused(seq, tmp_path, capsys, "state_groundtruth_estimate0/data.csv", "ground-truth poses")
 
 
 # ---------------------------------------------------------------- runs that estimate nothing are not "ok"
