@@ -64,6 +64,14 @@ def test_an_undecodable_image_is_skipped_and_counted(tmp_path, capsys):
     assert "3 images" in capsys.readouterr().out
 
 
+def test_a_folder_where_no_image_decodes_is_an_error_not_an_empty_success(tmp_path, capsys):
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "a.png").write_bytes(b"not a png")
+    assert main(["classify", "--images", str(broken), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert "none of the 1 images decodes" in capsys.readouterr().err
+
+
 def test_bad_inputs_are_one_line_errors(tmp_path, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()

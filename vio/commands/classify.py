@@ -56,5 +56,7 @@ def run(args: argparse.Namespace) -> int:
         totals = classify_images(images, out, classifier, labels_dir=args.labels, class_map=class_map, progress=bar)
     except OSError as err:
         raise InputError(f"--out {out}: cannot write ({err})") from err
+    if len(totals.skipped) == len(images):
+        raise InputError(f"{args.images or args.sequence}: none of the {len(images)} images decodes")
     print(f"vio classify: {totals.summary_line(len(images) - len(totals.skipped))} -> {out}")
     return 0
