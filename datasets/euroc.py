@@ -125,23 +125,25 @@ def _read_imu(imu_dir: Path, sensor: ImuSensor, warnings: Counter) -> ImuBatch:
     return ImuBatch(t_ns, values[:, :3] @ R_B_I.T, values[:, 3:6] @ R_B_I.T)
 
 
-def open_euroc(root: str | Path) -> EurocSequence:
+def open_euroc(root: str | Path, cam1: bool = True) -> EurocSequence:
     """Read the sequence in `root` (the folder holding `mav0/`, or `mav0` itself). Repairs are counted in
-    `warnings` and logged, one line per kind."""
+    `warnings` and logged, one line per kind. `cam1=False` leaves a right camera out (a mono run: its files are
+    neither read nor warned about)."""
     mav0 = _find_mav0(Path(root))
     warnings: Counter = Counter()
     cam0_dir = _require_dir(mav0 / "cam0", "every EuRoC sequence has cam0")
     imu_dir = _require_dir(mav0 / "imu0", "every EuRoC sequence has imu0")
     cam0 = read_euroc_camera_yaml(cam0_dir / "sensor.yaml", name="cam0")
-    cam1 = read_euroc_camera_yaml(mav0 / "cam1" / "sensor.yaml", name="cam1") if (mav0 / "cam1").is_dir() else None
+    with_cam1 = cam1 and (mav0 / "cam1").is_dir()
+    right = read_euroc_camera_yaml(mav0 / "cam1" / "sensor.yaml", name="cam1") if with_cam1 else None
     imu_sensor = read_euroc_imu_yaml(imu_dir / "sensor.yaml", name="imu0")
     frame_lists = {0: _read_frames(cam0_dir, 0, warnings)}
-    if cam1 is not None:
+    if right is not None:
         frame_lists[1] = _read_frames(mav0 / "cam1", 1, warnings)
     sequence = EurocSequence(
         root=mav0.parent,
         cam0=cam0,
-        cam1=cam1,
+        cam1=right,
         imu_sensor=imu_sensor,
         imu=_read_imu(imu_dir, imu_sensor, warnings),
         groundtruth=read_groundtruth(mav0, warnings),

@@ -45,7 +45,7 @@ def open_sequence(path: str | Path, want: BagTopics | None = None) -> EurocSeque
     topic_flags = [want.image, want.image_right, want.imu, want.groundtruth]
     if any(flag is not None for flag in topic_flags):
         raise InputError(f"{path}: --image-topic, --imu-topic and --gt-topic are for bags, and this is a folder")
-    seq = open_euroc(path)
+    seq = open_euroc(path, cam1=want.stereo)
     if want.calib is None and want.imu_calib is None:
         return seq
     return _with_kalibr(seq, want)

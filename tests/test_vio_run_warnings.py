@@ -1,4 +1,4 @@
-"""A reader's warnings reach the user once per run, however often the run opens the sequence."""
+"""A reader's warnings reach the user once per run, and only about the cameras the run uses."""
 
 import logging
 
@@ -6,10 +6,18 @@ from mdvio.vio.cli import main
 from tests.conftest import shared_path
 
 
-def test_reader_warnings_are_logged_once(tmp_path, caplog):
+def _warnings(tmp_path, caplog, *flags: str) -> list[str]:
     euroc = shared_path("euroc_v101_micro")  # its cam1 lacks 4 images: a repair the reader counts
     with caplog.at_level(logging.WARNING):
-        code = main(["run", "--sequence", str(euroc), "--out", str(tmp_path / "r"), "--max-frames", "8", "--quiet"])
+        argv = ["run", "--sequence", str(euroc), "--out", str(tmp_path / "r"), "--max-frames", "8", "--quiet", *flags]
+        code = main(argv)
     assert code in (0, 3)  # 8 frames may be too few to initialise (exit 3, "failed"): the log is the point here
-    lines = [r.getMessage() for r in caplog.records if "cam1.missing_image" in r.getMessage()]
-    assert len(lines) == 1, lines
+    return [r.getMessage() for r in caplog.records if "cam1.missing_image" in r.getMessage()]
+
+
+def test_reader_warnings_are_logged_once(tmp_path, caplog):
+    assert len(_warnings(tmp_path, caplog, "--stereo")) == 1
+
+
+def test_a_mono_run_says_nothing_about_the_right_camera(tmp_path, caplog):
+    assert _warnings(tmp_path, caplog) == []
