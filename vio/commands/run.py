@@ -60,26 +60,6 @@ def _config(args: argparse.Namespace):
     return config
 
 
-def _run_folder(sequence: Path, out: Path, config, plot: bool) -> dict:
-    from mdvio.datasets.euroc import open_euroc
-    from mdvio.vio.pipeline import run_sequence
-    from mdvio.vio.run_output import write_json_atomic
-    from mdvio.vio.run_scoring import score_run
-
-    seq = open_euroc(sequence)  # read once: the run and its scoring share it
-    report = run_sequence(sequence, out, config, seq)
-    truth = seq.groundtruth
-    report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
-    report["eval_smoothed"] = score_run(out / "trajectory_smoothed.txt", truth)
-    if plot and truth is None:
-        from mdvio.eval.plots import plot_trajectory
-        from mdvio.eval.trajectory_io import read_trajectory
-
-        plot_trajectory(read_trajectory(out / "trajectory.txt", "tum"), out / "trajectory.png")
-    write_json_atomic(out / "report.json", report)
-    return report
-
-
 def run(args: argparse.Namespace) -> int:
     """Dispatch on the input kind and run the matching pipeline."""
     sequence, out = Path(args.sequence), Path(args.out)
@@ -87,14 +67,10 @@ def run(args: argparse.Namespace) -> int:
         raise MdvioError(f"{sequence}: no such file or folder")
     config = _config(args)
     from mdvio.vio.output_folder import staged_output
+    from mdvio.vio.run_input import run_input
 
     with staged_output(out, args.overwrite) as staging:
-        if sequence.is_dir():
-            report = _run_folder(sequence, staging, config, args.plot)
-        else:
-            from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
-
-            report = run_track_file(sequence, staging, config.backend, progress=config.run.progress)
+        report = run_input(sequence, staging, config, args.plot)
     backend = report["backend"]
     print(
         f"{report['poses_written']} poses -> {out / 'trajectory.txt'} ({report['smoothed_poses_written']} smoothed "

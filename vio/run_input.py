@@ -1,0 +1,37 @@
+"""One `vio run` of one input into a folder: an EuRoC/ASL folder (run, then scored against its own ground truth)
+or a feature-track replay CSV (backend only). `vio run` and `vio batch` both run inputs through here."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mdvio.vio.config import PipelineConfig
+
+
+def run_input(sequence: Path, out: Path, config: PipelineConfig, plot: bool = False) -> dict:
+    """Run `sequence` into the folder `out` and return its report (also `out/report.json`)."""
+    if sequence.is_dir():
+        return _run_folder(sequence, out, config, plot)
+    from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
+
+    return run_track_file(sequence, out, config.backend, progress=config.run.progress)
+
+
+def _run_folder(sequence: Path, out: Path, config: PipelineConfig, plot: bool) -> dict:
+    from mdvio.datasets.euroc import open_euroc
+    from mdvio.vio.pipeline import run_sequence
+    from mdvio.vio.run_output import write_json_atomic
+    from mdvio.vio.run_scoring import score_run
+
+    seq = open_euroc(sequence)  # read once: the run and its scoring share it
+    report = run_sequence(sequence, out, config, seq)
+    truth = seq.groundtruth
+    report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
+    report["eval_smoothed"] = score_run(out / "trajectory_smoothed.txt", truth)
+    if plot and truth is None:
+        from mdvio.eval.plots import plot_trajectory
+        from mdvio.eval.trajectory_io import read_trajectory
+
+        plot_trajectory(read_trajectory(out / "trajectory.txt", "tum"), out / "trajectory.png")
+    write_json_atomic(out / "report.json", report)
+    return report
