@@ -80,6 +80,11 @@ def run_jobs(
     return BatchOutcome([rows[i] for i in range(len(jobs))], len(jobs) - len(todo), sum(1 for _ in todo))
 
 
+def _row_from_folder(job: Job) -> dict:
+    report = finished_report(job)
+    return report_row(job, report) if report else failed_row(job, "the batch stopped before it ran", "not run")
+
+
 def run_batch(
     sequences: list[Sequence],
     variants: tuple[Variant, ...],
@@ -101,10 +106,8 @@ def run_batch(
     tic = time.perf_counter()
     try:
         outcome = run_jobs(jobs, executor, progress, on_row=known.__setitem__)
-    finally:  # also on an interrupt: the table of what is done so far
-        rows = [
-            known.get(i) or failed_row(job, "the batch stopped before it ran", "not run") for i, job in enumerate(jobs)
-        ]
+    finally:  # also on an interrupt: the table of what is done so far (a worker may have finished a pair unseen)
+        rows = [known.get(i) or _row_from_folder(job) for i, job in enumerate(jobs)]
         info = {
             "title": f"Batch results: {len(sequences)} sequences x {len(variants)} variants",
             "sequences": [{"name": s.name, "path": str(s.path), "kind": s.kind} for s in sequences],

@@ -69,7 +69,8 @@ def plot_trajectory_grid(rows: list[dict], out_dir: Path, path: Path) -> Path:
         ax.set_title(seq, fontsize=9)
         ax.axis("equal")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # a sequence with no trajectory at all has nothing to label
+            ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(sequences) :]:
         ax.axis("off")
     fig.tight_layout()
