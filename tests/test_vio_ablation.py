@@ -1,4 +1,5 @@
-"""`vio ablate` writes the table, the JSON and the plot, one scored row per variant."""
+"""`vio ablate` writes the table, the JSON and the plot, one scored row per variant; as the one-sequence `vio batch`,
+it keeps the variants already run."""
 
 import json
 
@@ -29,6 +30,11 @@ def test_ablate_two_variants(synthetic_dynamic_3s, tmp_path, capsys):
     table = (out / "ablation.md").read_text()
     assert table.count("| orb, filter on |") == 1 and "| freak, filter off |" in capsys.readouterr().out
     assert (out / "ablation.png").read_bytes()[:4] == b"\x89PNG"
+    # the one-sequence case of `vio batch`: run again, the variants already there are kept, not rerun
+    written = {p: p.stat().st_mtime_ns for p in out.glob("*/report.json")}
+    assert len(written) == 2 and main(argv) == 0
+    assert json.loads((out / "ablation.json").read_text())["rows"] == rows
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*/report.json")} == written
 
 
 def test_unknown_variant_is_a_user_error(synthetic_dynamic_3s, tmp_path, capsys):

@@ -2,48 +2,24 @@
 
 from __future__ import annotations
 
-import copy
-from dataclasses import dataclass
+import json
 from pathlib import Path
 
 from mdvio.eval.errors import MdvioError
 from mdvio.eval.evaluate import Comparison, compare
 from mdvio.eval.trajectory import Trajectory
 from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.vio.batch import run_jobs
+from mdvio.vio.batch_executors import Executor, InlineExecutor
+from mdvio.vio.batch_jobs import REPORT_FILE, Job
+from mdvio.vio.batch_sequences import Sequence, sequence_kind
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.pipeline import run_sequence
 from mdvio.vio.run_output import write_json_atomic
+from mdvio.vio.variants import DEFAULT_VARIANTS, DESCRIPTORS, Variant, parse_variant, variant_config
 
-
-@dataclass(frozen=True)
-class Variant:
-    """One row of the ablation: a name and the frontend switches it sets."""
-
-    name: str
-    motion_filter: bool
-    descriptor: str
-
-
-DESCRIPTORS = ("mdnet", "orb", "freak")
-DEFAULT_VARIANTS = ("mdnet-on", "mdnet-off", "orb-on", "freak-on")
-
-
-def parse_variant(key: str) -> Variant:
-    """`<descriptor>-<on|off>` (e.g. `orb-off`) -> the Variant; MdvioError for anything else."""
-    descriptor, _, switch = key.partition("-")
-    if descriptor not in DESCRIPTORS or switch not in ("on", "off"):
-        raise MdvioError(f"variant {key!r}: expected <descriptor>-<on|off> with descriptor in {', '.join(DESCRIPTORS)}")
-    return Variant(f"{descriptor}, filter {switch}", switch == "on", descriptor)
-
+__all__ = ["DEFAULT_VARIANTS", "DESCRIPTORS", "VARIANTS", "Variant", "parse_variant", "run_ablation"]
 
 VARIANTS = tuple(parse_variant(k) for k in DEFAULT_VARIANTS)
-
-
-def _variant_config(base: PipelineConfig, variant: Variant) -> PipelineConfig:
-    config = copy.deepcopy(base)
-    config.frontend.motion_filter = variant.motion_filter
-    config.frontend.descriptor = variant.descriptor
-    return config
 
 
 def _row(variant: Variant, report: dict, cmp: Comparison | None, error: str | None) -> dict:
@@ -75,6 +51,10 @@ def _score(gt: Trajectory | None, trajectory: Path, align: str) -> tuple[Compari
         return None, str(err)
 
 
+def _folder_name(k: int, variant: Variant) -> str:
+    return f"{k}_{variant.name.replace(', ', '_').replace(' ', '_')}"
+
+
 def run_ablation(
     sequence: str | Path,
     out_dir: str | Path,
@@ -82,17 +62,27 @@ def run_ablation(
     gt: Trajectory | None,
     variants: tuple[Variant, ...] = VARIANTS,
     align: str = "se3",
+    executor: Executor | None = None,
 ) -> list[dict]:
-    """Run every variant into `out_dir/<n>_<name>/`, score it, and write ablation.json, .md and .png."""
-    out_dir = Path(out_dir)
+    """Run every variant into `out_dir/<n>_<name>/` (a one-sequence batch: a variant already run there with the
+    same configuration is kept), score it, and write ablation.json, .md and .png."""
+    out_dir, path = Path(out_dir), Path(sequence)
+    seq = Sequence(path, sequence_kind(path) or "euroc", path.name)
+    jobs = [
+        Job(seq, variant, out_dir / _folder_name(k, variant), variant_config(base, variant))
+        for k, variant in enumerate(variants)
+    ]
+    outcome = run_jobs(jobs, executor or InlineExecutor(), progress=False)
     rows, comparisons = [], {}
-    for k, variant in enumerate(variants):
-        run_dir = out_dir / f"{k}_{variant.name.replace(', ', '_').replace(' ', '_')}"
-        report = run_sequence(sequence, run_dir, _variant_config(base, variant))
-        cmp, error = _score(gt, run_dir / "trajectory.txt", align)
-        rows.append(_row(variant, report, cmp, error))
+    for job, batch_row in zip(jobs, outcome.rows, strict=True):
+        if batch_row["status"] == "ok":
+            report = json.loads((job.out_dir / REPORT_FILE).read_text())
+            cmp, error = _score(gt, job.out_dir / "trajectory.txt", align)
+        else:
+            report, cmp, error = {"status": f"{batch_row['status']}: {batch_row['error']}"}, None, batch_row["error"]
+        rows.append(_row(job.variant, report, cmp, error))
         if cmp is not None:
-            comparisons[variant.name] = cmp
+            comparisons[job.variant.name] = cmp
     write_json_atomic(out_dir / "ablation.json", {"sequence": str(sequence), "align": align, "rows": rows})
     (out_dir / "ablation.md").write_text(format_markdown(rows, str(sequence), align))
     if comparisons:

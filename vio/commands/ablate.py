@@ -24,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--variants", default=None, help="comma-separated subset of: mdnet-on, mdnet-off, orb, freak (default: all)"
     )
+    parser.add_argument(
+        "--workers", type=int, default=0, help="variants in parallel worker processes, as `vio batch` (0: in turn here)"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
@@ -33,6 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from mdvio.eval.trajectory import Trajectory
     from mdvio.eval.trajectory_io import read_trajectory
     from mdvio.vio.ablation import VARIANTS, format_markdown, parse_variant, run_ablation
+    from mdvio.vio.batch_executors import Executor, InlineExecutor, LocalExecutor
     from mdvio.vio.config import load_config
 
     config = load_config(args.config)
@@ -48,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         truth = open_euroc(args.sequence).groundtruth
         gt = None if truth is None else Trajectory.from_T(truth.t_ns * 1e-9, truth.T_W_B)
-    rows = run_ablation(args.sequence, args.out, config, gt, variants, args.align)
+    executor: Executor = LocalExecutor(args.workers) if args.workers > 0 else InlineExecutor()
+    rows = run_ablation(args.sequence, args.out, config, gt, variants, args.align, executor)
     print(format_markdown(rows, args.sequence, args.align))
     print(f"wrote {args.out}/ablation.md, ablation.json, ablation.png")
     return 0
