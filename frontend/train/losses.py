@@ -50,10 +50,13 @@ def upsample_logits(logits: torch.Tensor, size: tuple[int, int]) -> torch.Tensor
     return F.interpolate(logits, size=size, mode="bilinear", align_corners=False)
 
 
-def motion_loss(logits: torch.Tensor, labels: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:
+def motion_loss(
+    logits: torch.Tensor, labels: torch.Tensor, weights: torch.Tensor | None, pixels: torch.Tensor | None = None
+) -> torch.Tensor:
     """L_M = -(1/N) sum_i w_{y_i} log p_{i, y_i} over the N labelled pixels (void ignored).
 
-    `weights` None is the plain cross-entropy (every w_j = 1, the paper's "w/o re-weighting" row).
+    `weights` None is the plain cross-entropy (every w_j = 1, the paper's "w/o re-weighting" row). `pixels`: the N
+    to divide by instead of this batch's own count (a shard of a global batch divides by its share of the global N).
 
     Shape: logits `(B, 3, h, w)` (cells), labels `(B, H, W)` int64 (pixels) -> scalar.
     """
@@ -64,7 +67,8 @@ def motion_loss(logits: torch.Tensor, labels: torch.Tensor, weights: torch.Tenso
     if weights is not None:
         per_pixel = per_pixel * weights.to(logits)[labels.clamp_max(NUM_CLASSES - 1)]
     # divide by the pixel count, not the weight sum: the paper's sum form, per pixel
-    return per_pixel[valid].sum() / valid.sum().clamp_min(1)
+    n = valid.sum().clamp_min(1) if pixels is None else pixels
+    return per_pixel[valid].sum() / n
 
 
 def descriptor_loss(student: torch.Tensor, teacher: torch.Tensor) -> torch.Tensor:
@@ -85,9 +89,11 @@ def multitask_loss(
     weights: torch.Tensor | None,
     lambda_motion: float = 1.0,
     lambda_desc: float = 1.0,
+    motion_pixels: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """L = lambda_M L_M + lambda_D L_D; returns the total and its parts as floats (for logging)."""
-    l_m = motion_loss(logits, labels, weights)
+    """L = lambda_M L_M + lambda_D L_D; returns the total and its parts as floats (for logging).
+    `motion_pixels`: L_M's divisor when it is not this batch's own pixel count (see `motion_loss`)."""
+    l_m = motion_loss(logits, labels, weights, motion_pixels)
     l_d = descriptor_loss(student_desc, teacher_desc)
     total = lambda_motion * l_m + lambda_desc * l_d
     return total, {"loss": float(total.detach()), "motion": float(l_m.detach()), "desc": float(l_d.detach())}

@@ -1,7 +1,8 @@
 """The MD-Net training loop: seeded, checkpointed every epoch, resumable bit-for-bit, with a progress bar.
 
 Every epoch draws its batches from its own generator `default_rng([seed, epoch])`, so a run resumed from the
-checkpoint of epoch e replays epochs e+1.. exactly as an uninterrupted run would.
+checkpoint of epoch e replays epochs e+1.. exactly as an uninterrupted run would. Data-parallel (`torchrun`, see
+`frontend.train.distributed`), each process trains its shard of the same global batches; rank 0 writes.
 """
 
 from __future__ import annotations
@@ -18,6 +19,15 @@ from mdvio.errors import InputError
 from mdvio.frontend.mdnet import PRESETS, MDNet
 from mdvio.frontend.train.config import TrainConfig
 from mdvio.frontend.train.data import PreparedSet, sample_batch
+from mdvio.frontend.train.distributed import (
+    Rank,
+    check_batch,
+    current,
+    from_main,
+    mean_of_floats,
+    shard_pixel_count,
+    with_global_batchnorm,
+)
 from mdvio.frontend.train.losses import class_weights, multitask_loss
 from mdvio.frontend.train.schedule import make_optimizer, set_lr
 
@@ -34,6 +44,18 @@ class TrainResult:
     wall_s: float = 0.0
     stopped_by_time: bool = False
     weights: list[float] | None = None
+
+
+class _Logits(torch.nn.Module):
+    """MD-Net's training pass as `forward` (what DistributedDataParallel wraps): logits and descriptors."""
+
+    def __init__(self, net: MDNet) -> None:
+        super().__init__()
+        self.net = net
+
+    def forward(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """`MDNet.forward_logits`."""
+        return self.net.forward_logits(image)
 
 
 def seed_everything(seed: int) -> None:
@@ -67,21 +89,31 @@ def _load_checkpoint(path: Path, net, optimizer) -> tuple[int, list]:
     return int(ckpt["epoch"]), list(ckpt["history"])
 
 
-def _run_epoch(net, optimizer, data, cfg: TrainConfig, epoch: int, weights, device, progress: bool) -> dict:
+def _run_epoch(net, optimizer, data, cfg: TrainConfig, epoch: int, weights, device, progress: bool, rank: Rank) -> dict:
     rng = np.random.default_rng([cfg.seed, epoch])
     net.train()
     sums: dict[str, float] = {}
     bar = tqdm(range(cfg.batches_per_epoch), desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not progress)
     t0 = time.perf_counter()
     for step in bar:
-        images, labels, targets = sample_batch(data, rng, cfg.batch_size, cfg.crop_hw)
-        logits, desc = net.forward_logits(images.to(device))
+        # every process draws the whole global batch (the one random stream) and trains its shard of it
+        images, labels, targets = (rank.shard(t) for t in sample_batch(data, rng, cfg.batch_size, cfg.crop_hw))
+        labels = labels.to(device)
+        logits, desc = net(images.to(device))
         loss, parts = multitask_loss(
-            logits, desc, labels.to(device), targets.to(device), weights, cfg.lambda_motion, cfg.lambda_desc
+            logits,
+            desc,
+            labels,
+            targets.to(device),
+            weights,
+            cfg.lambda_motion,
+            cfg.lambda_desc,
+            shard_pixel_count(labels, rank),
         )
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
+        parts = mean_of_floats(parts, rank)
         for k, v in parts.items():
             sums[k] = sums.get(k, 0.0) + v
         if step == 0:
@@ -108,17 +140,31 @@ def train_student(
     resume: bool = False,
     progress: bool = True,
     stop_after: int | None = None,
+    rank: Rank | None = None,
 ) -> TrainResult:
     """Train MD-Net of preset `cfg.preset` on `data` (teacher targets included) following the paper.
 
     A checkpoint `out_dir/checkpoint.pt` is written after every epoch; `resume` continues from it;
     `stop_after` ends the run after that many epochs of the schedule (to split a run across sessions).
     With `cfg.max_minutes` the schedule runs on the wall clock: l_e = l_0 b^max(e/E, t/T), stopping at 1.
+    In a process group (`rank`, default: the initialised one) the model is DistributedDataParallel, BatchNorm takes
+    the global batch's statistics, and only rank 0 writes the checkpoint and shows progress.
     """
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    rank = rank or current()
+    check_batch(cfg.batch_size, rank)
+    if rank.is_main:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    progress = progress and rank.is_main
     seed_everything(cfg.seed)
     net = MDNet(PRESETS[cfg.preset]).to(device)
+    model: torch.nn.Module = _Logits(net)
+    if rank.world > 1:
+        from torch.nn.parallel import DistributedDataParallel
+
+        with_global_batchnorm(net)
+        ids = [torch.device(device).index] if str(device).startswith("cuda") else None
+        model = DistributedDataParallel(model, device_ids=ids)
     optimizer = make_optimizer(net.parameters(), cfg.lr0, cfg.weight_decay)
     counts = torch.from_numpy(data.class_counts())
     unit_mean = cfg.reweight_scale == "unit-mean"
@@ -132,15 +178,16 @@ def train_student(
     result = TrainResult(net, history, start, weights=None if weights is None else weights.tolist())
     for epoch in range(start, cfg.epochs):
         t_epoch = time.perf_counter()
-        progress_frac = _progress(epoch, cfg, t_epoch - t_start)
+        progress_frac = _progress(epoch, cfg, from_main(t_epoch - t_start, rank))  # one clock: all stop together
         if progress_frac >= 1.0:
             result.stopped_by_time = True
             break
         lr = cfg.lr0 * cfg.lr_decay_base**progress_frac
         set_lr(optimizer, lr)
-        stats = _run_epoch(net, optimizer, data, cfg, epoch, weights, device, progress)
+        stats = _run_epoch(model, optimizer, data, cfg, epoch, weights, device, progress, rank)
         history.append(dict(stats, epoch=epoch + 1, lr=lr, seconds=time.perf_counter() - t_epoch))
-        _save_checkpoint(ckpt_path, net, optimizer, epoch + 1, history, result.weights, cfg)
+        if rank.is_main:
+            _save_checkpoint(ckpt_path, net, optimizer, epoch + 1, history, result.weights, cfg)
         result.epochs_done = epoch + 1
         if stop_after is not None and epoch + 1 >= stop_after:
             break
