@@ -85,3 +85,36 @@ def test_batch_that_does_not_split_evenly_is_an_input_error(data_path, tmp_path)
 
     with pytest.raises(InputError, match="batch size 4 does not split over 3 processes"):
         train_student(_config(), PreparedSet.load(data_path), tmp_path, progress=False, rank=Rank(0, 3))
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_vio_train_under_torchrun_trains_as_one_process(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from mdvio.vio.cli import main
+
+    flags = ["train", "--config", "quick", "--epochs", "2", "--batches-per-epoch", "2", "--batch-size", "4"]
+    flags += ["--teacher", "frontend/weights/hardnet_teacher.pth", "--hpatches", ""]
+    launcher = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2"]
+    launcher += ["--master_addr", "127.0.0.1", "--master_port", str(_free_port())]
+    cmd = [*launcher, "-m", "mdvio.vio.cli", *flags, "--out", str(tmp_path / "ddp"), "--threads", "1"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=Path(__file__).parents[1])
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.count('"heldout_iou"') == 1  # rank 0 alone evaluates and prints
+    ddp = json.loads((tmp_path / "ddp" / "report.json").read_text())["training"]
+    (tmp_path / "one").mkdir()
+    for cached in ("trainset.pt", "heldout.pt"):  # the same prepared data, not rendered again
+        (tmp_path / "one" / cached).write_bytes((tmp_path / "ddp" / cached).read_bytes())
+    assert main([*flags, "--out", str(tmp_path / "one"), "--threads", "2"]) == 0
+    one = json.loads((tmp_path / "one" / "report.json").read_text())["training"]
+    assert (ddp["processes"], one["processes"]) == (2, 1)
+    assert [h["loss"] for h in ddp["history"]] == pytest.approx([h["loss"] for h in one["history"]], rel=1e-4)

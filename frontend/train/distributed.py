@@ -8,7 +8,10 @@ float rounding), and a resumed run replays its epochs exactly as before.
 
 from __future__ import annotations
 
+import contextlib
+import datetime
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import torch
@@ -17,6 +20,8 @@ from torch import nn
 
 from mdvio.errors import InputError
 from mdvio.frontend.train.losses import IGNORE_INDEX
+
+_WAIT_HOURS = 12
 
 
 @dataclass(frozen=True)
@@ -59,8 +64,26 @@ def init_from_environment(device: str) -> tuple[Rank, str]:
         torch.cuda.set_device(local)
         device = f"cuda:{local}"
     if not dist.is_initialized():
-        dist.init_process_group("nccl" if device.startswith("cuda") else "gloo")
+        # the others wait while rank 0 trains the teacher and prepares the data: longer than the default 30 min
+        timeout = datetime.timedelta(hours=_WAIT_HOURS)
+        dist.init_process_group("nccl" if device.startswith("cuda") else "gloo", timeout=timeout)
     return current(), device
+
+
+def finish() -> None:
+    """Leave the process group, if this process is in one."""
+    if dist.is_available() and dist.is_initialized():
+        dist.destroy_process_group()
+
+
+@contextlib.contextmanager
+def wait_for_main(rank: Rank) -> Iterator[None]:
+    """Run the block in rank 0 first, then in the others (which then find what rank 0 wrote, e.g. caches)."""
+    if rank.world > 1 and not rank.is_main:
+        dist.barrier()
+    yield
+    if rank.world > 1 and rank.is_main:
+        dist.barrier()
 
 
 def check_batch(batch_size: int, rank: Rank) -> None:

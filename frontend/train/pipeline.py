@@ -20,6 +20,7 @@ from mdvio.frontend.hardnet import HardNetDense, load_hardnet
 from mdvio.frontend.mdnet import PRESETS, MDNet
 from mdvio.frontend.train.config import TrainConfig
 from mdvio.frontend.train.data import PreparedSet, distil_frames, folder_frames, prepare, synthetic_frames
+from mdvio.frontend.train.distributed import current, wait_for_main
 from mdvio.frontend.train.evaluate import (
     corner_cosine,
     iou_from_confusion,
@@ -141,16 +142,26 @@ def run_training(
     hpatches: str | Path | None = None,
     log=print,
 ) -> dict:
-    """`vio train`: teacher, data, MD-Net, evaluation; returns (and writes to `report.json`) the report."""
+    """`vio train`: teacher, data, MD-Net, evaluation; returns (and writes to `report.json`) the report.
+
+    In a process group (`torchrun`) rank 0 gets the teacher and prepares the data (cached in `out_dir`) while the
+    others wait and then read them; all train; rank 0 alone evaluates and writes (the others return `{}`).
+    """
     out_dir = Path(out_dir)
+    rank = current()
+    if eval_only and rank.world > 1:
+        raise InputError("--eval-only runs in one process, not under torchrun")
     if eval_only and teacher_path is None and not (out_dir / "teacher.pth").is_file():
         # else get_teacher would train a new teacher, and the evaluation would not be the run's
         raise InputError(f"{out_dir}: --eval-only needs the run's teacher: none in the folder, pass --teacher FILE")
+    if not rank.is_main:
+        log = _quiet
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    teacher_file, teacher_info = get_teacher(cfg, out_dir, teacher_path, device, log)
-    teacher = load_hardnet(teacher_file, dense=True)
-    train, heldout = get_data(cfg, out_dir, teacher, log)
+    with wait_for_main(rank):  # the teacher and the data caches are made once, by rank 0
+        teacher_file, teacher_info = get_teacher(cfg, out_dir, teacher_path, device, log)
+        teacher = load_hardnet(teacher_file, dense=True)
+        train, heldout = get_data(cfg, out_dir, teacher, log)
     report: dict = {"config": asdict(cfg), "teacher": teacher_info}
     if eval_only:
         net = load_mdnet(out_dir / "mdnet.pt")
@@ -158,8 +169,10 @@ def run_training(
         if old.is_file():
             report = json.loads(old.read_text()) | {"config": asdict(cfg)}
     else:
-        log(f"training MD-Net ({cfg.preset}) for {cfg.epochs} epochs on {len(train)} frames")
-        result = train_student(cfg, train, out_dir, device, resume)
+        log(f"training MD-Net ({cfg.preset}) for {cfg.epochs} epochs on {len(train)} frames in {rank.world} processes")
+        result = train_student(cfg, train, out_dir, device, resume, rank=rank)
+        if not rank.is_main:
+            return {}
         net = result.net.cpu()
         report["training"] = {
             "history": result.history,
@@ -167,6 +180,7 @@ def run_training(
             "stopped_by_time": result.stopped_by_time,
             "class_weights": result.weights,
             "student_wall_s": result.wall_s,
+            "processes": rank.world,
         }
     report["evaluation"] = evaluate_all(net, teacher, train, heldout, hpatches, cfg)
     report["total_wall_s"] = report.get("total_wall_s", 0.0) + time.perf_counter() - t0
@@ -174,6 +188,10 @@ def run_training(
         save_mdnet(out_dir / "mdnet.pt", net, {"config": cfg.name, "seed": cfg.seed, "reweight": cfg.reweight})
     (out_dir / "report.json").write_text(json.dumps(report, indent=2, default=str))
     return report
+
+
+def _quiet(_: str) -> None:
+    """The log of ranks other than 0: nothing."""
 
 
 def torch_threads(n: int | None) -> None:

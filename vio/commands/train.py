@@ -7,7 +7,10 @@ import json
 
 from mdvio.frontend.train.config import CONFIGS, TrainConfig, get_config, override
 
-HELP = "Train MD-Net on real (CamVid, Cityscapes layouts) and synthetic streets, distilling a HardNet teacher."
+HELP = (
+    "Train MD-Net on real (CamVid, Cityscapes layouts) and synthetic streets, distilling a HardNet teacher; "
+    "data-parallel under `torchrun --nproc_per_node N -m mdvio.vio.cli train ...`."
+)
 DEFAULT_HPATCHES = "../shared/data/acceptance/hpatches_v_churchill"
 
 
@@ -66,10 +69,16 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
 def run(args: argparse.Namespace) -> int:
     """Build the configuration from the flags and run the training pipeline."""
     # torch loads only when training runs, so every other `vio` command starts fast
+    from mdvio.frontend.train.distributed import finish, init_from_environment
     from mdvio.frontend.train.pipeline import run_training, torch_threads
 
     torch_threads(args.threads)
     cfg = config_from_args(args)
-    report = run_training(cfg, args.out, args.teacher, args.device, args.resume, args.eval_only, args.hpatches or None)
-    print(json.dumps(report["evaluation"], indent=2))
+    rank, device = init_from_environment(args.device)  # torchrun: one process per GPU (gloo on CPU)
+    try:
+        report = run_training(cfg, args.out, args.teacher, device, args.resume, args.eval_only, args.hpatches or None)
+    finally:
+        finish()
+    if rank.is_main:
+        print(json.dumps(report["evaluation"], indent=2))
     return 0
