@@ -108,6 +108,10 @@ def run_job_detached(job: Job, threads: int | None = None) -> tuple[dict, dict[s
         folder = Path(tmp) / "run"
         row = run_job(job, threads, folder)
         files = {name: (folder / name).read_bytes() for name in RUN_FILES if (folder / name).is_file()}
+    if REPORT_FILE in files:  # the report names the pair's own folder, not this worker's temporary one
+        text = files[REPORT_FILE].decode()
+        files[REPORT_FILE] = text.replace(json.dumps(str(folder))[1:-1], json.dumps(str(job.out_dir))[1:-1]).encode()
+        row = report_row(job, json.loads(files[REPORT_FILE])) if row["status"] == "ok" else row
     return row, files
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mdvio.errors import InputError
+
 HELP = (
     "Run every sequence under a folder (or in a list file) with every variant; writes DIR/results.csv, .md, .json "
     "and plots, and continues an interrupted batch."
@@ -21,7 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--out", required=True, help="output folder: results.* and runs/<sequence>/<variant>/")
     parser.add_argument(
-        "--variants", default="mdnet-on,mdnet-off,orb-on", help="comma-separated <descriptor>-<on|off> keys"
+        "--variants",
+        default="mdnet-on,mdnet-off,orb-on",
+        help="comma-separated <descriptor>-<on|off> keys (default: mdnet-on,mdnet-off,orb-on)",
     )
     parser.add_argument("--config", default=None, help="YAML overrides of the built-in configuration (every run)")
     where = parser.add_mutually_exclusive_group()
@@ -43,13 +47,20 @@ def run(args: argparse.Namespace) -> int:
     from mdvio.vio.config import load_config
     from mdvio.vio.variants import parse_variants
 
+    if args.threads is not None and args.threads < 1:
+        raise InputError(f"--threads {args.threads}: needs at least 1")
     variants = parse_variants(args.variants)
     config = load_config(args.config)
     sequences = discover_sequences(args.dataset)
-    executor: Executor = (
-        RayExecutor(args.ray, args.threads or 1) if args.ray else LocalExecutor(args.workers, args.threads)
-    )
-    outcome = run_batch(sequences, variants, Path(args.out), config, executor, progress=not args.quiet)
+    executor: Executor
+    if args.ray:
+        executor = RayExecutor(args.ray, args.threads or 1)
+        where = {"kind": "ray", "address": args.ray, "threads_per_run": executor.threads}
+    else:
+        executor = LocalExecutor(args.workers, args.threads)
+        where = {"kind": "local", "workers": executor.workers, "threads_per_run": executor.threads}
+    header = {"executor": where, "config_file": args.config}
+    outcome = run_batch(sequences, variants, Path(args.out), config, executor, not args.quiet, header)
     out = Path(args.out)
     failed = [r for r in outcome.rows if r["status"] != "ok"]
     print(f"{len(outcome.rows)} runs ({outcome.reused} already finished, {outcome.ran} run now), {len(failed)} failed")
