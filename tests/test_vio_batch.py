@@ -158,6 +158,38 @@ def test_killed_batch_reruns_only_the_missing_pairs(synthetic_dynamic_3s, tmp_pa
     assert [r["status"] for r in json.loads((out / "results.json").read_text())["rows"]] == ["ok"] * 3
 
 
+def _worker_pids(pid: int) -> list[int]:
+    """The batch's spawned pool workers (not multiprocessing's resource tracker)."""
+    children = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        children += [int(c) for c in (task / "children").read_text().split()]
+    return [c for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="finds the worker processes in /proc")
+def test_a_killed_worker_costs_only_a_rerun_of_its_pair(synthetic_dynamic_3s, tmp_path):
+    config = _config(tmp_path, "run:\n  classifier: oracle\n  max_frames: 30\n")
+    out = tmp_path / "out"
+    argv = ["batch", "--dataset", str(synthetic_dynamic_3s), "--out", str(out), "--variants", "orb-on,orb-off"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mdvio.vio.cli", *argv, "--config", str(config), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    first = out / "runs" / "dynamic_3s" / "orb-on" / "trajectory.txt"
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and proc.poll() is None and not first.is_file():
+        time.sleep(0.02)
+    assert proc.poll() is None, "the batch ended before its worker could be killed"
+    (worker,) = _worker_pids(proc.pid)
+    os.kill(worker, signal.SIGKILL)  # as the out-of-memory killer would
+    stdout, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0 and "2 runs (0 already finished, 2 run now), 0 failed" in stdout, err[-3000:]
+    assert [r["status"] for r in json.loads((out / "results.json").read_text())["rows"]] == ["ok", "ok"]
+
+
 def test_finished_pair_is_not_rerun_unless_its_config_changed(synthetic_dynamic_3s, tmp_path):
     from mdvio.vio.batch import plan_jobs
     from mdvio.vio.batch_jobs import JOB_FILE, finished_report
