@@ -108,5 +108,5 @@ def _named(paths: list[Path], base: Path) -> list[Sequence]:
         taken.add(unique)
         kind = sequence_kind(path)
         assert kind is not None
-        sequences.append(Sequence(path, kind, unique))
+        sequences.append(Sequence(path.absolute(), kind, unique))  # workers (Ray: elsewhere) have their own cwd
     return sequences
