@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -82,7 +83,7 @@ class LocalExecutor:
                 pool = ProcessPoolExecutor(
                     self.workers,
                     mp_context=multiprocessing.get_context("spawn"),
-                    initializer=set_threads,
+                    initializer=_init_worker,
                     initargs=(self.threads,),
                 )
                 try:
@@ -121,15 +122,22 @@ class LocalExecutor:
                 return
 
 
+def _init_worker(threads: int) -> None:
+    """A pool worker: its share of the cores; Ctrl-C is the batch's to handle (it then ends the workers), so a
+    worker never dies of it mid-queue or prints its own traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    set_threads(threads)
+
+
 def _stop(pool: ProcessPoolExecutor) -> None:
-    """End the pool's workers now: each run in them ends as `vio run` does on SIGTERM (report saved)."""
+    """End the pool's workers now. SIGKILL, not SIGTERM: a pair they were running is rerun from an empty folder
+    anyway, and a signal turned into KeyboardInterrupt can land in a finaliser, be swallowed, and leave the
+    worker running on (its backend child ends with it: `vio.backend_worker` asks for that)."""
     processes = list(getattr(pool, "_processes", {}).values())  # the executor keeps no public handle on them
-    pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         with contextlib.suppress(OSError, ValueError):
-            process.terminate()
-    for process in processes:
-        process.join(timeout=30)
+            process.kill()
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def import_ray() -> Any:
