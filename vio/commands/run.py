@@ -90,25 +90,6 @@ def _bag_topics(args: argparse.Namespace, stereo: bool):
     )
 
 
-def _run_recording(sequence: Path, seq, out: Path, config, plot: bool) -> dict:
-    """A folder or a bag, already read (the run and its scoring share it): run, score against its ground truth."""
-    from mdvio.vio.pipeline import run_sequence
-    from mdvio.vio.run_output import write_json_atomic
-    from mdvio.vio.run_scoring import score_run
-
-    report = run_sequence(sequence, out, config, seq)
-    truth = seq.groundtruth
-    report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
-    report["eval_smoothed"] = score_run(out / "trajectory_smoothed.txt", truth)
-    if plot and truth is None:
-        from mdvio.eval.plots import plot_trajectory
-        from mdvio.eval.trajectory_io import read_trajectory
-
-        plot_trajectory(read_trajectory(out / "trajectory.txt", "tum"), out / "trajectory.png")
-    write_json_atomic(out / "report.json", report)
-    return report
-
-
 def run(args: argparse.Namespace) -> int:
     """Dispatch on the input kind and run the matching pipeline."""
     sequence, out = Path(args.sequence), Path(args.out)
@@ -120,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
             raise MdvioError(f"--{flag.replace('_', '-')} {getattr(args, flag)}: no such file")
     from mdvio.datasets.ros_bag import is_bag
     from mdvio.vio.output_folder import check_output_folder, staged_output
+    from mdvio.vio.run_input import run_input
 
     seq = None
     if sequence.is_dir() or is_bag(sequence):  # read (and its streams checked) once, before anything is written
@@ -128,12 +110,7 @@ def run(args: argparse.Namespace) -> int:
         check_output_folder(out, args.overwrite)  # a refused --out is said before a long read
         seq = open_sequence(sequence, _bag_topics(args, config.run.stereo))
     with staged_output(out, args.overwrite) as staging:
-        if seq is not None:
-            report = _run_recording(sequence, seq, staging, config, args.plot)
-        else:
-            from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
-
-            report = run_track_file(sequence, staging, config.backend, progress=config.run.progress)
+        report = run_input(sequence, staging, config, args.plot, seq)
     backend = report["backend"]
     print(
         f"{report['poses_written']} poses -> {out / 'trajectory.txt'} ({report['smoothed_poses_written']} smoothed "
