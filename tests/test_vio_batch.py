@@ -15,6 +15,8 @@ from mdvio.vio.cli import main
 from tests.conftest import shared_path
 
 VARIANTS = ("orb-on", "mdnet-off")
+# each run long enough for the estimator to start (a run without a pose fails: exit 3, a "failed" row)
+FRAMES = "  max_frames: 40\n"
 COMPARED = ("ate_rmse_m", "ate_posyaw_m", "final_drift_m", "resets", "poses", "frames")
 
 
@@ -44,7 +46,7 @@ def dataset(tmp_path_factory, synthetic_dynamic_3s) -> Path:
 def local_batch(dataset, tmp_path_factory) -> tuple[Path, Path]:
     """The batch of the 4 sequences x 2 variants on 2 local workers: (its folder, its config)."""
     tmp = tmp_path_factory.mktemp("batch")
-    config = _config(tmp, "run:\n  max_frames: 40\n")
+    config = _config(tmp, "run:\n" + FRAMES)
     out = tmp / "out"
     argv = ["batch", "--dataset", str(dataset), "--out", str(out), "--variants", ",".join(VARIANTS)]
     assert main([*argv, "--config", str(config), "--workers", "2", "--quiet"]) == 0
@@ -124,7 +126,7 @@ def _finished(out: Path) -> dict[Path, int]:
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_killed_batch_reruns_only_the_missing_pairs(synthetic_dynamic_3s, tmp_path, capsys, sig):
-    config = _config(tmp_path, "run:\n  classifier: oracle\n  max_frames: 30\n")
+    config = _config(tmp_path, "run:\n  classifier: oracle\n" + FRAMES)
     out = tmp_path / "out"
     argv = ["batch", "--dataset", str(synthetic_dynamic_3s), "--out", str(out), "--variants", "orb-on,orb-off,freak-on"]
     argv += ["--config", str(config), "--quiet"]
@@ -169,7 +171,7 @@ def _worker_pids(pid: int) -> list[int]:
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="finds the worker processes in /proc")
 def test_a_killed_worker_costs_only_a_rerun_of_its_pair(synthetic_dynamic_3s, tmp_path):
-    config = _config(tmp_path, "run:\n  classifier: oracle\n  max_frames: 30\n")
+    config = _config(tmp_path, "run:\n  classifier: oracle\n" + FRAMES)
     out = tmp_path / "out"
     argv = ["batch", "--dataset", str(synthetic_dynamic_3s), "--out", str(out), "--variants", "orb-on,orb-off"]
     proc = subprocess.Popen(
@@ -251,7 +253,7 @@ def test_a_failing_pair_is_its_row_and_the_others_run(synthetic_dynamic_3s, tmp_
     root = tmp_path / "data"
     (root / "broken" / "mav0").mkdir(parents=True)  # a EuRoC folder without cam0
     (root / "good").symlink_to(synthetic_dynamic_3s)
-    config = _config(tmp_path, "run:\n  classifier: oracle\n  max_frames: 20\n")
+    config = _config(tmp_path, "run:\n  classifier: oracle\n" + FRAMES)
     argv = ["batch", "--dataset", str(root), "--out", str(tmp_path / "out"), "--variants", "orb-on"]
     assert main([*argv, "--config", str(config), "--quiet"]) == 1
     rows = _rows(tmp_path / "out")
