@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mdvio.errors import InputError, not_text_error
+from mdvio.errors import InputError
+from mdvio.text_files import read_text
 
 # OpenCV's FileStorage writes "%YAML:1.0", which is not a valid YAML 1.1 directive for PyYAML.
 _OPENCV_DIRECTIVE = re.compile(r"^%YAML[: ]?1\.\d\s*$", re.MULTILINE)
@@ -19,12 +20,7 @@ _OPENCV_DIRECTIVE = re.compile(r"^%YAML[: ]?1\.\d\s*$", re.MULTILINE)
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """The top-level mapping of a YAML file (an EuRoC `%YAML:1.0` header is accepted); InputError otherwise."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise InputError(f"{path}: cannot read calibration file ({err.strerror})") from None
-    except UnicodeDecodeError as err:
-        raise not_text_error(path, err) from None
+    text = read_text(path, "calibration file")
     text = _OPENCV_DIRECTIVE.sub("", text, count=1)
     # OpenCV-written matrices carry a "!!opencv-matrix" tag that safe_load rejects; the mapping under it is plain.
     text = text.replace("!!opencv-matrix", "")

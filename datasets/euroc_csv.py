@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mdvio.errors import InputError, not_text_error
+from mdvio.text_files import read_text
 
 
 def count(warnings: Counter, key: str, n: int) -> None:
@@ -34,12 +34,7 @@ def read_rows(path: Path, n_values: int, sensor: str, warnings: Counter) -> tupl
     Returns `t_ns (N,)` int64 and the remaining fields as strings; comment (`#`) and blank lines are skipped,
     rows with a bad timestamp or too few fields are dropped and counted as `"<sensor>.malformed_row"`.
     """
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as err:
-        raise InputError(f"{path}: cannot read ({err.strerror})") from None
-    except UnicodeDecodeError as err:
-        raise not_text_error(path, err) from None
+    lines = read_text(path).splitlines()
     t_ns, fields = [], []
     for line in lines:
         line = line.strip()

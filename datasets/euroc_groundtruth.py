@@ -17,8 +17,9 @@ import numpy as np
 from mdvio.calib.transform import inv_T, validate_T
 from mdvio.calib.yaml_fields import load_yaml, require_matrix
 from mdvio.datasets.euroc_csv import count, drop_nonfinite, fits_int64, order_rows, parse_numbers, read_rows
-from mdvio.errors import InputError, not_text_error
+from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import rotations_from_quat
+from mdvio.text_files import read_text
 
 GT_SENSOR = "groundtruth"
 TUM_FILENAME = "groundtruth.txt"
@@ -80,12 +81,7 @@ def _seconds_to_ns(text: str) -> int:
 def read_tum_groundtruth(path: Path, warnings: Counter) -> GroundTruth:
     """A TUM trajectory `t_s x y z qx qy qz qw` (space separated, `#` comments) as body ground truth."""
     t_ns, rows = [], []
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise InputError(f"{path}: cannot read ({err.strerror})") from None
-    except UnicodeDecodeError as err:
-        raise not_text_error(path, err) from None
+    text = read_text(path)
     for line in text.splitlines():
         parts = line.split()
         if not parts or parts[0].startswith("#"):

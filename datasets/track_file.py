@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mdvio.errors import InputError, not_text_error
+from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import rotations_from_quat
+from mdvio.text_files import read_text
 from mdvio.types import FrameObservations, ImuBatch
 
 _IMU_COLUMNS = ("gx", "gy", "gz", "ax", "ay", "az")
@@ -105,12 +106,7 @@ def read_track_file(path: str | os.PathLike) -> TrackFile:
     imu_t_rows: list[int] = []
     imu_v_rows: list[list[float]] = []
     feats: list[tuple[int, int, int, float, float]] = []
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise InputError(f"{path}: cannot read ({err.strerror})") from None
-    except UnicodeDecodeError as err:
-        raise not_text_error(path, err) from None
+    text = read_text(path)
     reader = csv.DictReader(io.StringIO(text, newline=""))
     if not reader.fieldnames or "row_type" not in reader.fieldnames:
         raise InputError(f"{path}: not a track replay file (no row_type column)")

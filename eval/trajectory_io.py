@@ -14,10 +14,11 @@ from typing import TextIO
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mdvio.errors import OutputError, not_text_error
+from mdvio.errors import OutputError
 from mdvio.eval.errors import TrajectoryFileError
 from mdvio.eval.geodesy import geodetic_to_enu
 from mdvio.eval.trajectory import Trajectory
+from mdvio.text_files import read_text
 
 FORMATS = ("auto", "tum", "euroc", "kitti", "rtk")
 _SPLIT = re.compile(r"[,\s]+")
@@ -42,12 +43,7 @@ def _read_table(path: Path) -> _Table:
     rows: list[list[float]] = []
     numbers: list[int] = []
     ncols: int | None = None
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise TrajectoryFileError(f"{path}: cannot read ({err.strerror})") from None
-    except UnicodeDecodeError as err:
-        raise TrajectoryFileError(str(not_text_error(path, err))) from None
+    text = read_text(path, error=TrajectoryFileError)
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line:

@@ -20,6 +20,7 @@ from mdvio.backend.config import BackendConfig
 from mdvio.errors import InputError, InvalidValueError
 from mdvio.frontend.config import ClassifierName, FrontendConfig
 from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS
+from mdvio.text_files import read_text
 from mdvio.tunables import Tunables, describe, section, tunable
 
 
@@ -137,12 +138,9 @@ def load_config(path: str | Path | None = None) -> PipelineConfig:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: config file not found")
+    text = read_text(path, "config file")
     try:
-        overrides = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    except OSError as err:
-        raise InputError(f"{path}: cannot read ({err.strerror})") from None
-    except UnicodeDecodeError as err:
-        raise InputError(f"{path}: not UTF-8 text (byte {err.start})") from None
+        overrides = yaml.safe_load(text) or {}
     except yaml.YAMLError as err:
         raise InputError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
     return apply_overrides(config, overrides, str(path))
