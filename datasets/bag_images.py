@@ -74,13 +74,13 @@ class BagImageStream:
     times of every message of those topics in the bag's order. `load(key)` is a `Frame` loader.
     """
 
-    def __init__(self, path: Path, topics: list[str], log_times_ns: list[int]) -> None:
+    def __init__(self, path: Path, topics: list[str], log_times_ns: list[int], reader: Any = None) -> None:
         self.path, self.topics = path, topics
         self._log_times = log_times_ns
         self._ordinal: dict[str, int] = {}
         self._held: OrderedDict[int, tuple[Any, bytes]] = OrderedDict()
         self._wanted: set[int] = set()
-        self._reader: Any = None
+        self._reader: Any = reader  # an open reader of `path` to start from (None: opened on the first load)
         self._messages: Iterator[tuple[Any, int, bytes]] | None = None
         self._next = 0  # ordinal of the message the iterator yields next
         self._lock = threading.Lock()  # the prefetch thread decodes; nothing else should race it

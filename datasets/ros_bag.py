@@ -198,9 +198,11 @@ def open_bag(path: str | Path, want: BagTopics) -> EurocSequence:
         imu = _read_imu(reader, imu_topic, imu_sensor, warnings)
         log_times, stamps = _index_images(reader, path, image_topics, reader.is2)
         groundtruth, gt_topic = read_bag_groundtruth(reader, path, want.groundtruth, warnings)
-    finally:
+    except BaseException:
         reader.close()
-    stream = BagImageStream(path, image_topics, log_times)
+        raise
+    # the open reader goes on to the image stream: opening a bag again reads its whole index once more
+    stream = BagImageStream(path, image_topics, log_times, reader)
     frame_lists = {cam: _frames(stream, cam, stamps[topic], warnings) for cam, topic in enumerate(image_topics)}
     inputs = {"image_topic": image_topics[0], "imu_topic": imu_topic, "calib": str(want.calib)}
     if want.stereo:
