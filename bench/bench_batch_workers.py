@@ -31,7 +31,8 @@ def streets(cache: Path, seeds: list[int], duration_s: float) -> Path:
     for seed in seeds:
         folder = root / f"dynamic_s{seed}"
         if not (folder / "mav0").is_dir():
-            generate_sequence(SynthConfig("dynamic", seed=seed, duration_s=duration_s, cityscapes_every=0), folder)
+            config = SynthConfig("dynamic", seed=seed, duration_s=duration_s, cityscapes_every=0)
+            generate_sequence(config, folder, progress=False)
     return root
 
 
