@@ -1,11 +1,14 @@
 """Open what `vio run --sequence` names: an EuRoC/ASL folder or a ROS bag, with Kalibr calibration where given.
 
 A folder keeps its `sensor.yaml` files unless `--calib` / `--imu-calib` replace them (then the IMU samples are
-rotated into the body by the new `T_B_I`); a bag needs `--calib`, since it carries no calibration.
+rotated into the body by the new `T_B_I`); a bag carries no calibration: it takes `--calib` / `--imu-calib`, or
+else the Kalibr files beside it, named as Kalibr names them (`camchain-imucam-<bag name>.yaml`,
+`imu-<bag name>.yaml`) or plainly (`camchain-imucam.yaml`, `imu.yaml`).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from mdvio.calib.kalibr_yaml import read_kalibr_camchain, read_kalibr_imu
@@ -37,11 +40,26 @@ def _with_kalibr(seq: EurocSequence, want: BagTopics) -> EurocSequence:
     return seq
 
 
+def kalibr_beside(bag: Path, kind: str) -> Path | None:
+    """The Kalibr file of `kind` (`camchain-imucam`, `imu`) that belongs to `bag`: in the bag's folder (or inside a
+    ROS 2 bag folder), under Kalibr's own name for it first, then the plain one; None when there is none."""
+    stem = bag.name.removesuffix(bag.suffix) if bag.is_file() else bag.name
+    folders = [bag, bag.parent] if bag.is_dir() else [bag.parent]
+    for name in (f"{kind}-{stem}.yaml", f"{kind}.yaml"):
+        for folder in folders:
+            if (folder / name).is_file():
+                return folder / name
+    return None
+
+
 def open_sequence(path: str | Path, want: BagTopics | None = None) -> EurocSequence:
-    """The sequence at `path` (folder or bag) with the calibration and topics of `want`."""
+    """The sequence at `path` (folder or bag) with the calibration and topics of `want` (for a bag without
+    `want.calib` / `want.imu_calib`: the Kalibr files beside it, if any)."""
     path, want = Path(path), want or BagTopics()
     if is_bag(path):
-        return open_bag(path, want)
+        calib = want.calib or kalibr_beside(path, "camchain-imucam")
+        imu_calib = want.imu_calib or kalibr_beside(path, "imu")
+        return open_bag(path, replace(want, calib=calib, imu_calib=imu_calib))
     topic_flags = [want.image, want.image_right, want.imu, want.groundtruth]
     if any(flag is not None for flag in topic_flags):
         raise InputError(f"{path}: --image-topic, --imu-topic and --gt-topic are for bags, and this is a folder")

@@ -107,7 +107,10 @@ def _image_topics(path: Path, topics: dict[str, Any], want: BagTopics, named: li
 
 def _read_cameras(want: BagTopics, path: Path, n_cams: int) -> tuple[list[CameraSensor], list[str | None]]:
     if want.calib is None:
-        raise InputError(f"{path}: a bag carries no calibration; give the Kalibr camchain with --calib")
+        raise InputError(
+            f"{path}: a bag carries no calibration; give the Kalibr camchain with --calib, or put it beside the bag "
+            f"as camchain-imucam.yaml (or camchain-imucam-<bag name>.yaml)"
+        )
     cameras = read_kalibr_camchain(want.calib)
     if len(cameras) < n_cams:
         raise InputError(f"{want.calib}: --stereo needs two cameras (cam0, cam1), the camchain has {len(cameras)}")

@@ -4,6 +4,7 @@ the folder run's trajectory; a bag missing a stream is a one-line error naming i
 from __future__ import annotations
 
 import json
+import shutil
 from types import SimpleNamespace
 
 import numpy as np
@@ -12,7 +13,7 @@ import pytest
 from mdvio.datasets.bag_images import image_to_gray
 from mdvio.datasets.bag_writer import BagLayout, write_bag
 from mdvio.datasets.euroc import open_euroc
-from mdvio.datasets.open_sequence import BagTopics, open_sequence
+from mdvio.datasets.open_sequence import BagTopics, kalibr_beside, open_sequence
 from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main
@@ -34,14 +35,16 @@ def excerpt():
 
 @pytest.fixture(scope="module")
 def bags(excerpt, tmp_path_factory) -> SimpleNamespace:
-    """The excerpt as each kind of bag (40 frames: enough for the runs), plus its Kalibr files."""
+    """The excerpt as each kind of bag (40 frames: enough for the runs), plus its Kalibr files (in a folder of
+    their own: beside a bag they would be its calibration)."""
     root = tmp_path_factory.mktemp("bags")
-    assert main(["calib", "--from", "euroc", str(excerpt.root), "--to", "kalibr", str(root)]) == 0
+    kalibr = root / "kalibr"
+    assert main(["calib", "--from", "euroc", str(excerpt.root), "--to", "kalibr", str(kalibr)]) == 0
     paths = {}
     for name, layout in LAYOUTS.items():
         layout.max_frames = 40
         paths[name] = write_bag(excerpt, root / (name + ("" if layout.ros2 else ".bag")), layout)
-    return SimpleNamespace(root=root, paths=paths, calib=root / "camchain-imucam.yaml", imu=root / "imu.yaml")
+    return SimpleNamespace(root=root, paths=paths, calib=kalibr / "camchain-imucam.yaml", imu=kalibr / "imu.yaml")
 
 
 def _calib_flags(bags) -> list[str]:
@@ -117,6 +120,21 @@ def test_bag_without_calibration_is_a_one_line_error(bags, tmp_path, capsys):
     argv = ["run", "--sequence", str(bags.paths["ros2_mcap"]), "--out", str(tmp_path / "out"), *FAST]
     assert main(argv) == 2
     assert "--calib" in capsys.readouterr().err
+
+
+def test_a_bag_takes_the_kalibr_files_beside_it(excerpt, bags, tmp_path):
+    bag = tmp_path / "flight.bag"
+    bag.symlink_to(bags.paths["ros1_compressed"])
+    shutil.copy(bags.calib, tmp_path / "camchain-imucam.yaml")  # the plain name: used when Kalibr's own is absent
+    shutil.copy(bags.calib, tmp_path / "camchain-imucam-flight.yaml")  # the name Kalibr gives its output
+    shutil.copy(bags.imu, tmp_path / "imu-flight.yaml")
+    assert kalibr_beside(bag, "camchain-imucam") == tmp_path / "camchain-imucam-flight.yaml"
+    seq = open_sequence(bag)
+    assert seq.inputs["calib"] == str(tmp_path / "camchain-imucam-flight.yaml")
+    assert seq.inputs["imu_calib"] == str(tmp_path / "imu-flight.yaml")
+    np.testing.assert_array_equal(seq.frames(0)[3].load(), excerpt.frames(0)[3].load())
+    (tmp_path / "camchain-imucam-flight.yaml").unlink()
+    assert kalibr_beside(bag, "camchain-imucam") == tmp_path / "camchain-imucam.yaml"
 
 
 def test_folder_refuses_topic_flags(excerpt):

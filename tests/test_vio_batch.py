@@ -235,6 +235,27 @@ def test_sequences_are_found_under_folders_and_in_list_files(synthetic_dynamic_3
         discover_sequences(listing)
 
 
+@pytest.mark.slow
+def test_a_bag_with_its_kalibr_files_beside_it_runs_as_its_folder_does(tmp_path):
+    from mdvio.datasets.bag_writer import BagLayout, write_bag
+    from mdvio.datasets.euroc import open_euroc
+
+    excerpt = shared_path("euroc_v101_micro")
+    root = tmp_path / "data"
+    root.mkdir()
+    (root / "folder").symlink_to(excerpt)
+    (root / "bags").mkdir()
+    write_bag(open_euroc(excerpt), root / "bags" / "flight.bag", BagLayout(max_frames=40))
+    assert main(["calib", "--from", "euroc", str(excerpt), "--to", "kalibr", str(root / "bags")]) == 0
+    config = _config(tmp_path, "run:\n" + FRAMES)
+    argv = ["batch", "--dataset", str(root), "--out", str(tmp_path / "out"), "--variants", "orb-on"]
+    assert main([*argv, "--config", str(config), "--quiet"]) == 0
+    rows = _rows(tmp_path / "out")
+    bag, folder = rows[("bags/flight", "orb-on")], rows[("folder", "orb-on")]
+    assert bag["status"] == folder["status"] == "ok"
+    assert {k: bag[k] for k in COMPARED} == {k: folder[k] for k in COMPARED}
+
+
 def test_bad_input_is_one_line(tmp_path, capsys, synthetic_dynamic_3s, monkeypatch):
     (tmp_path / "empty").mkdir()
     base = ["batch", "--out", str(tmp_path / "out"), "--quiet"]

@@ -1,7 +1,7 @@
 """Which inputs a batch runs: every sequence under a folder, or the paths a list file names.
 
-A sequence is whatever `vio run --sequence` accepts; each kind is one recogniser in `_KINDS` (a new input kind, a
-ROS bag say, is one more entry there).
+A sequence is whatever `vio run --sequence` accepts (EuRoC folders, ROS bags with their Kalibr files beside them,
+track replay CSVs); each kind is one recogniser in `_KINDS`.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from mdvio.datasets.ros_bag import is_bag
 from mdvio.errors import InputError
 
 LIST_SUFFIXES = (".txt", ".list")  # a ROOT file with one of these suffixes names the sequences, one a line
@@ -36,11 +37,16 @@ def _is_track_file(path: Path) -> bool:
         return "row_type" in fh.readline().split(",")  # the replay format's first column; other CSVs are skipped
 
 
-_KINDS: tuple[tuple[str, Callable[[Path], bool]], ...] = (("euroc", _is_euroc_folder), ("tracks", _is_track_file))
+# a bag's calibration comes from the Kalibr files beside it (`datasets.open_sequence.kalibr_beside`)
+_KINDS: tuple[tuple[str, Callable[[Path], bool]], ...] = (
+    ("euroc", _is_euroc_folder),
+    ("bag", is_bag),
+    ("tracks", _is_track_file),
+)
 
 
 def sequence_kind(path: Path) -> str | None:
-    """The kind of input `path` is (`euroc`, `tracks`), or None when `vio run` cannot read it."""
+    """The kind of input `path` is (`euroc`, `bag`, `tracks`), or None when `vio run` cannot read it."""
     return next((kind for kind, recognises in _KINDS if recognises(path)), None)
 
 
@@ -64,7 +70,7 @@ def discover_sequences(root: str | Path) -> list[Sequence]:
     else:
         raise InputError(f"{root}: neither a sequence, a list file ({', '.join(LIST_SUFFIXES)}) nor a folder")
     if not paths:
-        raise InputError(f"{root}: no sequences found (EuRoC folders holding mav0/, or track replay CSVs)")
+        raise InputError(f"{root}: no sequences found (EuRoC folders holding mav0/, ROS bags, or track replay CSVs)")
     return _named(paths, base)
 
 
@@ -101,7 +107,7 @@ def _named(paths: list[Path], base: Path) -> list[Sequence]:
             name = path.relative_to(base).as_posix()
         except ValueError:
             name = path.name
-        name = name.removesuffix(".csv") if path.is_file() else name
+        name = name.removesuffix(path.suffix) if path.is_file() else name
         unique, n = name, 2
         while unique in taken:
             unique, n = f"{name}-{n}", n + 1
