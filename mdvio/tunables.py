@@ -1,4 +1,4 @@
-"""Config fields that carry their own documentation and limits, checked once when a config is built.
+"""Config fields that carry their own documentation and limits, checked whenever a value is set.
 
 A tunable is a field of a `Tunables` dataclass made by `tunable(default, doc, unit=..., gt=..., ...)`: its meaning
 and unit are field metadata (what `vio config --show` prints) and its value is checked whenever it is set (built,
