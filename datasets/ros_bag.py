@@ -226,12 +226,7 @@ def open_bag(path: str | Path, want: BagTopics) -> EurocSequence:
         source="bag",
         inputs=inputs,
     )
-    if len(imu) < 2:
-        raise InputError(f"{path}: topic {imu_topic}: fewer than 2 usable IMU samples")
-    for cam, frames in frame_lists.items():
-        if not frames:
-            raise InputError(f"{path}: topic {image_topics[cam]}: no usable images")
-    check_streams(sequence)
+    check_streams(sequence)  # also refuses an empty stream, naming its topic
     for kind, n in sorted(warnings.items()):
         logger.warning("%s: %s x %d", path, kind, n)
     return sequence
