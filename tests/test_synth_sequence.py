@@ -91,7 +91,7 @@ def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path) -> None:
         digests.append(_digest(generate_sequence(config, tmp_path / name, progress=False)))
     assert digests[0] == digests[1]
     mav0 = [k for k in digests[0] if k.startswith("mav0")]  # cityscapes/ names hold the seed
-    assert len(mav0) == 11 and all(k in digests[2] for k in mav0)  # 3 frames: 3 images, 3 labels, 5 other files
+    assert len(mav0) == 14 and all(k in digests[2] for k in mav0)  # 3 frames: 3 images, 3 labels, 3 moving_now, 5 other
     same = sorted(k for k in mav0 if digests[0][k] == digests[2][k])
     assert same == ["mav0/cam0/data.csv", "mav0/cam0/sensor.yaml", "mav0/imu0/sensor.yaml"]
 

@@ -1,10 +1,12 @@
-"""Render the synthetic world from a moving camera: gray image, motion-attribute and Cityscapes labels, depth.
+"""Render the synthetic world from a moving camera: gray image, motion-attribute and Cityscapes labels, the truth of
+motion (`moving_now`), depth.
 
 Each quad is clipped against the near plane in the camera frame, projected, and its texture warped with the
 texture -> image homography (`cv2.warpPerspective`, only inside the quad's bounding box). A z-buffer keeps the
 nearest surface; for a plane, 1/z is affine in the pixel coordinates, so it is computed exactly per pixel.
 The ideal pinhole image is rendered on a canvas large enough for the distorted field of view and then resampled
-through the camera's distortion with a precomputed `cv2.remap` map.
+through the camera's distortion with a precomputed `cv2.remap` map. `moving_now` is drawn in the same pass as the
+labels (one flag per quad, `World.moving_now`), so its occlusion is the labels'.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import cv2
 import numpy as np
 
 from mdvio.calib.camera import CameraModel
+from mdvio.classes import VOID
 from mdvio.datasets.motion_labels import MOTION_LUT
 from mdvio.datasets.synthetic import textures
 from mdvio.datasets.synthetic.motion import Trajectory
@@ -30,7 +33,9 @@ _CANVAS_MARGIN_PX = 2
 @dataclass
 class RenderedFrame:
     """One rendered view, all `(H, W)`: `gray` uint8, `label_ids` uint8 Cityscapes labelIds, `motion_labels` uint8
-    (0 unstable, 1 moving, 2 static, 255 void), `depth` float32 z in metres (inf where sky), and `T_W_C` (4x4)."""
+    (0 unstable, 1 moving, 2 static, 255 void), `depth` float32 z in metres (inf where sky), `T_W_C` (4x4), and
+    `moving_now` uint8: 1 where the surface seen moves at `t_s` (`Mover.moves_at`), 0 elsewhere, 255 where
+    `motion_labels` is void."""
 
     t_s: float
     gray: np.ndarray
@@ -38,6 +43,7 @@ class RenderedFrame:
     motion_labels: np.ndarray
     depth: np.ndarray
     T_W_C: np.ndarray
+    moving_now: np.ndarray
 
 
 def _clip_near(points_C: np.ndarray) -> np.ndarray:
@@ -123,14 +129,17 @@ class SyntheticScene:
         (default: the trajectory's camera pose at `t_s`)."""
         T_W_C = self.T_W_C(t_s) if T_W_C is None else np.asarray(T_W_C, float)
         frame_rng = np.random.default_rng([self.world.seed, 3, int(round(t_s * 1e6))])
-        gray, label, inv_z = self._render_canvas(t_s, T_W_C, frame_rng)
+        gray, label, inv_z, moving = self._render_canvas(t_s, T_W_C, frame_rng)
         if self._map is not None:
             gray = cv2.remap(gray, *self._map, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
             label = cv2.remap(label, *self._map, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
             inv_z = cv2.remap(inv_z, *self._map, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+            moving = cv2.remap(moving, *self._map, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
         with np.errstate(divide="ignore"):
             depth = np.where(inv_z > 0, 1.0 / inv_z, np.inf).astype(np.float32)
-        return RenderedFrame(t_s, gray, label, MOTION_LUT[label], depth, T_W_C)
+        motion_labels = MOTION_LUT[label]
+        moving[motion_labels == VOID] = VOID
+        return RenderedFrame(t_s, gray, label, motion_labels, depth, T_W_C, moving)
 
     def _render_canvas(self, t_s: float, T_W_C: np.ndarray, frame_rng: np.random.Generator):
         h, w = self._canvas_h, self._canvas_w
@@ -144,14 +153,16 @@ class SyntheticScene:
             gray = np.ascontiguousarray(np.roll(self._sky_base, -shift, axis=1)[:, :w])
         label = np.full((h, w), SKY, np.uint8)
         inv_z = np.zeros((h, w), np.float32)
+        moving = np.zeros((h, w), np.uint8)
         T_C_W = np.linalg.inv(T_W_C)
         quads = self.world.quads_at(t_s, T_W_C[:3, 3])
+        moves = self.world.moving_now(t_s)
         corners_C = np.stack([q.corners for q in quads]) @ T_C_W[:3, :3].T + T_C_W[:3, 3]
         for idx in np.flatnonzero(self._maybe_visible(corners_C)):
             quad = quads[idx]
             texture = quad.variants[int(frame_rng.integers(len(quad.variants)))] if quad.variants else quad.texture
-            self._draw_quad(quad, texture, corners_C[idx], T_C_W, gray, label, inv_z)
-        return gray, label, inv_z
+            self._draw_quad(quad, texture, corners_C[idx], T_C_W, gray, label, inv_z, moving, bool(moves[idx]))
+        return gray, label, inv_z, moving
 
     def _maybe_visible(self, corners_C: np.ndarray) -> np.ndarray:
         """`(M,)` bool: not entirely behind the near plane, beyond the far plane, or outside one frustum side."""
@@ -165,8 +176,9 @@ class SyntheticScene:
         outside = [(z < NEAR_M), (z > FAR_M), (left < 0), (right < 0), (top < 0), (bottom < 0)]
         return ~np.any([np.all(o, axis=1) for o in outside], axis=0)
 
-    def _draw_quad(self, quad, texture, corners_C, T_C_W, gray, label, inv_z) -> None:
-        """Composite one quad into the canvas buffers where it is nearer than what is there."""
+    def _draw_quad(self, quad, texture, corners_C, T_C_W, gray, label, inv_z, moving, moves: bool) -> None:
+        """Composite one quad into the canvas buffers where it is nearer than what is there (`moving` gets
+        `moves`)."""
         poly_C = _clip_near(corners_C)
         if len(poly_C) < 3:
             return
@@ -198,6 +210,7 @@ class SyntheticScene:
         warped = cv2.warpPerspective(texture, H, (bw, bh), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         np.copyto(gray[y0:y1, x0:x1], warped, where=nearer)
         label[y0:y1, x0:x1][nearer] = quad.label_id
+        moving[y0:y1, x0:x1][nearer] = moves
         np.copyto(inv_z[y0:y1, x0:x1], quad_inv_z.astype(np.float32), where=nearer)
 
     def points_W(self, frame: RenderedFrame, uv: np.ndarray) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Generate one synthetic sequence on disk in the EuRoC layout, plus labels and a Cityscapes-layout copy.
 
 Layout under `out_dir`:
-    mav0/cam0/{sensor.yaml, data.csv, data/<t_ns>.png, labels/<t_ns>.png (motion ids 0/1/2/255)}
+    mav0/cam0/{sensor.yaml, data.csv, data/<t_ns>.png, labels/<t_ns>.png (motion ids 0/1/2/255),
+               moving_now/<t_ns>.png (1 where the surface moves at that instant, 0 where not, 255 where labels void)}
     mav0/imu0/{sensor.yaml, data.csv}
     mav0/state_groundtruth_estimate0/data.csv     (IMU rate, with velocity and the true biases)
     groundtruth.txt                               (TUM, T_W_B at each frame's time on the IMU clock)
@@ -137,7 +138,7 @@ def _write_frames(out_dir, sensor, scene: SyntheticScene, seen_t_ns: np.ndarray,
     """Render each frame at its IMU-clock time `seen_t_ns`; files and data.csv carry the camera's stamp."""
     cam_t_ns = seen_t_ns - round(config.time_offset_s * 1e9)
     cam_dir = Path(out_dir) / "mav0" / "cam0"
-    for sub in ("data", "labels"):
+    for sub in ("data", "labels", "moving_now"):
         (cam_dir / sub).mkdir(parents=True, exist_ok=True)
     write_euroc_camera_yaml(cam_dir / "sensor.yaml", sensor, comment="mdvio synthetic cam0")
     write_camera_csv(cam_dir, cam_t_ns)
@@ -151,6 +152,7 @@ def _write_frames(out_dir, sensor, scene: SyntheticScene, seen_t_ns: np.ndarray,
         frame = scene.render((int(seen_ns) - config.t0_ns) * 1e-9)
         write_png(cam_dir / "data" / f"{int(t_ns)}.png", frame.gray)
         write_png(cam_dir / "labels" / f"{int(t_ns)}.png", frame.motion_labels)
+        write_png(cam_dir / "moving_now" / f"{int(t_ns)}.png", frame.moving_now)
         if config.cityscapes_every > 0 and k % config.cityscapes_every == 0:
             stem = f"{city}_000000_{k:06d}"
             write_png(cs_dirs[0] / f"{stem}_leftImg8bit.png", frame.gray)

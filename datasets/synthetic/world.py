@@ -4,8 +4,11 @@ Static: road, sidewalks, building façades, walls, poles and signs. Unstable: tr
 frame) and the sky background. Moving: cars and buses driving the lanes, pedestrians on the sidewalks and crossing,
 and parked cars that never move but are labelled moving (long-term movers); in the dynamic preset also a
 stop-and-go queue and crowds walking the camera's way at walking pace (slow, coherent motion, the kind that drags
-a pose estimate). Geometry follows the ring of `datasets/synthetic/motion.py`, so every trajectory stays on the
-road. Label ids are Cityscapes `labelIds`.
+a pose estimate). The hard preset makes appearance wrong both ways: dense rows of parked cars and people standing
+still (class moving, never moving), and movers labelled building (class static) that move: billboard trucks with
+façade sides and advertising columns turning in place. `Mover.moves_at` is the truth of motion the renderer writes
+beside the class labels (`moving_now`). Geometry follows the ring of `datasets/synthetic/motion.py`, so every
+trajectory stays on the road. Label ids are Cityscapes `labelIds`.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ ROAD_HALF_WIDTH_M = 4.0
 FACADE_OFFSET_M = 7.0  # sidewalk from the road edge to the façades
 LANE_OFFSET_M = 2.1
 N_SEGMENTS = 48
-PRESETS = ("static", "dynamic", "loop", "quiet", "canyon")
+PRESETS = ("static", "dynamic", "loop", "quiet", "canyon", "hard")
 FREE_FLOW_DENSITY = {"loop": 0.6, "quiet": 0.1}  # of `_movers`' traffic: loop lighter than dynamic, quiet sparse
 FACADE_HEIGHT_M = (8.0, 16.0)
 LOW_WALL_SHARE = 0.18  # of the façade segments: a low wall with a tree in front
@@ -63,6 +66,35 @@ CROWD_DRIFT_OMEGA = (0.15, 0.35)  # rad/s of the sideways drift: up to about 0.5
 CROWD_CORRIDOR_M = 1.6  # kept free around the centre line: hand-held paths stray up to 1 m, a person is 0.65 m wide
 CROWD_RIGHT_SHARE = 0.85
 
+# What counts as moving at an instant (`Mover.moves_at`, the `moving_now` labels): a surface point faster than this.
+MOVING_NOW_MPS = 0.05
+
+# The hard preset (see `_hard_street`): appearance is wrong both ways.
+HARD_WALL_SHARE = 0.06  # fewer low walls with a tree in front: trees would break the parking rows
+HARD_TRAFFIC_DENSITY = 0.6  # of `_movers`' free traffic, walkers and crossing groups: moderate
+HARD_JAM_SPEED_MPS = (1.0, 1.6)  # the queue's mean speed: about the hand-held camera's walking pace
+HARD_JAM_SURGE = 1.0  # speed between 0 and 2x the mean: the queue really stops, briefly, once a cycle
+HARD_TRUCK_EVERY = 3  # every 3rd vehicle of the queue is a billboard truck
+HARD_ONCOMING_TRUCKS = 2  # billboard trucks in the outer lane, oncoming
+HARD_ONCOMING_SPEED_MPS = (5.0, 8.0)
+HARD_TRUCK_LENGTH_M = (7.0, 9.0)
+HARD_TRUCK_HEIGHT_M = (3.3, 3.8)
+HARD_PARKED_OFFSET_M = ROAD_HALF_WIDTH_M + 0.95  # parked on the sidewalk's edge, clear of the lanes and the queue
+HARD_PARKED_GAP_M = (0.5, 1.5)  # bumper to bumper
+HARD_PARKED_KINDS = (0.8, 0.14, 0.06)  # car, van, bus
+HARD_CLEARANCE_M = 0.3  # kept between a parked vehicle and a pole, tree, column or bus stop
+HARD_COLUMNS = 6  # advertising columns round the ring, alternating sides
+HARD_COLUMN_OFFSET_M = ROAD_HALF_WIDTH_M + 1.3
+HARD_COLUMN_RADIUS_M = (0.5, 0.65)
+HARD_COLUMN_HEIGHT_M = (2.6, 3.2)
+HARD_COLUMN_FACES = 12
+HARD_COLUMN_SPIN = (0.5, 1.0)  # rad/s, either way
+HARD_BUS_STOPS = 6  # round the ring, random sides: a gap in the parking row and people waiting
+HARD_BUS_STOP_PEOPLE = (2, 6)  # [lo, hi)
+HARD_BUS_STOP_HALF_M = 1.8  # half the gap the stop leaves in the parking row
+HARD_STANDING = 16  # people standing alone behind the parking rows
+HARD_STANDING_OFFSET_M = (FACADE_OFFSET_M - 0.75, FACADE_OFFSET_M - 0.5)  # behind a parked bus even
+
 
 @dataclass
 class Quad:
@@ -81,7 +113,8 @@ class Mover:
     """Quads moving rigidly along the ring: ring angle `theta0 + theta_rate t + surge_rad sin(surge_omega t +
     surge_phase)` (the surge makes stop-and-go traffic), lateral offset `offset_m + sway_m sin(sway_omega t +
     sway_phase)`, facing along the ring (backwards when `reverse`). A `billboard` turns about the vertical to face
-    the camera (pedestrians)."""
+    the camera (pedestrians). `spin_rate` (rad/s) turns the mover about its own vertical axis, from `spin_phase`
+    (an advertising column turning in place)."""
 
     quads: list[Quad]
     theta0: float
@@ -95,7 +128,9 @@ class Mover:
     surge_rad: float = 0.0
     surge_omega: float = 0.0
     surge_phase: float = 0.0
-    group: str = ""  # what the mover belongs to ("jam", "crowd"; "" for the free traffic and walkers)
+    group: str = ""  # what the mover belongs to ("jam", "crowd", ...; "" for the free traffic and walkers)
+    spin_rate: float = 0.0
+    spin_phase: float = 0.0
 
     def theta(self, t_s: float) -> float:
         """The ring angle at time `t_s`."""
@@ -104,22 +139,68 @@ class Mover:
             theta += self.surge_rad * np.sin(self.surge_omega * t_s + self.surge_phase)
         return theta
 
+    def _ring_pose(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The origin's position and the ring tangent there at time `t_s`."""
+        offset = self.offset_m + self.sway_m * np.sin(self.sway_omega * t_s + self.sway_phase)
+        return ring_point(self.theta(t_s), offset)
+
     def pose(self, t_s: float, camera_center_W: np.ndarray) -> np.ndarray:
         """`T_W_O` (4x4) at time `t_s`."""
-        theta = self.theta(t_s)
-        offset = self.offset_m + self.sway_m * np.sin(self.sway_omega * t_s + self.sway_phase)
-        position, tangent = ring_point(theta, offset)
+        position, tangent = self._ring_pose(t_s)
         forward = -tangent if self.reverse else tangent
         if self.billboard:
             to_camera = camera_center_W[:2] - position[:2]
             if np.linalg.norm(to_camera) > 1e-6:
                 forward = np.array([*to_camera / np.linalg.norm(to_camera), 0.0])
+        if self.spin_rate or self.spin_phase:  # skipped when zero, so movers that do not spin keep their floats
+            angle = self.spin_phase + self.spin_rate * t_s
+            c, s = np.cos(angle), np.sin(angle)
+            forward = np.array([c * forward[0] - s * forward[1], s * forward[0] + c * forward[1], 0.0])
         T = np.eye(4)
         T[:3, 0] = forward
         T[:3, 1] = cross3([0.0, 0.0, 1.0], forward)
         T[:3, 2] = (0.0, 0.0, 1.0)
         T[:3, 3] = position
         return T
+
+    def speed(self, t_s: float) -> float:
+        """The world speed (m/s) of the mover's origin at `t_s` (`mover_speeds`)."""
+        return float(mover_speeds([self], t_s)[0])
+
+    def moves_at(self, t_s: float) -> bool:
+        """Whether the mover's surface moves at `t_s` (`movers_moving`)."""
+        return bool(movers_moving([self], t_s)[0])
+
+
+def mover_speeds(movers: list[Mover], t_s: float, dt_s: float = 1e-3) -> np.ndarray:
+    """`(N,)` world speeds (m/s) of the movers' origins at `t_s`, by a central difference of their ring positions
+    (vectorised over the movers: every frame asks for all of them)."""
+    if not movers:
+        return np.zeros(0)
+    p = np.array([[m.theta0, m.theta_rate, m.surge_rad, m.surge_omega, m.surge_phase] for m in movers], float).T
+    q = np.array([[m.offset_m, m.sway_m, m.sway_omega, m.sway_phase] for m in movers], float).T
+    a, b = RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y
+    points = []
+    for t in (t_s + dt_s, t_s - dt_s):
+        theta = p[0] + p[1] * t + p[2] * np.sin(p[3] * t + p[4])
+        offset = q[0] + q[1] * np.sin(q[2] * t + q[3])
+        c, s = np.cos(theta), np.sin(theta)
+        tx, ty = -a * s, b * c
+        norm = np.hypot(tx, ty)
+        points.append(np.column_stack([a * c + offset * ty / norm, b * s - offset * tx / norm]))  # as ring_point
+    return np.linalg.norm(points[0] - points[1], axis=1) / (2 * dt_s)
+
+
+def movers_moving(movers: list[Mover], t_s: float) -> np.ndarray:
+    """`(N,)` bool: whether each mover's surface moves at `t_s`: its origin faster than `MOVING_NOW_MPS`, or its
+    spin sweeping its outermost corner faster than that. A billboard turning to face the camera is not motion,
+    nor is a stop-and-go vehicle at a standstill."""
+    moving = mover_speeds(movers, t_s) > MOVING_NOW_MPS
+    for k, m in enumerate(movers):
+        if m.spin_rate and not moving[k]:
+            radius = max(float(np.hypot(q.corners[:, 0], q.corners[:, 1]).max()) for q in m.quads)
+            moving[k] = abs(m.spin_rate) * radius > MOVING_NOW_MPS
+    return moving
 
 
 def ring_point(theta: float, offset_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -174,6 +255,12 @@ class World:
             for q in mover.quads:
                 quads.append(Quad(q.corners @ T_W_O[:3, :3].T + T_W_O[:3, 3], q.texture, q.label_id, q.variants))
         return quads
+
+    def moving_now(self, t_s: float) -> np.ndarray:
+        """`(M,)` bool, one per quad of `quads_at(t_s, ...)` in its order: the quad's surface moves at `t_s`
+        (`movers_moving`). Static quads never move; foliage that changes texture does not move either."""
+        moving = np.repeat(movers_moving(self.movers, t_s), [len(m.quads) for m in self.movers])
+        return np.concatenate([np.zeros(len(self.static_quads), bool), moving])
 
     def sample_static_points(self, n: int, seed: int) -> np.ndarray:
         """`(n, 3)` random points on static surfaces (not unstable, not moving), area-weighted."""
@@ -288,9 +375,10 @@ def _vehicle(rng: np.random.Generator, bus: bool) -> list[Quad]:
     return box_quads(length, width, height, side, textures.vehicle_side(rng, 96, 80), textures.wall(rng, 96, 96), label)
 
 
-def _jam_vehicle(rng: np.random.Generator) -> list[Quad]:
-    """A vehicle of the queue: a car, a van or a bus; vans and buses carry adverts on their sides."""
-    kind = rng.choice(["car", "van", "bus"], p=JAM_KINDS)
+def _jam_vehicle(rng: np.random.Generator, kinds: tuple[float, float, float] = JAM_KINDS) -> list[Quad]:
+    """A vehicle of the queue: a car, a van or a bus (shares `kinds`); vans and buses carry adverts on their
+    sides."""
+    kind = rng.choice(["car", "van", "bus"], p=kinds)
     if kind == "car":
         return _vehicle(rng, bus=False)
     length, height, label = (rng.uniform(5.0, 6.5), 2.6, CAR) if kind == "van" else (rng.uniform(10, 12), 3.1, BUS)
@@ -361,9 +449,16 @@ def _ring_length_rad(length_m: _Length, inward_m: float = 0.0) -> _Length:
     return length_m / (b - inward_m * a / b)
 
 
-def _traffic_jam(rng: np.random.Generator) -> list[Mover]:
+def _traffic_jam(
+    rng: np.random.Generator,
+    speed_mps: tuple[float, float] = JAM_SPEED_MPS,
+    surge: float = JAM_SURGE,
+    truck_every: int = 0,
+) -> list[Mover]:
     """A stop-and-go queue of cars, vans and buses in the inner lane, driving the camera's way
-    (counter-clockwise, like the ring trajectories) at about walking pace, all the way round the ring.
+    (counter-clockwise, like the ring trajectories) at about walking pace, all the way round the ring. Its mean
+    speed is drawn from `speed_mps`, its speed swings between (1 -+ `surge`) x the mean; with `truck_every` every
+    so many vehicle is a billboard truck (the hard preset; the defaults draw exactly what they always drew).
 
     Why: fast traffic is inconsistent with the ego-motion and RANSAC rejects it anyway; a queue crawling beside a
     walking camera moves almost like the street itself and covers a side of the image for seconds. Every vehicle
@@ -375,7 +470,8 @@ def _traffic_jam(rng: np.random.Generator) -> list[Mover]:
     gaps: list[float] = []
     # Round the ring, centre-to-centre spans sum to the lengths plus the gaps.
     while _ring_length_rad(sum(lengths) + sum(gaps), JAM_OFFSET_M) < 2 * np.pi:
-        quads = _jam_vehicle(rng)
+        truck = truck_every > 0 and len(vehicles) % truck_every == truck_every - 1
+        quads = _billboard_truck(rng) if truck else _jam_vehicle(rng)
         vehicles.append(quads)
         lengths.append(float(np.ptp(np.concatenate([q.corners[:, 0] for q in quads]))))
         gaps.append(rng.uniform(*JAM_GAP_M))
@@ -386,9 +482,9 @@ def _traffic_jam(rng: np.random.Generator) -> list[Mover]:
     lengths_arr, gaps_arr = np.array(lengths), np.array(gaps)
     spans = _ring_length_rad(0.5 * (lengths_arr + np.roll(lengths_arr, -1)) + gaps_arr, JAM_OFFSET_M)  # k to k + 1
     spans *= 2 * np.pi / spans.sum()  # share the room out: gaps only grow
-    rate = rng.uniform(*JAM_SPEED_MPS) / RING_MEAN_RADIUS
+    rate = rng.uniform(*speed_mps) / RING_MEAN_RADIUS
     omega = rng.uniform(0.25, 0.45)  # one stop-and-go cycle every 14-25 s
-    surge_rad = JAM_SURGE * rate / omega  # speed swings between (1 -+ JAM_SURGE) x the mean
+    surge_rad = surge * rate / omega  # speed swings between (1 -+ surge) x the mean
     theta0 = rng.uniform(0, 2 * np.pi)
     starts = theta0 + np.concatenate([[0.0], np.cumsum(spans[:-1])])
     lag = 2 * np.pi / len(vehicles)
@@ -465,23 +561,165 @@ def _walking_crowds(rng: np.random.Generator) -> list[Mover]:
     return [person for theta in thetas for person in _walking_group(rng, float(theta))]
 
 
+def _billboard_truck(rng: np.random.Generator) -> list[Quad]:
+    """A truck box whose sides and ends are façades, labelled building: it looks and is labelled static, and
+    drives."""
+    length, height = rng.uniform(*HARD_TRUCK_LENGTH_M), rng.uniform(*HARD_TRUCK_HEIGHT_M)
+    side, end = textures.facade(rng, 512, 224), textures.facade(rng, 160, 224)
+    return box_quads(length, 2.5, height, side, end, textures.wall(rng, 96, 96), BUILDING)
+
+
+def _advert_column(rng: np.random.Generator) -> list[Quad]:
+    """An advertising column: a prism of `HARD_COLUMN_FACES` vertical quads round its own vertical axis, one
+    poster-wall texture wrapped round it, labelled building."""
+    radius, height = rng.uniform(*HARD_COLUMN_RADIUS_M), rng.uniform(*HARD_COLUMN_HEIGHT_M)
+    strip_px = 40
+    wrap = textures.wall(rng, strip_px * HARD_COLUMN_FACES, 256)
+    angles = np.linspace(0.0, 2 * np.pi, HARD_COLUMN_FACES + 1)
+    rim = radius * np.column_stack([np.cos(angles), np.sin(angles)])
+    return [
+        vertical_quad(rim[k], rim[k + 1], 0.0, height, wrap[:, k * strip_px : (k + 1) * strip_px].copy(), BUILDING)
+        for k in range(HARD_COLUMN_FACES)
+    ]
+
+
+def _arc_rate(theta: float, offset_m: float) -> float:
+    """Metres of arc per radian of ring angle on the line `offset_m` outward of the centre line at `theta`."""
+    eps = 1e-4
+    return float(np.linalg.norm(ring_point(theta + eps, offset_m)[0] - ring_point(theta - eps, offset_m)[0]) / eps / 2)
+
+
+def _obstacles(quads: list[Quad]) -> np.ndarray:
+    """`(K, 3)` (x, y, radius) of what a parked vehicle or a person must keep clear of: points along the foot of
+    every pole and tree quad."""
+    feet = [
+        np.linspace(q.corners[3, :2], q.corners[2, :2], 5)
+        for q in quads
+        if q.label_id in (POLE, VEGETATION) and q.corners[:, 2].min() < 2.0
+    ]
+    return np.column_stack([np.concatenate(feet), np.full(5 * len(feet), 0.1)])
+
+
+def _clear(obstacles: np.ndarray, position: np.ndarray, tangent: np.ndarray, half_extent: np.ndarray) -> bool:
+    """Whether a footprint of `half_extent` (along, across) at `position` facing `tangent` keeps
+    `HARD_CLEARANCE_M` from every obstacle."""
+    rel = obstacles[:, :2] - position[:2]
+    along = np.abs(rel @ tangent[:2])
+    across = np.abs(rel @ np.array([tangent[1], -tangent[0]]))
+    margin = obstacles[:, 2] + HARD_CLEARANCE_M
+    return not np.any((along < half_extent[0] + margin) & (across < half_extent[1] + margin))
+
+
+def _parking_row(rng: np.random.Generator, side: float, obstacles: np.ndarray) -> list[Mover]:
+    """Vehicles parked bumper to bumper on one side's sidewalk edge all round the ring, skipping what is in the
+    way (poles, trees, columns, bus stops). They never move; their class says moving."""
+    offset = side * HARD_PARKED_OFFSET_M
+    start = rng.uniform(0, 2 * np.pi)
+    theta = start
+    parked: list[Mover] = []
+    while theta < start + 2 * np.pi:
+        quads = _jam_vehicle(rng, HARD_PARKED_KINDS)
+        half = 0.5 * np.ptp(np.concatenate([q.corners[:, :2] for q in quads]), axis=0)
+        while theta < start + 2 * np.pi:
+            centre = theta + half[0] / _arc_rate(theta, offset)
+            end = centre + half[0] / _arc_rate(centre, offset)
+            if end > start + 2 * np.pi - HARD_PARKED_GAP_M[0] / _arc_rate(start, offset):
+                return parked  # the last one would touch the first
+            position, tangent = ring_point(centre, offset)
+            if _clear(obstacles, position, tangent, half):
+                parked.append(Mover(quads, centre, 0.0, offset, reverse=bool(rng.random() < 0.5), group="parked"))
+                theta = end + rng.uniform(*HARD_PARKED_GAP_M) / _arc_rate(end, offset)
+                break
+            theta += 0.25 / _arc_rate(theta, offset)
+    return parked
+
+
+def _standing_person(rng: np.random.Generator, theta: float, offset: float) -> Mover:
+    """A person standing still: a billboard that turns to face the camera but never moves; class moving."""
+    return Mover(_pedestrian(rng, patterned=rng.random() < 0.5), theta, 0.0, offset, billboard=True, group="standing")
+
+
+def _hard_street(rng: np.random.Generator, static_quads: list[Quad]) -> list[Mover]:
+    """The hard preset's own movers, where appearance is wrong both ways: advertising columns turning in place and
+    oncoming billboard trucks (building class, moving), bus stops with people waiting, dense parking rows on both
+    sides and people standing alone behind them (moving class, never moving)."""
+    movers: list[Mover] = []
+    street = _obstacles(static_quads)
+    obstacles = [street]
+    spacing = 2 * np.pi / HARD_COLUMNS
+    for k, base in enumerate(np.arange(HARD_COLUMNS) * spacing + rng.uniform(0, spacing)):
+        offset = (1.0 if k % 2 == 0 else -1.0) * HARD_COLUMN_OFFSET_M
+        quads = _advert_column(rng)
+        radius = float(np.hypot(*quads[0].corners[0, :2]))
+        for _ in range(20):  # clear of the poles and trees (else the last try stands)
+            theta = base + rng.uniform(-0.15, 0.15)
+            position, tangent = ring_point(theta, offset)
+            if _clear(street, position, tangent, np.array([radius, radius])):
+                break
+        spin = rng.choice([-1.0, 1.0]) * rng.uniform(*HARD_COLUMN_SPIN)
+        movers.append(
+            Mover(quads, theta, offset_m=offset, group="column", spin_rate=spin, spin_phase=rng.uniform(0, 6.3))
+        )
+        obstacles.append(np.array([[*position[:2], radius]]))
+    for _ in range(HARD_BUS_STOPS):
+        side, theta = rng.choice([-1.0, 1.0]), rng.uniform(0, 2 * np.pi)
+        stop = ring_point(theta, side * HARD_PARKED_OFFSET_M)[0]
+        obstacles.append(np.array([[*stop[:2], HARD_BUS_STOP_HALF_M]]))
+        for _ in range(int(rng.integers(*HARD_BUS_STOP_PEOPLE))):  # waiting within the gap in the parking row
+            offset = side * rng.uniform(ROAD_HALF_WIDTH_M + 0.8, FACADE_OFFSET_M - 0.6)
+            along = rng.uniform(-1.0, 1.0) * (HARD_BUS_STOP_HALF_M - 0.3) / _arc_rate(theta, offset)
+            movers.append(_standing_person(rng, theta + along, offset))
+    blocked = np.concatenate(obstacles)
+    for side in (-1.0, 1.0):
+        movers += _parking_row(rng, side, blocked)
+    placed = 0
+    while placed < HARD_STANDING:  # behind the rows, clear of poles, trees and columns
+        side, theta = rng.choice([-1.0, 1.0]), rng.uniform(0, 2 * np.pi)
+        offset = side * rng.uniform(*HARD_STANDING_OFFSET_M)
+        position, tangent = ring_point(theta, offset)
+        if _clear(blocked, position, tangent, np.array([0.3, 0.3])):
+            movers.append(_standing_person(rng, theta, offset))
+            placed += 1
+    mean_radius = np.hypot(RING_SEMI_AXIS_X, RING_SEMI_AXIS_Y) / np.sqrt(2)
+    for theta in np.linspace(0, 2 * np.pi, HARD_ONCOMING_TRUCKS, endpoint=False) + rng.uniform(0, 2 * np.pi):
+        rate = -rng.uniform(*HARD_ONCOMING_SPEED_MPS) / mean_radius  # the outer lane runs clockwise
+        movers.append(
+            Mover(_billboard_truck(rng), float(theta), rate, LANE_OFFSET_M, reverse=True, group="billboard-truck")
+        )
+    return movers
+
+
 def make_world(preset: str, seed: int) -> World:
     """The street for a preset: "static" (no movers, no vegetation, plain sky), "dynamic" (oncoming traffic,
     a stop-and-go queue and crowds walking the camera's way at walking pace), "loop" (lighter free-flowing traffic
     and walkers, no queue or crowds), "quiet" (one car each way, one parked, two walkers: alternated with "static"
     streets, movers are as rare as the smallest class of the paper's Table II), "canyon" (dynamic's movers between
     16-30 m façades, no trees: unstable is the cloudy sky alone, for the paper's Table II proportions: unstable
-    2.7 %, moving 36 %, static 62 %). `bench/train_reweight_ablation.py --worlds ...` reports the class shares."""
+    2.7 %, moving 36 %, static 62 %), "hard" (appearance wrong both ways: dense parking rows on both sidewalk
+    edges and people standing still, class moving but never moving; billboard trucks with façade sides, one in
+    three of a really-stopping queue and two oncoming, and six advertising columns turning in place, class
+    static but moving; plus lighter free traffic, walkers and dynamic's crowds; fewer trees).
+    `bench/train_reweight_ablation.py --worlds ...` reports the class shares."""
     if preset not in PRESETS:
         raise MdvioError(f"world preset {preset!r} is not one of {', '.join(PRESETS)}")
     rng = np.random.default_rng([seed, 1])
-    buildings, tree_spots = _buildings(rng, CANYON_FACADE_HEIGHT_M, 0.0) if preset == "canyon" else _buildings(rng)
+    if preset == "canyon":
+        buildings, tree_spots = _buildings(rng, CANYON_FACADE_HEIGHT_M, 0.0)
+    else:
+        buildings, tree_spots = _buildings(rng, wall_share=HARD_WALL_SHARE if preset == "hard" else LOW_WALL_SHARE)
     quads = _ground(rng) + buildings + _poles_and_signs(rng)
     if preset == "static":
         return World(quads, [], cloudy_sky=False, seed=seed)
     quads += _trees(rng, tree_spots)
     if preset in FREE_FLOW_DENSITY:
         return World(quads, _movers(rng, FREE_FLOW_DENSITY[preset]), cloudy_sky=True, seed=seed)
+    if preset == "hard":
+        movers = _movers(rng, HARD_TRAFFIC_DENSITY, jam=True)
+        crowd_rng = np.random.default_rng([seed, 4])
+        movers += _traffic_jam(crowd_rng, HARD_JAM_SPEED_MPS, HARD_JAM_SURGE, HARD_TRUCK_EVERY)
+        movers += _walking_crowds(crowd_rng)
+        movers += _hard_street(np.random.default_rng([seed, 5]), quads)
+        return World(quads, movers, cloudy_sky=True, seed=seed)
     movers = _movers(rng, 1.0, jam=True)
     crowd_rng = np.random.default_rng([seed, 4])  # its own stream: the street above stays as it was
     movers += _traffic_jam(crowd_rng) + _walking_crowds(crowd_rng)

@@ -12,7 +12,7 @@ from mdvio.datasets.synthetic.presets import PRESETS
 from mdvio.datasets.synthetic.sequence import SynthConfig, check_output_dir, generate_sequence, remove_sequence
 from mdvio.errors import MdvioError
 
-HELP = "Generate a synthetic street sequence (EuRoC layout, motion labels, Cityscapes labelIds, ground truth)."
+HELP = "Generate a synthetic street sequence (EuRoC layout, motion labels and truth, Cityscapes ids, ground truth)."
 MAX_TIME_OFFSET_S = 1.0  # camera-IMU offsets are milliseconds; a second is a unit mistake
 MAX_DURATION_S = 3600.0  # an hour of 20 Hz frames is 72,000 PNGs: beyond that a typo, not a sequence
 
