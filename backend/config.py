@@ -174,6 +174,46 @@ class HealthConfig(Tunables):
 
 
 @dataclass
+class MotionConfig(Tunables):
+    """The per-track motion belief (`backend/motion_belief.py`), used when the frontend's `motion_evidence` is on:
+    MD-Net's P(moving) is the prior, each keyframe's multi-view reprojection test of the track the evidence."""
+
+    admit_at: float = tunable(0.75, "a track enters the smoother once its belief of being static reaches this", le=1)
+    # below admit_at: a track near the bound does not flicker in and out (each entry rebuilds its factor)
+    evict_below: float = tunable(0.4, "... and leaves it (its factor removed) when the belief falls below this", le=1)
+    prior_without_classifier: float = tunable(
+        0.9, "belief of being static a track starts from when no classifier ran (geometry alone)", gt=0, le=1
+    )
+    prior_clip: float = tunable(0.01, "class probabilities are clipped to [clip, 1 - clip]: no prior is certain", gt=0)
+    # the test's observations are keyframe observations at the smoother's poses: KLT noise plus pose error
+    sigma_px: float = tunable(
+        1.0, "reprojection noise of a static track's observation in the motion test", unit="px", gt=0
+    )
+    moving_scale: float = tunable(
+        4.0, "a moving track's residuals are modelled as this many times larger (Gaussian scale mixture)", gt=1
+    )
+    min_keyframes: int = tunable(3, "a track is tested once seen in this many keyframes of the window", ge=3)
+    max_keyframes: int = tunable(12, "the test uses the track's newest this many keyframes", ge=3)
+    # consecutive tests share most observations: each counts for less than an independent one
+    evidence_weight: float = tunable(0.5, "weight of one keyframe's test in the belief", gt=0, le=1)
+    evidence_clip: float = tunable(3.0, "one test moves the log-odds towards moving by at most this", gt=0)
+    # trust is earned slowly: a mover going the camera's way fits a static point too, and admitting one costs more
+    # than keeping a parked car out a little longer
+    trust_clip: float = tunable(1.0, "... and towards static by at most this", gt=0)
+    # with little parallax any track fits a static point at some depth (the mover the camera follows fits one
+    # farther away): such a fit says nothing for the track, only a misfit says something against it
+    trust_min_parallax_px: float = tunable(
+        25.0, "a test counts towards static only if the track's rays spread over this many px", unit="px"
+    )
+    evidence_decay: float = tunable(
+        0.9, "per keyframe, old evidence keeps this share: a parked car that drives off is evicted", gt=0, le=1
+    )
+    outlier_penalty: float = tunable(
+        1.0, "log-odds against static for each observation the smoother's gate rejected", unit="log-odds"
+    )
+
+
+@dataclass
 class BackendConfig(Tunables):
     """Tunables of the sliding-window VIO. Defaults fit EuRoC-like data (20 Hz camera, 200 Hz IMU)."""
 
@@ -184,6 +224,7 @@ class BackendConfig(Tunables):
     stillness: StillnessConfig = section(StillnessConfig, "zero-velocity priors, static start")
     moving_start: MovingStartConfig = section(MovingStartConfig, "visual-inertial alignment of a moving start")
     health: HealthConfig = section(HealthConfig, "divergence checks, reset priors")
+    motion: MotionConfig = section(MotionConfig, "per-track motion belief (frontend.motion_evidence on)")
 
     def __post_init__(self) -> None:
         if self.moving_start.init_window_s >= self.window.lag_s:
@@ -191,6 +232,13 @@ class BackendConfig(Tunables):
                 f"moving_start.init_window_s ({self.moving_start.init_window_s} s) must be shorter than "
                 f"window.lag_s ({self.window.lag_s} s): a moving start's keyframes all enter the sliding window at once"
             )
+        if self.motion.evict_below > self.motion.admit_at:
+            raise InvalidValueError(
+                f"motion.evict_below ({self.motion.evict_below}) must not exceed "
+                f"motion.admit_at ({self.motion.admit_at})"
+            )
+        if self.motion.max_keyframes < self.motion.min_keyframes:
+            raise InvalidValueError("motion.max_keyframes must be at least motion.min_keyframes")
 
 
 def replaced(config: BackendConfig, **sections: dict[str, object]) -> BackendConfig:

@@ -28,6 +28,8 @@ from mdvio.backend.imu_gaps import imu_gap_between
 from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
 from mdvio.backend.initialization import Initializer, InitResult, anchored
 from mdvio.backend.keyframes import KeyframePolicy
+from mdvio.backend.motion_belief import MotionBelief
+from mdvio.backend.motion_evidence import TrackMotionTest
 from mdvio.backend.recovery import FailureLog, divergence_reason
 from mdvio.backend.smart_factor_book import SmartFactorBook, Stamps
 from mdvio.backend.smoothed_output import SmoothedOutput, state_estimate, window_estimate
@@ -59,9 +61,12 @@ class VioEstimator:
         imu_noise: ImuNoise,
         config: BackendConfig | None = None,
         T_B_C1: np.ndarray | None = None,
+        motion_evidence: bool = False,
     ) -> None:
         """`T_B_C`: the (left) camera in the body frame; `focal_px`: its focal length, px (calibration: what turns
-        the config's pixel tunables into normalised units); `T_B_C1`: the right camera for stereo, None in mono."""
+        the config's pixel tunables into normalised units); `T_B_C1`: the right camera for stereo, None in mono.
+        `motion_evidence`: the frontend sends every track it does not drop as unstable, with its class
+        probabilities, and the motion belief (`backend.motion_belief`) decides which ones the smoother uses."""
         self.cfg = config or BackendConfig()
         self.T_B_C = np.asarray(T_B_C, dtype=float)
         self.focal_px = float(focal_px)
@@ -94,6 +99,9 @@ class VioEstimator:
         self.prev_frame_t_ns: int | None = None
         self.gap_end_ns = np.iinfo(np.int64).min  # the end of the last IMU gap the run was split at
         self.frames_in_imu_gap = 0
+        self.belief = MotionBelief(self.cfg.motion) if motion_evidence else None
+        self.motion_test = TrackMotionTest(self.T_B_C, self.focal_px, self.cfg.motion)
+        self.admitted_ids = np.zeros(0, np.int64)  # the newest frame's tracks the estimator used
 
     # ------------------------------------------------------------------ public API
 
@@ -114,17 +122,23 @@ class VioEstimator:
         """Process one camera frame; returns the estimates it produced (none before initialization)."""
         if self.t0_ns is None:
             self.t0_ns = obs.t_ns
+        self.admitted_ids = np.zeros(0, np.int64)
         if self._split_at_imu_gap(obs):
             return []
         if self.smoother is None:
+            if self.belief is not None:  # no poses, so no evidence yet: the prior decides
+                obs = obs.subset(self.belief.admit(obs.track_ids, obs.class_probs)[0])
+            self.admitted_ids = obs.track_ids
             result = self.initializer.add_frame(obs, self.imu)
             return self._start(result) if result is not None else []
         integrate(self.pim, self.imu, self.pim_t_ns, obs.t_ns)
         self.pim_t_ns = obs.t_ns
         assert self.last_kf_obs is not None, "set by _start with the smoother"
-        if self.policy.is_keyframe(obs, self.last_kf_obs):
+        used = obs if self.belief is None else obs.subset(self.belief.gate(obs.track_ids, obs.class_probs))
+        if self.policy.is_keyframe(used, self.last_kf_obs):
             state = self._add_keyframe(obs)
             return [] if state is None else [state]
+        self.admitted_ids = used.track_ids
         nav = self.pim.predict(self.nav, self.bias)
         return [state_estimate(obs.t_ns, nav, self.bias, False)]
 
@@ -166,6 +180,7 @@ class VioEstimator:
             "resets": self.failures.n_resets,
             "frames_in_imu_gap": self.frames_in_imu_gap,
             "initialized_at_end": self.initialized,
+            **({} if self.belief is None else {"motion_belief": self.belief.summary()}),
         }
 
     # ------------------------------------------------------------------ start / reset
@@ -233,6 +248,7 @@ class VioEstimator:
             values.insert(B(k), bias)
             self._stamp(stamps, k, frame.t_ns)
             self.book.add_observations(k, frame.track_ids, frame.xy, frame.xy_right)
+            self.motion_test.add(k, frame.track_ids, frame.xy)
             self.kf = k
             self.estimate.insert(X(k), gtsam.Pose3(T_W_B))
         try:  # priors and IMU only: well posed, yet a loose velocity prior can leave Cholesky short of rank
@@ -347,9 +363,12 @@ class VioEstimator:
             del self.kf_t_s[i]
         remove = self.book.landmark_leaving(k_oldest, self.estimate, graph, values, stamps, self.kf_t_s)
         self.book.drop_keyframes_before(k_oldest)
-        self.book.add_observations(k, obs.track_ids, obs.xy, obs.xy_right)
         poses = {i: self.estimate.atPose3(X(i)).matrix() for i in window if self.estimate.exists(X(i))}
         poses[k] = predicted.pose().matrix()
+        if self.belief is not None:
+            obs = self._judge_motion(k, k_oldest, obs, poses)
+        self.admitted_ids = obs.track_ids
+        self.book.add_observations(k, obs.track_ids, obs.xy, obs.xy_right)
         self.book.extend_landmarks(k, poses[k], self.estimate, values, graph, stamps, self.kf_t_s[k])
         plan = self.book.plan(poses)
         remove += plan.remove_indices
@@ -376,6 +395,29 @@ class VioEstimator:
         self._reset_pim(obs.t_ns)
         self.stats.record_keyframe((time.perf_counter() - tic) * 1e3, len(window), self.book.n_factors)
         return self._keyframe_estimate(k, obs.t_ns)
+
+    def _judge_motion(
+        self, k: int, k_oldest: int, obs: FrameObservations, T_W_B: dict[int, np.ndarray]
+    ) -> FrameObservations:
+        """Test every track keyframe `k` saw at the window's poses `T_W_B`, fold the tests and the gates'
+        rejections into the beliefs, evict the tracks that now move and give the ones that just earned their
+        place their window history; returns the observations the smoother uses."""
+        assert self.belief is not None, "only with motion evidence"
+        test, belief = self.motion_test, self.belief
+        test.add(k, obs.track_ids, obs.xy)
+        test.drop_before(k_oldest)
+        belief.update(*test.score(T_W_B, obs.track_ids))
+        rejected = self.book.pop_rejected()
+        belief.penalise(list(rejected), list(rejected.values()))
+        keep, entered, left = belief.admit(obs.track_ids, obs.class_probs)
+        for tid in left:
+            self.book.evict(tid)
+        for tid in entered:
+            for k_seen, xy in test.history(tid).items():
+                if k_seen < k:
+                    self.book.add_observations(k_seen, np.array([tid]), xy[None])
+        belief.forget_except(set(test.obs))
+        return obs.subset(keep)
 
     # ------------------------------------------------------------------ outputs
 

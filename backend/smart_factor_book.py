@@ -92,6 +92,7 @@ class SmartFactorBook:
         self.tracks: dict[int, TrackRecord] = {}
         self.n_outliers = 0
         self.n_landmarks = 0  # tracks that became landmark variables when their oldest keyframe left the window
+        self.rejected: dict[int, int] = {}  # track -> observations the gates rejected, since `pop_rejected`
 
     @staticmethod
     def _smart_params(config: VisionConfig, focal_px: float) -> gtsam.SmartProjectionParams:
@@ -240,6 +241,8 @@ class SmartFactorBook:
             if good:
                 graph.add(self._projection(obs_xy, (keyframe, cam), tid))
                 stamps[L(tid)] = t_s
+            else:
+                self.rejected[tid] = self.rejected.get(tid, 0) + 1
 
     def plan(self, T_W_B: dict[int, np.ndarray]) -> FactorPlan:
         """The factor changes that bring the graph in line with the current observations.
@@ -250,9 +253,13 @@ class SmartFactorBook:
         added, remove, removed_tracks = [], [], []
         dirty = [(tid, rec) for tid, rec in self.tracks.items() if rec.dirty and not rec.landmark]
         candidates = {tid: self._candidate_slots(rec, T_W_B) for tid, rec in dirty}
+        n_outliers = {tid: len(rec.outliers) for tid, rec in dirty}
         wanted_of = self._usable_slots(
             [(self.tracks[tid], ks) for tid, ks in candidates.items() if ks], self._camera_poses(T_W_B)
         )
+        for tid, rec in dirty:
+            if len(rec.outliers) > n_outliers[tid]:
+                self.rejected[tid] = self.rejected.get(tid, 0) + len(rec.outliers) - n_outliers[tid]
         for tid, rec in dirty:
             rec.dirty = False
             wanted = wanted_of.get(id(rec), ())
@@ -275,6 +282,22 @@ class SmartFactorBook:
             self.tracks[tid].factor_index = int(index)
         for tid in [t for t, r in self.tracks.items() if not r.obs and r.factor_index is None and not r.landmark]:
             del self.tracks[tid]
+
+    def pop_rejected(self) -> dict[int, int]:
+        """Track -> how many of its observations the outlier gates rejected since the last call."""
+        rejected, self.rejected = self.rejected, {}
+        return rejected
+
+    def evict(self, track_id: int) -> None:
+        """The track moves: its observations are forgotten, so the next `plan` removes its factor (a landmark
+        keeps the projection factors it has and gets no more)."""
+        rec = self.tracks.get(int(track_id))
+        if rec is None:
+            return
+        rec.obs.clear()
+        rec.obs_right.clear()
+        rec.outliers.clear()
+        rec.dirty = True
 
     def forget_factors(self, keep_from_keyframe: int) -> None:
         """After a smoother reset: no factor exists any more, observations before the restart are useless."""

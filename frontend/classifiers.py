@@ -1,4 +1,5 @@
-"""Motion-attribute classifiers behind one interface: MD-Net, and a label oracle that reads synthetic labels.
+"""Motion-attribute classifiers behind one interface: MD-Net, a label oracle that reads synthetic labels, and a
+motion oracle that reads the synthetic truth of motion (`moving_now`: a parked car is static to it).
 
 A classifier looks at one image once (`analyse`) and returns an `ImageAnalysis`, which is then sampled at any
 corners: class probabilities `(N, 3)` in class-id order (unstable, moving, static), and for MD-Net the 128-d
@@ -15,7 +16,7 @@ import cv2
 import numpy as np
 import torch
 
-from mdvio.classes import NUM_CLASSES, VOID
+from mdvio.classes import MOVING, NUM_CLASSES, STATIC, UNSTABLE, VOID
 from mdvio.errors import InputError
 from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px, fused_for_inference
 from mdvio.frontend.sampling import sample_descriptors, sample_map
@@ -159,3 +160,37 @@ class LabelOracle:
         if bad.any():
             raise InputError(f"{path}: label ids must be 0, 1, 2 or 255, found {np.unique(labels[bad])[:5]}")
         return LabelAnalysis(labels, self.radius_px)
+
+
+class MotionOracle:
+    """Motion-truth classifier for synthetic sequences: a corner is moving where its surface moves at that instant
+    (`<cam_dir>/moving_now/<t_ns>.png`, 1 moving, 0 not, 255 void, as `vio synth` writes it), else unstable where
+    the class label (`<cam_dir>/labels/<t_ns>.png`) says unstable, else static. So parked cars and people
+    standing still are static, a billboard truck labelled building is moving. The window and void handling are
+    `LabelOracle`'s (`radius_px` around each corner; void where either image is void).
+    """
+
+    name = "motion-oracle"
+    probabilistic = False
+
+    def __init__(self, labels_dir: str | Path, radius_px: int = 2) -> None:
+        self.classes = LabelOracle(labels_dir, radius_px)
+        moving_dir = self.classes.labels_dir.parent / "moving_now"
+        if not moving_dir.is_dir():
+            raise InputError(
+                f"{moving_dir}: motion-truth folder not found (expected mav0/cam0/moving_now/<t_ns>.png beside "
+                "labels/; vio synth writes it)"
+            )
+        self.moving_now = LabelOracle(moving_dir, radius_px)
+        self.radius_px = self.classes.radius_px
+
+    def analyse(self, image: np.ndarray, t_ns: int) -> LabelAnalysis:
+        """The class ids of `t_ns` from both images; InputError when either is missing, unreadable, of the wrong
+        size, or holds ids outside its set."""
+        labels = self.classes.analyse(image, t_ns).labels
+        moving = self.moving_now.analyse(image, t_ns).labels
+        if np.isin(moving, (0, 1, VOID), invert=True).any():
+            raise InputError(f"{self.moving_now.labels_dir / f'{int(t_ns)}.png'}: moving_now ids must be 0, 1 or 255")
+        classes = np.where(moving == 1, MOVING, np.where(labels == UNSTABLE, UNSTABLE, STATIC)).astype(np.uint8)
+        classes[(labels == VOID) | (moving == VOID)] = VOID
+        return LabelAnalysis(classes, self.radius_px)

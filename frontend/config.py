@@ -8,7 +8,8 @@ from typing import Literal, get_args
 from mdvio.frontend.motion_filter import DropRule
 from mdvio.tunables import Tunables, tunable
 
-ClassifierName = Literal["mdnet", "oracle", "none"]  # oracle: the label images of a synthetic sequence
+# oracle: the label images of a synthetic sequence; motion-oracle: its truth of motion (moving_now images)
+ClassifierName = Literal["mdnet", "oracle", "motion-oracle", "none"]
 Descriptor = Literal["mdnet", "orb", "freak", "none"]
 VerifyReference = Literal["last", "first"]
 CLASSIFIERS: tuple[str, ...] = get_args(ClassifierName)
@@ -59,6 +60,11 @@ class FrontendConfig(Tunables):
     drop_moving_at: float | None = tunable(
         0.25, "drop a corner whose P(moving) reaches this; null: never (both null: argmax)", le=1
     )
+    # the motion belief: backend/motion_belief.py says how looks and geometry combine, backend.motion tunes it
+    motion_evidence: bool = tunable(
+        True,
+        "moving-looking corners are tracked too and each track's geometry decides with its looks (false: looks alone)",
+    )
     prob_smoothing: float = tunable(
         0.5, "weight of the newest class probabilities when a track is re-classified", gt=0, le=1
     )
@@ -88,3 +94,9 @@ class FrontendConfig(Tunables):
             never if self.drop_unstable_at is None else self.drop_unstable_at,
             never if self.drop_moving_at is None else self.drop_moving_at,
         )
+
+    @property
+    def unstable_only_rule(self) -> DropRule:
+        """The tracker's rule with `motion_evidence`: drop unstable corners only (whether a track moves is the
+        belief's call); under the argmax rule, those more likely unstable than not."""
+        return DropRule(0.5 if self.drop_unstable_at is None else self.drop_unstable_at, float("inf"))

@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 import torch
 
+from mdvio.classes import MOVING
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
@@ -48,6 +49,8 @@ class FrameStats:
     detected: int = 0  # new FAST corners before the motion filter
     new_kept: int = 0  # new corners that became tracks
     kept_uv: np.ndarray | None = None  # (new_kept, 2) their pixels, for scoring against labels
+    kept_ids: np.ndarray | None = None  # (new_kept,) their track ids
+    detected_uv: np.ndarray | None = None  # (detected, 2) every new corner before the filter
     filter: FilterCounts = field(default_factory=FilterCounts)  # new corners and re-checked tracks
     desc_rejected: int = 0  # tracks dropped by descriptor verification
     n_tracks: int = 0  # tracks output for this frame
@@ -118,6 +121,8 @@ class Frontend:
         if needs_net and not isinstance(classifier, MDNetClassifier) and descriptor_net is None:
             raise MdvioError("--descriptor mdnet needs MD-Net: use the mdnet classifier or give descriptor_net")
         self.drop_rule = self.config.drop_rule if classifier is not None and classifier.probabilistic else None
+        if self.config.motion_evidence:
+            self.drop_rule = self.config.unstable_only_rule
         self.tracks = _Tracks()
         self.next_id = 0
         self.frame_index = 0
@@ -176,17 +181,31 @@ class Frontend:
         probs = None if self.tracks.probs is None else self.tracks.probs.copy()
         return FrameObservations(int(t_ns), self.tracks.ids.copy(), xy, probs, xy_right), stats
 
+    @property
+    def track_uv(self) -> np.ndarray:
+        """`(N, 2)` the live tracks' pixels, in the order of the last `process`'s observations (a copy)."""
+        return self.tracks.uv.copy()
+
     def _needs_detection(self) -> bool:
         """Few tracks left, and the last detection is a few frames back (or the tracks are starving).
 
         In a busy street the motion filter keeps the live count below the re-detect mark for long stretches;
         without the interval every frame would detect and so run MD-Net.
         """
-        cfg, n = self.config, len(self.tracks)
+        cfg, n = self.config, self._budgeted_tracks()
         if n < cfg.starved_ratio * cfg.max_features:
             return True
         waited = self.frame_index - self.last_detected >= cfg.detect_interval_frames
         return n < cfg.redetect_ratio * cfg.max_features and waited
+
+    def _budgeted_tracks(self) -> int:
+        """The live tracks that count against `max_features`: with `motion_evidence`, those that look static (the
+        appearance filter would keep them); the ones that look moving wait for the belief on top, so they never
+        take the place of static corners."""
+        cfg, probs = self.config, self.tracks.probs
+        if not cfg.motion_evidence or probs is None or cfg.drop_moving_at is None:
+            return len(self.tracks)
+        return int((probs[:, MOVING] < cfg.drop_moving_at).sum())
 
     def _undistort(self, uv: np.ndarray) -> np.ndarray:
         """`(N, 2)` pixels -> `(N, 2)` normalised, also for N = 0."""
@@ -311,7 +330,7 @@ class Frontend:
         mask = np.full(image.shape, 255, np.uint8)
         for u, v in np.rint(self.tracks.uv).astype(int):
             cv2.circle(mask, (int(u), int(v)), cfg.min_distance_px, 0, -1)
-        room = cfg.max_features - len(self.tracks)
+        room = cfg.max_features - self._budgeted_tracks()
         uv = config_corners(image, cfg, room, mask)
         stats.detected = len(uv)
         new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64))
@@ -326,6 +345,8 @@ class Frontend:
         self.next_id += len(new.uv)
         stats.new_kept = len(new.uv)
         stats.kept_uv = new.uv
+        stats.kept_ids = new.ids
+        stats.detected_uv = uv
         self.tracks.append(new)
 
 
@@ -338,7 +359,8 @@ def make_classifier(
     random_init_seed: int | None = None,
     input_scale: float | None = None,
 ) -> Classifier | None:
-    """`mdnet` (weights file, packaged default, or seeded random init), `oracle` (label folder) or `none`.
+    """`mdnet` (weights file, packaged default, or seeded random init), `oracle` (label folder), `motion-oracle`
+    (label folder, moving_now/ beside it) or `none`.
 
     `input_scale` overrides the scale MD-Net's weights were made to see images at (fully convolutional, it runs
     at any: `cpu-fine`, trained at 0.5, matches HPatches better at 0.75; bench/train_input_scale.py scores it)."""
@@ -348,6 +370,12 @@ def make_classifier(
         if labels_dir is None:
             raise MdvioError("the label oracle needs a labels folder (mav0/cam0/labels)")
         return LabelOracle(labels_dir)
+    if name == "motion-oracle":  # moving_now/ beside the labels folder: the truth of motion, not of class
+        from mdvio.frontend.classifiers import MotionOracle
+
+        if labels_dir is None:
+            raise MdvioError("the motion oracle needs a labels folder (mav0/cam0/labels, moving_now/ beside it)")
+        return MotionOracle(labels_dir)
     if name == "mdnet":
         if random_init_seed is not None:
             torch.manual_seed(random_init_seed)
@@ -359,7 +387,7 @@ def make_classifier(
                 raise InputError(f"MD-Net input scale {input_scale}: expected a value in [0.1, 2]")
             net.config = replace(net.config, input_scale=float(input_scale))
         return MDNetClassifier(net, torch_threads)
-    raise MdvioError(f"unknown classifier {name!r}; choose mdnet, oracle or none")
+    raise MdvioError(f"unknown classifier {name!r}; choose mdnet, oracle, motion-oracle or none")
 
 
 def build_frontend(

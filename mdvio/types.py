@@ -57,6 +57,12 @@ class FrameObservations:
     class_probs: np.ndarray | None = None
     xy_right: np.ndarray | None = None
 
+    def subset(self, keep: np.ndarray) -> FrameObservations:
+        """The observations of the tracks where `keep (N,)` is True."""
+        probs = None if self.class_probs is None else self.class_probs[keep]
+        right = None if self.xy_right is None else self.xy_right[keep]
+        return FrameObservations(self.t_ns, self.track_ids[keep], self.xy[keep], probs, right)
+
 
 @dataclass
 class StateEstimate:

@@ -17,18 +17,18 @@ def test_ablate_two_variants(synthetic_dynamic_3s, tmp_path, capsys):
         "--classifier",
         "oracle",
         "--variants",
-        "orb-on,freak-off",
+        "orb-looks,freak-off",
         "--no-progress",
     ]
     assert main(argv) == 0
     rows = json.loads((out / "ablation.json").read_text())["rows"]
-    assert [r["variant"] for r in rows] == ["orb, filter on", "freak, filter off"]
+    assert [r["variant"] for r in rows] == ["orb, appearance only", "freak, filter off"]
     for row in rows:
         assert row["status"] == "ok" and row["eval_error"] is None
         assert 0 < row["ate_rmse_m"] < 10 and row["poses"] > 0
     assert rows[0]["corners_dropped"]["moving"] > 0 and sum(rows[1]["corners_dropped"].values()) == 0
     table = (out / "ablation.md").read_text()
-    assert table.count("| orb, filter on |") == 1 and "| freak, filter off |" in capsys.readouterr().out
+    assert table.count("| orb, appearance only |") == 1 and "| freak, filter off |" in capsys.readouterr().out
     assert (out / "ablation.png").read_bytes()[:4] == b"\x89PNG"
     # the one-sequence case of `vio batch`: run again, the variants already there are kept, not rerun
     written = {p: p.stat().st_mtime_ns for p in out.glob("*/report.json")}

@@ -80,3 +80,27 @@ def test_bad_inputs_are_one_line_errors(tmp_path, capsys):
     (tmp_path / "file").write_text("x")
     assert main(["classify", "--images", str(empty), "--out", str(tmp_path / "file")]) == 2
     assert "is not a folder" in capsys.readouterr().err
+
+
+def test_belief_draws_which_tracks_the_estimator_used(synthetic_dynamic_3s, tmp_path, capsys):
+    config = tmp_path / "c.yaml"
+    config.write_text("run:\n  classifier: oracle\nfrontend:\n  descriptor: orb\n")
+    out = tmp_path / "belief"
+    argv = ["classify", "--sequence", str(synthetic_dynamic_3s), "--belief", "--config", str(config), "--out", str(out)]
+    assert main([*argv, "--no-progress"]) == 0
+    summary = json.loads((out / "belief_summary.json").read_text())
+    frames = sorted((synthetic_dynamic_3s / "mav0" / "cam0" / "data").glob("*.png"))
+    assert summary["frames_drawn"] == len(frames)
+    assert cv2.imread(str(out / f"{frames[-1].stem}_belief.png")).shape == (480, 752, 3)
+    # the class oracle calls parked cars moving: their tracks are held out until their geometry lets them in
+    assert 0.5 < summary["observations_used"] < 1.0 and 0 < summary["tracks_static_at_end"] <= 1.0
+    assert json.loads((out / "run" / "report.json").read_text())["status"] == "ok"
+    assert "believed static" in capsys.readouterr().out
+
+
+def test_belief_needs_a_sequence(tmp_path, capsys):
+    images = tmp_path / "images"
+    images.mkdir()
+    cv2.imwrite(str(images / "a.png"), np.zeros((64, 64), np.uint8))
+    assert main(["classify", "--images", str(images), "--belief", "--out", str(tmp_path / "o")]) == 2
+    assert "--belief needs --sequence" in capsys.readouterr().err

@@ -74,7 +74,7 @@ def test_config_command_prints_comments(capsys):
         ("run:\n  max_frames: ten\n", r"run\.max_frames: expected a number, got 'ten'"),
         ("run:\n  max_frames: 0\n", r"run\.max_frames: must be > 0"),
         ("run:\n  backend_lag_frames: -1\n", r"run\.backend_lag_frames: must be >= 0"),
-        ("run:\n  classifier: foo\n", r"run\.classifier: 'foo' is not one of mdnet, oracle, none"),
+        ("run:\n  classifier: foo\n", r"run\.classifier: 'foo' is not one of mdnet, oracle, motion-oracle, none"),
         ("run:\n  preset: big\n", r"run\.preset: 'big' is not one of"),
         ("run:\n  stereo: 1\n", r"run\.stereo: expected true or false"),
     ],

@@ -38,13 +38,25 @@ def test_motion_filter_off_keeps_moving_corners(synthetic_dynamic_3s, tmp_path):
 
 
 def test_kept_corners_are_scored_against_the_labels(synthetic_dynamic_3s, tmp_path):
-    assert main(["run", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), *ORACLE]) == 0
+    argv = ["run", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), "--motion-evidence", "off"]
+    assert main([*argv, *ORACLE]) == 0
     frontend = json.loads((tmp_path / "report.json").read_text())["frontend"]
     kept = frontend["kept_true_class"]
     assert kept["corners_labelled"] + kept["corners_void"] == frontend["corners_kept"]
     assert kept["unstable"] + kept["moving"] + kept["static"] == pytest.approx(1.0, abs=1e-3)
     # the oracle reads the same labels (a 5x5 window): only corners next to a silhouette slip through
     assert kept["static"] > 0.97
+    # the street's motion truth scores what the estimator used: the class oracle drops every parked car
+    assert kept["used_observations"] > 0 and kept["static_movable_used"] == 0
+    assert 0 <= kept["used_moving_now"] < 0.05
+
+
+def test_the_motion_oracle_uses_parked_cars_and_no_mover(synthetic_dynamic_3s, tmp_path):
+    argv = ["run", "--sequence", str(synthetic_dynamic_3s), "--out", str(tmp_path), "--motion-evidence", "off"]
+    assert main([*argv, "--classifier", "motion-oracle", "--descriptor", "orb", "--quiet"]) == 0
+    kept = json.loads((tmp_path / "report.json").read_text())["frontend"]["kept_true_class"]
+    assert kept["used_moving_now"] < 0.02
+    assert kept["static_movable_used"] > 0.5  # parked cars are static to it (some corners are lost at birth)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

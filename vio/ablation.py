@@ -15,15 +15,32 @@ from mdvio.vio.batch_jobs import REPORT_FILE, Job
 from mdvio.vio.batch_sequences import Sequence, sequence_kind
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.run_output import write_json_atomic
-from mdvio.vio.variants import DEFAULT_VARIANTS, DESCRIPTORS, Variant, parse_variant, variant_config
+from mdvio.vio.variants import DESCRIPTORS, MOTION_VARIANTS, Variant, parse_variant, variant_config
 
-__all__ = ["DEFAULT_VARIANTS", "DESCRIPTORS", "VARIANTS", "Variant", "parse_variant", "run_ablation"]
+__all__ = [
+    "ABLATION_VARIANTS",
+    "DESCRIPTORS",
+    "VARIANTS",
+    "Variant",
+    "default_variants",
+    "parse_variant",
+    "run_ablation",
+]
 
-VARIANTS = tuple(parse_variant(k) for k in DEFAULT_VARIANTS)
+# the motion judgements (off, looks, geometry, both, true motion) with MD-Net descriptors, then the descriptors
+ABLATION_VARIANTS = (*MOTION_VARIANTS, "orb-on", "freak-on")
+VARIANTS = tuple(parse_variant(k) for k in ABLATION_VARIANTS)
+
+
+def default_variants(sequence: str | Path) -> tuple[Variant, ...]:
+    """`VARIANTS`, less the true-motion row where the sequence has no motion truth (`mav0/cam0/moving_now`)."""
+    has_truth = (Path(sequence) / "mav0" / "cam0" / "moving_now").is_dir()
+    return tuple(v for v in VARIANTS if has_truth or v.classifier != "motion-oracle")
 
 
 def _row(variant: Variant, report: dict, cmp: Comparison | None, error: str | None) -> dict:
     frontend = report.get("frontend", {})
+    truth = frontend.get("kept_true_class", {})
     return {
         "variant": variant.name,
         "motion_filter": variant.motion_filter,
@@ -39,6 +56,9 @@ def _row(variant: Variant, report: dict, cmp: Comparison | None, error: str | No
         "poses": report.get("poses_written"),
         "realtime_factor": report.get("realtime_factor"),
         "resets": report.get("backend", {}).get("resets"),
+        "tracks_per_frame": frontend.get("tracks_per_frame_mean"),
+        "used_moving_now": truth.get("used_moving_now"),
+        "static_movable_used": truth.get("static_movable_used"),
     }
 
 
@@ -101,16 +121,21 @@ def format_markdown(rows: list[dict], sequence: str, align: str) -> str:
         "",
         f"ATE after {align} alignment. Inlier ratio: two-view RANSAC, mean over frame pairs.",
         "",
+        "Used obs moving: share of the observations the estimator used that actually move; static-movable used:"
+        " share of corners on parked cars and standing people whose track it used (both need `moving_now` labels).",
+        "",
         "| variant | ATE RMSE [m] | final drift [m] | RANSAC inliers | corners kept | dropped moving / unstable"
-        " | real-time factor | status |",
-        "|---|---|---|---|---|---|---|---|",
+        " | tracks a frame | used obs moving | static-movable used | real-time factor | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         dropped = r["corners_dropped"] or {}
         lines.append(
             f"| {r['variant']} | {_fmt(r['ate_rmse_m'], '.3f')} | {_fmt(r['final_drift_m'], '.3f')} "
             f"| {_fmt(r['ransac_inlier_ratio'], '.1%')} | {_fmt(r['corners_kept'], 'd')} "
-            f"| {dropped.get('moving', 0)} / {dropped.get('unstable', 0)} | {_fmt(r['realtime_factor'], '.2f')} "
+            f"| {dropped.get('moving', 0)} / {dropped.get('unstable', 0)} | {_fmt(r.get('tracks_per_frame'), '.0f')} "
+            f"| {_fmt(r.get('used_moving_now'), '.1%')} | {_fmt(r.get('static_movable_used'), '.1%')} "
+            f"| {_fmt(r['realtime_factor'], '.2f')} "
             f"| {r['status']}{'' if r['eval_error'] is None else ' (' + r['eval_error'] + ')'} |"
         )
     return "\n".join(lines) + "\n"

@@ -34,14 +34,15 @@ log = logging.getLogger(__name__)
 _ALIVE_CHECK_S = 1.0  # while waiting for the child, check this often that it still lives, s
 # A frame costs the backend well under 2 s: a child that is alive and silent this long has hung.
 REPLY_TIMEOUT_S = 120.0
-# The states one frame gave, its backend time (ms) and the keyframes' smoothed states it made final.
-BackendResult = tuple[list[StateEstimate], float, list[StateEstimate]]
+# The states one frame gave, its backend time (ms), the keyframes' smoothed states it made final and the ids of
+# the frame's tracks the estimator used (with motion evidence: the ones the belief admitted).
+BackendResult = tuple[list[StateEstimate], float, list[StateEstimate], np.ndarray]
 
 
 def _timed(estimator: VioEstimator, obs: FrameObservations) -> BackendResult:
     tic = time.perf_counter()
     states = estimator.add_frame(obs)
-    return states, 1e3 * (time.perf_counter() - tic), estimator.pop_smoothed()
+    return states, 1e3 * (time.perf_counter() - tic), estimator.pop_smoothed(), estimator.admitted_ids
 
 
 def _handle(estimator: VioEstimator, message: tuple) -> object:
@@ -73,6 +74,7 @@ def _serve(
     config: BackendConfig,
     imu: ImuBatch,
     T_B_C1: np.ndarray | None,
+    motion_evidence: bool,
 ) -> None:
     """The child's loop: ("frame", obs) -> ("ok", result), ("report",) -> ("ok", dict), ("finish",) -> ("ok", the
     window's smoothed states), ("stop",) ends it."""
@@ -82,7 +84,7 @@ def _serve(
     _die_with_parent(parent_pid)
     if parent_end is not None:  # a forked child holds a copy of the parent's end: while it is open, no EOF comes
         parent_end.close()
-    estimator = VioEstimator(T_B_C, focal_px, noise, config, T_B_C1)
+    estimator = VioEstimator(T_B_C, focal_px, noise, config, T_B_C1, motion_evidence)
     estimator.add_imu(imu)
     while True:
         try:
@@ -101,7 +103,8 @@ class BackendWorker:
     """Runs `VioEstimator.add_frame` on submitted frames in order; `collect` returns the oldest one's states.
 
     `separate_process=False` runs the estimator inline, at `collect` (same results, no overlap). `focal_px`: the
-    left camera's focal length, px (calibration); `T_B_C1`: the right camera, for stereo observations.
+    left camera's focal length, px (calibration); `T_B_C1`: the right camera, for stereo observations;
+    `motion_evidence`: the estimator's motion belief decides which tracks it uses.
     """
 
     def __init__(
@@ -113,6 +116,7 @@ class BackendWorker:
         imu: ImuBatch,
         separate_process: bool = True,
         T_B_C1: np.ndarray | None = None,
+        motion_evidence: bool = False,
     ) -> None:
         self._pending: deque[FrameObservations | None] = deque()  # inline: the frames; process: placeholders
         self._replies: deque[tuple[str, object]] = deque()  # read from the pipe, not handed to the caller yet
@@ -125,12 +129,12 @@ class BackendWorker:
             ctx = multiprocessing.get_context("fork") if "fork" in methods else multiprocessing.get_context("spawn")
             self._conn, child = ctx.Pipe()
             parent_end = self._conn if ctx.get_start_method() == "fork" else None
-            args = (child, parent_end, os.getpid(), T_B_C, focal_px, noise, config, imu, T_B_C1)
+            args = (child, parent_end, os.getpid(), T_B_C, focal_px, noise, config, imu, T_B_C1, motion_evidence)
             self._process = ctx.Process(target=_serve, args=args, daemon=True)
             self._process.start()
             child.close()
         else:
-            self._estimator = VioEstimator(T_B_C, focal_px, noise, config, T_B_C1)
+            self._estimator = VioEstimator(T_B_C, focal_px, noise, config, T_B_C1, motion_evidence)
             self._estimator.add_imu(imu)
 
     @property

@@ -28,7 +28,9 @@ from mdvio.tunables import Tunables, describe, section, tunable
 class RunConfig(Tunables):
     """Tunables of the `vio run` pipeline itself."""
 
-    classifier: ClassifierName = tunable("mdnet", "corner classifier: mdnet | oracle (synthetic label images) | none")
+    classifier: ClassifierName = tunable(
+        "mdnet", "corner classifier: mdnet | oracle (synthetic label images) | motion-oracle (their motion) | none"
+    )
     weights: str | None = tunable(None, "MD-Net weights file; null: the packaged default")
     preset: str = tunable(
         DEFAULT_PRESET, f"MD-Net preset of the packaged weights: {' | '.join(PRESETS)}", choices=tuple(PRESETS)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import Counter, deque
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +49,8 @@ _STAGE_NAMES = {
     "undistort": "undistort",
     "total": "frontend_total",
 }
+# Called with each frame's camera stamp, its tracks' ids and pixels, and the ids the estimator used, in frame order.
+UsedTracksObserver = Callable[[int, np.ndarray, np.ndarray, np.ndarray], None]
 _REPORT_EVERY_S = 2.0
 _INTERRUPTED_WAIT_S = 15.0  # after Ctrl-C, how long a silent backend may keep the run from ending, s
 
@@ -55,7 +58,8 @@ _INTERRUPTED_WAIT_S = 15.0  # after Ctrl-C, how long a silent backend may keep t
 def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
     run = config.run
     # a folder without labels gets the oracle's own "not found" error; a bag has no label images at all
-    labels = seq.mav0 / "cam0" / "labels" if run.classifier == "oracle" and seq.source == "euroc" else None
+    oracle = run.classifier in ("oracle", "motion-oracle")
+    labels = seq.mav0 / "cam0" / "labels" if oracle and seq.source == "euroc" else None
     frontend = build_frontend(
         seq.cam0.camera,
         config.frontend,
@@ -93,8 +97,16 @@ def _checked_pairs(seq: EurocSequence, config: PipelineConfig) -> list[tuple[Fra
 class _Loop:
     """The per-frame state of one run: frontend, backend, timers and counters."""
 
-    def __init__(self, seq: EurocSequence, config: PipelineConfig, out: RunOutput, duration_s: float) -> None:
+    def __init__(
+        self,
+        seq: EurocSequence,
+        config: PipelineConfig,
+        out: RunOutput,
+        duration_s: float,
+        observer: UsedTracksObserver | None = None,
+    ) -> None:
         self.seq, self.config, self.out, self.duration_s = seq, config, out, duration_s
+        self.observer = observer
         self.T_B_C = seq.cam0.T_B_C
         self.shift_ns = round(seq.cam0.timeshift_cam_imu_s * 1e9)
         self.backend = BackendWorker(  # before the frontend loads MD-Net: the child is forked from a lean process
@@ -105,6 +117,7 @@ class _Loop:
             seq.imu,
             separate_process=config.run.backend_process,
             T_B_C1=seq.cam1.T_B_C if config.run.stereo and seq.cam1 is not None else None,
+            motion_evidence=config.frontend.motion_filter and config.frontend.motion_evidence,
         )
         self.frontend = _make_frontend(seq, config)
         self.times = StageTimes()
@@ -112,6 +125,8 @@ class _Loop:
         self.track_lengths = TrackLengths()
         self.filter_watch = FilterWatch()
         self.kept_true_class = KeptTrueClass(seq.labels_dir) if seq.labels_dir is not None else None
+        self.submitted_pixels: deque[tuple[int, np.ndarray, np.ndarray]] = deque()  # (camera t_ns, ids, uv)
+        self.used_per_frame: list[int] = []  # tracks the estimator used, per frame it estimated
         self.counts: Counter = Counter()
         self.prev_t_ns: int | None = None
         self.bias_gyro = np.zeros(3)
@@ -158,6 +173,9 @@ class _Loop:
         self.track_lengths.add(obs.track_ids)
         if self.kept_true_class is not None:
             self.kept_true_class.add(frame.t_ns, stats.kept_uv)
+            self.kept_true_class.add_detected(frame.t_ns, stats.detected_uv, stats.kept_ids, stats.kept_uv)
+        if self.kept_true_class is not None or self.observer is not None:
+            self.submitted_pixels.append((frame.t_ns, obs.track_ids, self.frontend.track_uv))
         warning = self.filter_watch.check(stats.filter)
         if warning:
             log.warning(warning)
@@ -209,7 +227,15 @@ class _Loop:
         return self.bias_gyro
 
     def _write(self, result: BackendResult) -> None:
-        states, ms, smoothed = result
+        states, ms, smoothed, used_ids = result
+        if states:
+            self.used_per_frame.append(len(used_ids))
+        if self.submitted_pixels:
+            t_cam_ns, ids, uv = self.submitted_pixels.popleft()
+            if self.kept_true_class is not None:
+                self.kept_true_class.add_used(t_cam_ns, used_ids, uv[np.isin(ids, used_ids)])
+            if self.observer is not None:
+                self.observer(t_cam_ns, ids, uv, used_ids)
         self.n_collected += 1
         self.times.add("backend", ms)
         for state in states:
@@ -225,6 +251,8 @@ class _Loop:
         frontend.pop("times_ms", None)
         frontend["filter_dropped_share"] = round(self.filter_watch.dropped_share, 4)
         frontend["track_length_frames"] = self.track_lengths.summary()
+        used = self.used_per_frame
+        frontend["tracks_used_per_frame_mean"] = round(float(np.mean(used)), 1) if used else 0.0
         if self.kept_true_class is not None:
             frontend["kept_true_class"] = self.kept_true_class.summary()
         backend = self.backend.report(self.wait_s)
@@ -249,9 +277,11 @@ def run_sequence(
     out_dir: str | Path,
     config: PipelineConfig | None = None,
     seq: EurocSequence | None = None,
+    observer: UsedTracksObserver | None = None,
 ) -> dict:
     """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`.
-    `seq`: the folder or bag already opened by the caller (it is then not read again)."""
+    `seq`: the folder or bag already opened by the caller (it is then not read again); `observer`: told which
+    tracks the estimator used on every frame (`vio classify --belief` draws them)."""
     config = config or PipelineConfig()
     seq = seq or open_euroc(sequence)
     pairs = _checked_pairs(seq, config)
@@ -271,7 +301,7 @@ def run_sequence(
     if seq.inputs:
         base["inputs"] = dict(seq.inputs)
     with RunOutput(out_dir, base) as out:
-        loop = _Loop(seq, config, out, duration)
+        loop = _Loop(seq, config, out, duration, observer)
         frames_ahead = Prefetcher(pairs, load=load_pair)
         bar = tqdm(total=len(frames), desc="vio run", unit="frame", disable=not config.run.progress, leave=False)
         interrupted = False

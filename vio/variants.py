@@ -8,30 +8,49 @@ from dataclasses import dataclass
 from typing import cast
 
 from mdvio.errors import InputError
-from mdvio.frontend.config import Descriptor
+from mdvio.frontend.config import ClassifierName, Descriptor
 from mdvio.vio.config import PipelineConfig
 
 
 @dataclass(frozen=True)
 class Variant:
-    """One variant: a display name, the frontend switches it sets, and its key (`orb-on`, a folder name)."""
+    """One variant: a display name, the frontend switches it sets, and its key (`orb-on`, a folder name).
+
+    `motion_evidence` None and `classifier` None keep the base configuration's."""
 
     name: str
     motion_filter: bool
     descriptor: Descriptor
     key: str = ""
+    motion_evidence: bool | None = None
+    classifier: ClassifierName | None = None
 
 
 DESCRIPTORS = ("mdnet", "orb", "freak")
+# How a variant judges motion (`<descriptor>-<judge>`): `on` as configured, `off` not at all, and the motion
+# belief's ablation (backend/motion_belief.py): MD-Net's looks alone, geometry alone (no classifier), both, and
+# the synthetic streets' motion truth as the classifier (`moving_now` labels).
+JUDGES: dict[str, tuple[str, bool, bool | None, ClassifierName | None]] = {
+    "on": ("filter on", True, None, None),
+    "off": ("filter off", False, None, None),
+    "looks": ("appearance only", True, False, None),
+    "geometry": ("geometry only", True, True, "none"),
+    "both": ("appearance + geometry", True, True, None),
+    "oracle": ("true motion", True, False, "motion-oracle"),
+}
 DEFAULT_VARIANTS = ("mdnet-on", "mdnet-off", "orb-on", "freak-on")
+MOTION_VARIANTS = ("mdnet-off", "mdnet-looks", "mdnet-geometry", "mdnet-both", "mdnet-oracle")
 
 
 def parse_variant(key: str) -> Variant:
-    """`<descriptor>-<on|off>` (e.g. `orb-off`) -> the Variant; InputError for anything else."""
-    descriptor, _, switch = key.partition("-")
-    if descriptor not in DESCRIPTORS or switch not in ("on", "off"):
-        raise InputError(f"variant {key!r}: expected <descriptor>-<on|off> with descriptor in {', '.join(DESCRIPTORS)}")
-    return Variant(f"{descriptor}, filter {switch}", switch == "on", cast(Descriptor, descriptor), key)
+    """`<descriptor>-<judge>` (e.g. `orb-off`, `mdnet-both`) -> the Variant; InputError for anything else."""
+    descriptor, _, judge = key.partition("-")
+    if descriptor not in DESCRIPTORS or judge not in JUDGES:
+        raise InputError(
+            f"variant {key!r}: expected <descriptor>-<{'|'.join(JUDGES)}> with descriptor in {', '.join(DESCRIPTORS)}"
+        )
+    label, motion_filter, evidence, classifier = JUDGES[judge]
+    return Variant(f"{descriptor}, {label}", motion_filter, cast(Descriptor, descriptor), key, evidence, classifier)
 
 
 def parse_variants(text: str | None, default: tuple[str, ...] = DEFAULT_VARIANTS) -> tuple[Variant, ...]:
@@ -50,4 +69,8 @@ def variant_config(base: PipelineConfig, variant: Variant) -> PipelineConfig:
     config = copy.deepcopy(base)
     config.frontend.motion_filter = variant.motion_filter
     config.frontend.descriptor = variant.descriptor
+    if variant.motion_evidence is not None:
+        config.frontend.motion_evidence = variant.motion_evidence
+    if variant.classifier is not None:
+        config.run.classifier = variant.classifier
     return config

@@ -15,14 +15,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=None, help="YAML overrides of the built-in configuration")
     parser.add_argument(
         "--classifier",
-        choices=("mdnet", "oracle"),
+        choices=("mdnet", "oracle", "motion-oracle"),
         default=None,
         help="corner classifier (default: config; oracle = synthetic label images)",
     )
     parser.add_argument("--weights", default=None, help="MD-Net weights file (default: the packaged one)")
     parser.add_argument("--align", choices=("se3", "sim3", "posyaw"), default="se3", help="alignment for ATE")
     parser.add_argument(
-        "--variants", default=None, help="comma-separated subset of: mdnet-on, mdnet-off, orb, freak (default: all)"
+        "--variants",
+        default=None,
+        help="comma-separated <descriptor>-<judge>: descriptor mdnet | orb | freak, judge on | off | looks | geometry"
+        " | both | oracle (default: mdnet-off,mdnet-looks,mdnet-geometry,mdnet-both,mdnet-oracle,orb-on,freak-on;"
+        " oracle only where the sequence has moving_now labels)",
     )
     parser.add_argument(
         "--workers", type=int, default=0, help="variants in parallel worker processes, as `vio batch` (0: in turn here)"
@@ -35,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from mdvio.datasets.euroc import open_euroc
     from mdvio.eval.trajectory import Trajectory
     from mdvio.eval.trajectory_io import read_trajectory
-    from mdvio.vio.ablation import VARIANTS, format_markdown, parse_variant, run_ablation
+    from mdvio.vio.ablation import default_variants, format_markdown, parse_variant, run_ablation
     from mdvio.vio.batch_executors import Executor, InlineExecutor, LocalExecutor
     from mdvio.vio.config import load_config
 
@@ -45,7 +49,11 @@ def run(args: argparse.Namespace) -> int:
     if args.weights:
         config.run.weights = args.weights
     config.run.progress = not args.no_progress
-    variants = tuple(parse_variant(k.strip()) for k in args.variants.split(",")) if args.variants else VARIANTS
+    variants = (
+        tuple(parse_variant(k.strip()) for k in args.variants.split(","))
+        if args.variants
+        else default_variants(args.sequence)
+    )
     gt: Trajectory | None
     if args.gt:
         gt = read_trajectory(args.gt)

@@ -25,6 +25,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="what the label images hold: CamVid or Cityscapes ids, or motion ids 0/1/2/255 (default)",
     )
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
+    parser.add_argument(
+        "--belief",
+        action="store_true",
+        help="with --sequence: run it as `vio run` does (IMU, smoother, motion evidence) and draw which tracks the"
+        " motion belief let in (<t_ns>_belief.png: green used, red held out; belief_summary.json; the run in run/)",
+    )
+    parser.add_argument("--config", default=None, help="with --belief: YAML overrides of the built-in configuration")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -43,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--labels {args.labels}: folder not found")
     if args.threads < 1:
         raise InputError(f"--threads {args.threads}: must be >= 1")
+    if args.belief:
+        return _run_belief(args, out)
     if args.images:
         images = list_images(args.images)
     else:
@@ -59,4 +68,32 @@ def run(args: argparse.Namespace) -> int:
     if len(totals.skipped) == len(images):
         raise InputError(f"{args.images or args.sequence}: none of the {len(images)} images decodes")
     print(f"vio classify: {totals.summary_line(len(images) - len(totals.skipped))} -> {out}")
+    return 0
+
+
+def _run_belief(args: argparse.Namespace, out: Path) -> int:
+    """`--belief`: the sequence through the pipeline, its tracks drawn as the belief judged them."""
+    from mdvio.datasets.euroc import open_euroc
+    from mdvio.vio.belief_overlays import BeliefOverlays
+    from mdvio.vio.config import load_config
+    from mdvio.vio.pipeline import run_sequence
+
+    if not args.sequence:
+        raise InputError("--belief needs --sequence (a recording with its IMU)")
+    config = load_config(args.config)
+    config.frontend.motion_evidence = True
+    config.frontend.torch_threads = args.threads
+    config.run.progress = not args.no_progress
+    if args.weights:
+        config.run.weights = args.weights
+    seq = open_euroc(args.sequence)
+    overlays = BeliefOverlays(out, seq.frames(0))
+    try:
+        run_sequence(args.sequence, out / "run", config, seq, observer=overlays)
+    finally:
+        summary = overlays.write_summary()
+    print(
+        f"vio classify --belief: {summary['tracks']} tracks, {summary['tracks_static_at_end']:.1%} believed static at "
+        f"their last frame, {summary['observations_used']:.1%} of observations used -> {out}"
+    )
     return 0

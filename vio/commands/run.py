@@ -27,6 +27,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--motion-filter", choices=("on", "off"), default=None, help="keep only corners classified static (default: on)"
     )
     parser.add_argument(
+        "--motion-evidence",
+        choices=("on", "off"),
+        default=None,
+        help="each track's geometry decides with its looks whether it moves (default: on; off: looks alone)",
+    )
+    parser.add_argument(
         "--descriptor",
         choices=DESCRIPTORS,
         default=None,
@@ -36,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--classifier",
         choices=CLASSIFIERS,
         default=None,
-        help="corner classifier (default: mdnet; oracle reads synthetic label images)",
+        help="corner classifier (default: mdnet; oracle: synthetic label images, motion-oracle: their motion truth)",
     )
     parser.add_argument("--weights", default=None, help="MD-Net weights file (default: the packaged one)")
     parser.add_argument("--max-frames", type=int, default=None, help="stop after this many camera frames")
@@ -63,6 +69,8 @@ def _config(args: argparse.Namespace):
     config = load_config(args.config)
     if args.motion_filter is not None:
         config.frontend.motion_filter = args.motion_filter == "on"
+    if args.motion_evidence is not None:
+        config.frontend.motion_evidence = args.motion_evidence == "on"
     if args.descriptor is not None:
         config.frontend.descriptor = args.descriptor
     for key in ("classifier", "weights", "max_frames"):
