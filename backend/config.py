@@ -185,9 +185,10 @@ class MotionConfig(Tunables):
         0.9, "belief of being static a track starts from when no classifier ran (geometry alone)", gt=0, le=1
     )
     prior_clip: float = tunable(0.01, "class probabilities are clipped to [clip, 1 - clip]: no prior is certain", gt=0)
-    # the test's observations are keyframe observations at the smoother's poses: KLT noise plus pose error
+    # the test's observations are keyframe observations at the smoother's poses: KLT noise and drift plus pose
+    # error, as the smart factors' `vision.pixel_sigma_px` (tighter, and long static tracks get evicted)
     sigma_px: float = tunable(
-        1.0, "reprojection noise of a static track's observation in the motion test", unit="px", gt=0
+        2.0, "reprojection noise of a static track's observation in the motion test", unit="px", gt=0
     )
     moving_scale: float = tunable(
         4.0, "a moving track's residuals are modelled as this many times larger (Gaussian scale mixture)", gt=1

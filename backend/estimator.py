@@ -400,8 +400,9 @@ class VioEstimator:
         self, k: int, k_oldest: int, obs: FrameObservations, T_W_B: dict[int, np.ndarray]
     ) -> FrameObservations:
         """Test every track keyframe `k` saw at the window's poses `T_W_B`, fold the tests and the gates'
-        rejections into the beliefs, evict the tracks that now move and give the ones that just earned their
-        place their window history; returns the observations the smoother uses."""
+        rejections into the beliefs, evict the tracks whose geometry now moves (one that only came to look moving
+        keeps the factor it has and gets no more observations, as under the appearance filter) and give the ones
+        that just earned their place their window history; returns the observations the smoother uses."""
         assert self.belief is not None, "only with motion evidence"
         test, belief = self.motion_test, self.belief
         test.add(k, obs.track_ids, obs.xy)
@@ -411,7 +412,8 @@ class VioEstimator:
         belief.penalise(list(rejected), list(rejected.values()))
         keep, entered, left = belief.admit(obs.track_ids, obs.class_probs)
         for tid in left:
-            self.book.evict(tid)
+            if belief.evidence.get(tid, 0.0) < 0.0:  # its geometry moves: what it said so far goes too
+                self.book.evict(tid)
         for tid in entered:
             for k_seen, xy in test.history(tid).items():
                 if k_seen < k:

@@ -58,12 +58,12 @@ def test_static_points_are_static_and_lateral_movers_are_not() -> None:
 
 def test_a_walker_going_the_camera_way_is_seen_by_its_sideways_drift() -> None:
     """Going the camera's way at a steady pace a walker fits a static point at another depth (no test sees that
-    from one camera: the belief then rests on its looks); a sideways drift of 0.6 m/s gives it away within the
-    window (0.3 m/s does not, at 5 m over 0.9 s)."""
+    from one camera: the belief then rests on its looks); a sideways drift of 1 m/s gives it away within the
+    window (0.5 m/s does not, at 5 m over 0.9 s, with the default 2 px noise)."""
     t = np.arange(K) * 0.1
     T_C_W = _poses(np.stack([0 * t, 0 * t, 1.3 * t], axis=1), 0 * t)
     steady = np.stack([1.5 + 0 * t, 0.3 + 0 * t, 5.0 + 1.0 * t], axis=1)
-    drifting = np.stack([1.5 + 0.6 * t, 0.3 + 0 * t, 5.0 + 1.0 * t], axis=1)
+    drifting = np.stack([1.5 + 1.0 * t, 0.3 + 0 * t, 5.0 + 1.0 * t], axis=1)
     assert _llr(T_C_W, [steady])[0] > 0
     assert _llr(T_C_W, [drifting])[0] < 0
 
