@@ -248,7 +248,8 @@ class VioEstimator:
             values.insert(B(k), bias)
             self._stamp(stamps, k, frame.t_ns)
             self.book.add_observations(k, frame.track_ids, frame.xy, frame.xy_right)
-            self.motion_test.add(k, frame.track_ids, frame.xy)
+            if self.belief is not None:
+                self.motion_test.add(k, frame.track_ids, frame.xy)
             self.kf = k
             self.estimate.insert(X(k), gtsam.Pose3(T_W_B))
         try:  # priors and IMU only: well posed, yet a loose velocity prior can leave Cholesky short of rank

@@ -96,6 +96,11 @@ class FrontendConfig(Tunables):
         )
 
     @property
+    def belief_decides(self) -> bool:
+        """Whether the motion belief judges motion: the filter is on and `motion_evidence` too."""
+        return self.motion_filter and self.motion_evidence
+
+    @property
     def unstable_only_rule(self) -> DropRule:
         """The tracker's rule with `motion_evidence`: drop unstable corners only (whether a track moves is the
         belief's call); under the argmax rule, those more likely unstable than not."""

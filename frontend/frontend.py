@@ -121,7 +121,7 @@ class Frontend:
         if needs_net and not isinstance(classifier, MDNetClassifier) and descriptor_net is None:
             raise MdvioError("--descriptor mdnet needs MD-Net: use the mdnet classifier or give descriptor_net")
         self.drop_rule = self.config.drop_rule if classifier is not None and classifier.probabilistic else None
-        if self.config.motion_evidence:
+        if self.config.belief_decides:
             self.drop_rule = self.config.unstable_only_rule
         self.tracks = _Tracks()
         self.next_id = 0
@@ -203,7 +203,7 @@ class Frontend:
         appearance filter would keep them); the ones that look moving wait for the belief on top, so they never
         take the place of static corners."""
         cfg, probs = self.config, self.tracks.probs
-        if not cfg.motion_evidence or probs is None or cfg.drop_moving_at is None:
+        if not cfg.belief_decides or probs is None or cfg.drop_moving_at is None:
             return len(self.tracks)
         return int((probs[:, MOVING] < cfg.drop_moving_at).sum())
 

@@ -117,7 +117,7 @@ class _Loop:
             seq.imu,
             separate_process=config.run.backend_process,
             T_B_C1=seq.cam1.T_B_C if config.run.stereo and seq.cam1 is not None else None,
-            motion_evidence=config.frontend.motion_filter and config.frontend.motion_evidence,
+            motion_evidence=config.frontend.belief_decides,
         )
         self.frontend = _make_frontend(seq, config)
         self.times = StageTimes()
