@@ -60,9 +60,10 @@ class FrontendConfig(Tunables):
     drop_moving_at: float | None = tunable(
         0.25, "drop a corner whose P(moving) reaches this; null: never (both null: argmax)", le=1
     )
-    # the motion belief: backend/motion_belief.py says how looks and geometry combine, backend.motion tunes it
+    # the motion belief: backend/motion_belief.py says how looks and geometry combine, backend.motion tunes it;
+    # off by default until it beats looks alone on the streets (bench/bench_motion_belief.py, docs/results.md)
     motion_evidence: bool = tunable(
-        True,
+        False,
         "moving-looking corners are tracked too and each track's geometry decides with its looks (false: looks alone)",
     )
     prob_smoothing: float = tunable(

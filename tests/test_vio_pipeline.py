@@ -37,17 +37,21 @@ def test_run_writes_poses_and_a_full_report(dynamic_seq, tmp_path):
         assert saved["stages_ms"][stage]["median_ms"] >= 0
     assert saved["realtime_factor"] > 0
     assert saved["backend"]["init_mode"] in ("static", "moving")
-    # The motion belief decides what moves: the frontend drops no corner as moving, the belief holds some out.
-    assert saved["frontend"]["filter_dropped"]["moving"] == 0
-    assert saved["backend"]["motion_belief"]["evicted"] + saved["backend"]["motion_belief"]["admitted_on_evidence"] > 0
-
-
-def test_appearance_alone_drops_the_corners_that_look_moving(dynamic_seq, tmp_path):
-    config = _config(max_frames=20)
-    config.frontend.motion_evidence = False
-    saved = run_sequence(dynamic_seq, tmp_path, config)
-    assert saved["frontend"]["filter_dropped"]["moving"] > 0  # the oracle sees the dynamic preset's movers
+    # The oracle sees the moving objects of the dynamic preset: the filter drops corners on them.
+    assert saved["frontend"]["filter_dropped"]["moving"] > 0
     assert "motion_belief" not in saved["backend"]
+
+
+def test_with_motion_evidence_the_belief_decides_what_moves(dynamic_seq, tmp_path):
+    config = _config()
+    config.frontend.motion_evidence = True
+    saved = run_sequence(dynamic_seq, tmp_path, config)
+    # the frontend drops no corner as moving; the belief holds out the ones that look moving (parked cars too)
+    # until their geometry lets them in, and evicts those whose geometry moves
+    assert saved["frontend"]["filter_dropped"]["moving"] == 0
+    belief = saved["backend"]["motion_belief"]
+    assert belief["evicted"] + belief["admitted_on_evidence"] > 0
+    assert 0 < saved["frontend"]["tracks_used_per_frame_mean"] < saved["frontend"]["tracks_per_frame_mean"]
     assert 0.5 < saved["frontend"]["ransac_inlier_ratio_mean"] <= 1.0
 
 

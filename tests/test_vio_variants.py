@@ -13,8 +13,8 @@ from mdvio.vio.variants import parse_variant, variant_config
 @pytest.mark.parametrize(
     ("key", "filter_on", "evidence", "classifier"),
     [
-        ("mdnet-on", True, True, "mdnet"),  # as configured: the default has the belief on
-        ("mdnet-off", False, True, "mdnet"),
+        ("mdnet-on", True, False, "mdnet"),  # as configured: by default looks alone
+        ("mdnet-off", False, False, "mdnet"),
         ("orb-looks", True, False, "mdnet"),
         ("mdnet-geometry", True, True, "none"),
         ("mdnet-both", True, True, "mdnet"),

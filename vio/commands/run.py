@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--motion-evidence",
         choices=("on", "off"),
         default=None,
-        help="each track's geometry decides with its looks whether it moves (default: on; off: looks alone)",
+        help="each track's geometry decides with its looks whether it moves (default: off, looks alone)",
     )
     parser.add_argument(
         "--descriptor",
