@@ -180,7 +180,9 @@ class MotionConfig(Tunables):
 
     admit_at: float = tunable(0.75, "a track enters the smoother once its belief of being static reaches this", le=1)
     # below admit_at: a track near the bound does not flicker in and out (each entry rebuilds its factor)
-    evict_below: float = tunable(0.4, "... and leaves it (its factor removed) when the belief falls below this", le=1)
+    evict_below: float = tunable(
+        0.4, "... and leaves it when the belief falls below this (with its factor, when its geometry moves)", le=1
+    )
     prior_without_classifier: float = tunable(
         0.9, "belief of being static a track starts from when no classifier ran (geometry alone)", gt=0, le=1
     )
