@@ -11,8 +11,8 @@ observations, so each counts for `weight` of an independent one; `decay` lets ne
 car that drives off). Trust is earned more slowly than it is lost (`trust_clip` < `clip`), and only by tracks
 seen with parallax (`backend.motion_evidence`): a mover going the camera's way fits a static point farther away,
 and one admitted mover costs more than a parked car kept out a little longer. A track enters the smoother when
-`sigmoid(L) >= admit_at` and leaves it (its factor removed
-from the window) when it falls below `evict_below`. With no evidence yet (before the smoother starts, or a track
+`sigmoid(L) >= admit_at` and leaves it when it falls below `evict_below` (the estimator removes its factor from
+the window when its evidence, not its looks, took it out). With no evidence yet (before the smoother starts, or a track
 seen in too few keyframes) the prior decides alone, as the appearance-only filter did: a parked car is out until
 its geometry earns it a place, a moving billboard that looks like a façade is in until its geometry evicts it.
 """
@@ -50,22 +50,21 @@ class MotionBelief:
         p_static = np.clip(1.0 - class_probs[:, MOVING], cfg.prior_clip, 1.0 - cfg.prior_clip)
         return _logit(p_static)
 
-    def log_odds(self, track_ids: np.ndarray, class_probs: np.ndarray | None) -> np.ndarray:
-        """`(N,)` each track's belief of being static, as log-odds."""
+    def _gate(self, track_ids: np.ndarray, prior: np.ndarray) -> np.ndarray:
         e = np.array([self.evidence.get(int(t), 0.0) for t in track_ids.tolist()])
-        return self.prior_logit(class_probs, len(track_ids)) + e
+        was = np.array([t in self.admitted for t in track_ids.tolist()], bool)
+        return prior + e >= np.where(was, self._evict_logit, self._admit_logit)
 
     def gate(self, track_ids: np.ndarray, class_probs: np.ndarray | None) -> np.ndarray:
         """`(N,)` bool: the tracks that are (or would now be) admitted; changes nothing."""
-        log_odds = self.log_odds(track_ids, class_probs)
-        was = np.array([t in self.admitted for t in track_ids.tolist()], bool)
-        return log_odds >= np.where(was, self._evict_logit, self._admit_logit)
+        return self._gate(track_ids, self.prior_logit(class_probs, len(track_ids)))
 
     def admit(self, track_ids: np.ndarray, class_probs: np.ndarray | None) -> tuple[np.ndarray, list[int], list[int]]:
         """Which of a frame's tracks the smoother uses: `(N,)` bool, and the ids that just entered and just left
         (the admitted set follows)."""
-        keep = self.gate(track_ids, class_probs)
-        looks_static = self.prior_logit(class_probs, len(track_ids)) >= self._admit_logit
+        prior = self.prior_logit(class_probs, len(track_ids))
+        keep = self._gate(track_ids, prior)
+        looks_static = prior >= self._admit_logit
         entered, left = [], []
         for tid, now, looks in zip(track_ids.tolist(), keep.tolist(), looks_static.tolist(), strict=True):
             was = tid in self.admitted
