@@ -12,10 +12,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from mdvio.datasets.bag_writer import BagLayout, write_bag
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.open_sequence import BagTopics, open_sequence
-from mdvio.vio.prefetch import Prefetcher
+from mdvio.datasets.rosbag.writer import BagLayout, write_bag
+from mdvio.vio.pipeline.prefetch import Prefetcher
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro"
 

@@ -18,11 +18,11 @@ import time
 from pathlib import Path
 
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
-from mdvio.vio.batch import run_batch
-from mdvio.vio.batch_executors import LocalExecutor, available_cores
-from mdvio.vio.batch_sequences import discover_sequences
 from mdvio.vio.config import load_config
-from mdvio.vio.variants import parse_variants
+from mdvio.vio.studies.batch import run_batch
+from mdvio.vio.studies.executors import LocalExecutor, available_cores
+from mdvio.vio.studies.sequences import discover_sequences
+from mdvio.vio.studies.variants import parse_variants
 
 
 def streets(cache: Path, seeds: list[int], duration_s: float) -> Path:

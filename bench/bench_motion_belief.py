@@ -21,12 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.config import load_config
-from mdvio.vio.pipeline import run_sequence
-from mdvio.vio.run_scoring import score_run
-from mdvio.vio.variants import JUDGES, parse_variant, variant_config
+from mdvio.vio.pipeline.frame_loop import run_sequence
+from mdvio.vio.report.scoring import score_run
+from mdvio.vio.studies.variants import JUDGES, parse_variant, variant_config
 
 
 def street(cache: Path, preset: str, seed: int, duration_s: float) -> Path:

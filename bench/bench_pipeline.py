@@ -17,11 +17,11 @@ from pathlib import Path
 
 import torch
 
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.pipeline import run_sequence
-from mdvio.vio.run_scoring import score_run
+from mdvio.vio.pipeline.frame_loop import run_sequence
+from mdvio.vio.report.scoring import score_run
 
 REAL_EXCERPT = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro"
 

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.config import PipelineConfig, load_config
-from mdvio.vio.pipeline import run_sequence
-from mdvio.vio.run_scoring import score_run
+from mdvio.vio.pipeline.frame_loop import run_sequence
+from mdvio.vio.report.scoring import score_run
 
 
 def street(cache: Path, seed: int, duration_s: float) -> Path:

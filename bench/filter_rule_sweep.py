@@ -18,9 +18,9 @@ import cv2
 import numpy as np
 
 from mdvio.classes import MOVING, STATIC, UNSTABLE
-from mdvio.datasets.camvid import read_pair_list
-from mdvio.datasets.labelled_images import read_gray
-from mdvio.datasets.motion_labels import class_map_lut
+from mdvio.datasets.labelled.camvid import read_pair_list
+from mdvio.datasets.labelled.images import read_gray
+from mdvio.datasets.labelled.motion_labels import class_map_lut
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import config_corners

@@ -12,11 +12,11 @@ import json
 import sys
 from pathlib import Path
 
-from mdvio.datasets.labelled_images import read_gray
+from mdvio.datasets.labelled.images import read_gray
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.two_view_inliers import sequence_inlier_ratios
 from mdvio.frontend.weights import load_mdnet
-from mdvio.vio.classify_images import list_images
+from mdvio.vio.tools.classify_images import list_images
 
 DEFAULT_IMAGES = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "camvid" / "val"
 

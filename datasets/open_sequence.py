@@ -12,8 +12,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from mdvio.calib.kalibr_yaml import read_kalibr_camchain, read_kalibr_imu
-from mdvio.datasets.euroc import EurocSequence, open_euroc
-from mdvio.datasets.ros_bag import BagTopics, is_bag, open_bag
+from mdvio.datasets.euroc.reader import EurocSequence, open_euroc
+from mdvio.datasets.rosbag.recording import BagTopics, is_bag, open_bag
 from mdvio.datasets.stream_checks import check_streams
 from mdvio.errors import InputError
 from mdvio.types import ImuBatch

@@ -21,12 +21,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mdvio.datasets.euroc_csv import count, order_rows
+from mdvio.datasets.euroc.csv_files import count, order_rows
 from mdvio.errors import InputError
 from mdvio.types import ImuBatch
 
 if TYPE_CHECKING:
-    from mdvio.datasets.euroc import EurocSequence
+    from mdvio.datasets.euroc.reader import EurocSequence
 
 # Physical limits of the IMUs mdvio runs on: consumer and industrial MEMS accelerometers top out at +-16..+-50 g and
 # gyros at +-2000 deg/s (~35 rad/s); a sample beyond either is a glitch or the wrong unit, never motion.

@@ -10,7 +10,7 @@ import pytest
 from mdvio.datasets.track_file import bundled_eqvio_path
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main
-from mdvio.vio.run_tracks import run_track_file
+from mdvio.vio.pipeline.track_replay import run_track_file
 
 
 @pytest.fixture(scope="module")

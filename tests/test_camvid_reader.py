@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from mdvio.datasets.camvid import CamVidMotion, read_pair_list
-from mdvio.datasets.labelled_images import open_labelled
-from mdvio.datasets.motion_labels import class_map_lut, lut_from_map
+from mdvio.datasets.labelled.camvid import CamVidMotion, read_pair_list
+from mdvio.datasets.labelled.images import open_labelled
+from mdvio.datasets.labelled.motion_labels import class_map_lut, lut_from_map
 from mdvio.errors import InputError
 from tests.conftest import shared_path
 

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from mdvio.datasets.cityscapes import CityscapesMotion, list_cityscapes, read_item
+from mdvio.datasets.labelled.cityscapes import CityscapesMotion, list_cityscapes, read_item
 from mdvio.errors import InputError
 from tests.conftest import shared_path
 

@@ -11,7 +11,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.errors import InputError
 from tests.conftest import shared_path
 
@@ -184,7 +184,7 @@ def test_warnings_logged_once_per_kind(tmp_path, caplog):
     mav0 = make_mini(tmp_path)
     for image in sorted((mav0 / "cam0" / "data").iterdir())[:3]:
         image.unlink()
-    with caplog.at_level(logging.WARNING, logger="mdvio.datasets.euroc"):
+    with caplog.at_level(logging.WARNING, logger="mdvio.datasets.euroc.reader"):
         open_euroc(mav0)
     messages = [r.getMessage() for r in caplog.records if "cam0.missing_image" in r.getMessage()]
     assert len(messages) == 1 and messages[0].endswith("x 3")

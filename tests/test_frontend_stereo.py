@@ -3,7 +3,7 @@
 import numpy as np
 
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0, EUROC_T_B_C1
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.frontend.fast import detect_fast
 from mdvio.frontend.stereo import StereoRig, depths_in_both, epipolar_error_px, match_stereo
 from tests.conftest import shared_path

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mdvio.datasets.labelled_images import read_gray
+from mdvio.datasets.labelled.images import read_gray
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.two_view_inliers import METHODS, frame_features, inlier_ratio, sequence_inlier_ratios

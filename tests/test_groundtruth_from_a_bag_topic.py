@@ -8,9 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from mdvio.datasets.bag_poses import read_bag_poses
-from mdvio.datasets.bag_writer import BagLayout, write_bag
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
+from mdvio.datasets.rosbag.poses import read_bag_poses
+from mdvio.datasets.rosbag.writer import BagLayout, write_bag
 from mdvio.eval.trajectory_io import quat_wxyz, write_tum
 from mdvio.vio.cli import main
 from tests.conftest import shared_path

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml, read_euroc_imu_yaml
-from mdvio.datasets.euroc_csv import parse_numbers, read_rows
+from mdvio.datasets.euroc.csv_files import parse_numbers, read_rows
 from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import read_trajectory
 from tests.conftest import shared_path

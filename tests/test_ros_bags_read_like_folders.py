@@ -10,10 +10,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from mdvio.datasets.bag_images import image_to_gray
-from mdvio.datasets.bag_writer import BagLayout, write_bag
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.open_sequence import BagTopics, kalibr_beside, open_sequence
+from mdvio.datasets.rosbag.images import image_to_gray
+from mdvio.datasets.rosbag.writer import BagLayout, write_bag
 from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mdvio.classes import MOVING, STATIC, UNSTABLE, VOID
-from mdvio.datasets.motion_labels import MOTION_LUT, cityscapes_to_motion
+from mdvio.datasets.labelled.motion_labels import MOTION_LUT, cityscapes_to_motion
 
 
 def test_table_one_classes() -> None:

@@ -11,7 +11,7 @@ import pytest
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
 from mdvio.classes import MOVING, STATIC, UNSTABLE
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic import textures
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.scene import SyntheticScene

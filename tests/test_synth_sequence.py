@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
-from mdvio.datasets.euroc import open_euroc
-from mdvio.datasets.euroc_groundtruth import read_groundtruth
-from mdvio.datasets.motion_labels import MOTION_LUT
+from mdvio.datasets.euroc.groundtruth import read_groundtruth
+from mdvio.datasets.euroc.reader import open_euroc
+from mdvio.datasets.labelled.motion_labels import MOTION_LUT
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.cli import main

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from mdvio.backend.config import BackendConfig
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.errors import MdvioError
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.types import FrameObservations
-from mdvio.vio import pipeline
-from mdvio.vio.backend_worker import BackendWorker
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.pipeline import run_sequence
+from mdvio.vio.pipeline import frame_loop as pipeline
+from mdvio.vio.pipeline.backend_worker import BackendWorker
+from mdvio.vio.pipeline.frame_loop import run_sequence
 
 
 def _config(backend_process: bool) -> PipelineConfig:

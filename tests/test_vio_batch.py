@@ -89,11 +89,11 @@ def test_batch_table_numbers_equal_single_vio_runs(local_batch, dataset, tmp_pat
 @pytest.mark.slow
 def test_ray_batch_gives_the_same_table(local_batch, dataset, tmp_path):
     ray = pytest.importorskip("ray")
-    from mdvio.vio.batch import run_batch
-    from mdvio.vio.batch_executors import RayExecutor
-    from mdvio.vio.batch_sequences import discover_sequences
     from mdvio.vio.config import load_config
-    from mdvio.vio.variants import parse_variants
+    from mdvio.vio.studies.batch import run_batch
+    from mdvio.vio.studies.executors import RayExecutor
+    from mdvio.vio.studies.sequences import discover_sequences
+    from mdvio.vio.studies.variants import parse_variants
 
     local_out, config = local_batch
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -193,12 +193,12 @@ def test_a_killed_worker_costs_only_a_rerun_of_its_pair(synthetic_dynamic_3s, tm
 
 
 def test_finished_pair_is_not_rerun_unless_its_config_changed(synthetic_dynamic_3s, tmp_path):
-    from mdvio.vio.batch import plan_jobs
-    from mdvio.vio.batch_jobs import JOB_FILE, finished_report
-    from mdvio.vio.batch_sequences import discover_sequences
     from mdvio.vio.config import PipelineConfig
-    from mdvio.vio.run_output import write_json_atomic
-    from mdvio.vio.variants import parse_variants
+    from mdvio.vio.report.output import write_json_atomic
+    from mdvio.vio.studies.batch import plan_jobs
+    from mdvio.vio.studies.jobs import JOB_FILE, finished_report
+    from mdvio.vio.studies.sequences import discover_sequences
+    from mdvio.vio.studies.variants import parse_variants
 
     sequences, variants = discover_sequences(synthetic_dynamic_3s), parse_variants("orb-on")
     (job,) = plan_jobs(sequences, variants, tmp_path, PipelineConfig())
@@ -217,7 +217,7 @@ def test_finished_pair_is_not_rerun_unless_its_config_changed(synthetic_dynamic_
 
 def test_sequences_are_found_under_folders_and_in_list_files(synthetic_dynamic_3s, tmp_path):
     from mdvio.datasets.track_file import bundled_eqvio_path
-    from mdvio.vio.batch_sequences import discover_sequences
+    from mdvio.vio.studies.sequences import discover_sequences
 
     (tmp_path / "a" / "b").mkdir(parents=True)
     (tmp_path / "a" / "b" / "seq").symlink_to(synthetic_dynamic_3s)
@@ -237,8 +237,8 @@ def test_sequences_are_found_under_folders_and_in_list_files(synthetic_dynamic_3
 
 @pytest.mark.slow
 def test_a_bag_with_its_kalibr_files_beside_it_runs_as_its_folder_does(tmp_path):
-    from mdvio.datasets.bag_writer import BagLayout, write_bag
-    from mdvio.datasets.euroc import open_euroc
+    from mdvio.datasets.euroc.reader import open_euroc
+    from mdvio.datasets.rosbag.writer import BagLayout, write_bag
 
     excerpt = shared_path("euroc_v101_micro")
     root = tmp_path / "data"

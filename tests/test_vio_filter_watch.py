@@ -7,8 +7,8 @@ import pytest
 from mdvio.frontend.motion_filter import FilterCounts
 from mdvio.frontend.weights import default_weights_path
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.filter_watch import FilterWatch
-from mdvio.vio.pipeline import run_sequence
+from mdvio.vio.pipeline.frame_loop import run_sequence
+from mdvio.vio.report.filter_watch import FilterWatch
 from tests.conftest import shared_path
 
 
@@ -40,7 +40,7 @@ def _real_room(tmp_path, weights: str | None) -> dict:
 
 
 def test_shipped_mdnet_keeps_the_real_room_and_does_not_warn(tmp_path, caplog):
-    with caplog.at_level(logging.WARNING, logger="mdvio.vio.pipeline"):
+    with caplog.at_level(logging.WARNING, logger="mdvio.vio.pipeline.frame_loop"):
         report = _real_room(tmp_path, None)
     frontend = report["frontend"]
     assert frontend["filter_dropped_share"] < 0.25  # nothing in the room moves
@@ -50,7 +50,7 @@ def test_shipped_mdnet_keeps_the_real_room_and_does_not_warn(tmp_path, caplog):
 
 @pytest.mark.slow
 def test_synthetic_only_weights_on_the_real_room_warn(tmp_path, caplog):
-    with caplog.at_level(logging.WARNING, logger="mdvio.vio.pipeline"):
+    with caplog.at_level(logging.WARNING, logger="mdvio.vio.pipeline.frame_loop"):
         report = _real_room(tmp_path, str(default_weights_path("cpu-hires")))
     assert report["frontend"]["filter_dropped_share"] > 0.75  # out of their domain: nearly all called moving
     assert sum("the motion filter dropped" in r.message for r in caplog.records) == 1

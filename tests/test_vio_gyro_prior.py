@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
-from mdvio.vio.gyro_prior import body_rotation, camera_rotation
+from mdvio.vio.pipeline.gyro_prior import body_rotation, camera_rotation
 
 
 def test_integrated_gyro_matches_true_rotation():

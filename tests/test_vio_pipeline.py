@@ -8,7 +8,7 @@ import pytest
 
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.pipeline import run_sequence
+from mdvio.vio.pipeline.frame_loop import run_sequence
 
 
 @pytest.fixture

@@ -5,7 +5,7 @@ import threading
 import numpy as np
 
 from mdvio.types import Frame
-from mdvio.vio.prefetch import Prefetcher
+from mdvio.vio.pipeline.prefetch import Prefetcher
 
 
 def test_frames_come_in_order_with_few_decoded_ahead():

@@ -1,7 +1,7 @@
 """Regression of the whole pipeline on synthetic sequences with exact truth: accuracy bounds that must hold.
 
-Each case synthesises its own short sequence (seeded), runs `vio.pipeline.run_sequence` and scores the written
-trajectory. Bounds sit well above what each seeded case gives, so run-to-run swings pass and a real regression
+Each case synthesises its own short sequence (seeded), runs `vio.pipeline.frame_loop.run_sequence` and scores the
+written trajectory. Bounds sit well above what each seeded case gives, so run-to-run swings pass and a real regression
 trips them; docs/results.md lists what they give.
 """
 
@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.pipeline import run_sequence
-from mdvio.vio.run_scoring import score_run
+from mdvio.vio.pipeline.frame_loop import run_sequence
+from mdvio.vio.report.scoring import score_run
 
 pytestmark = pytest.mark.slow  # the second CI tier: minutes of training or whole runs
 

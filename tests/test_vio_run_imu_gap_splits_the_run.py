@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mdvio.backend.imu_gaps import imu_gap_between
-from mdvio.datasets.euroc import open_euroc
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.types import ImuBatch
 from mdvio.vio.cli import main

@@ -9,8 +9,8 @@ import pytest
 
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.types import StateEstimate
-from mdvio.vio.run_output import RunOutput
-from mdvio.vio.stage_times import StageTimes
+from mdvio.vio.report.output import RunOutput
+from mdvio.vio.report.stage_times import StageTimes
 
 
 def _state(k: int) -> StateEstimate:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from mdvio.errors import InputError
-from mdvio.vio.ablation import default_variants
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.variants import parse_variant, variant_config
+from mdvio.vio.studies.ablation import default_variants
+from mdvio.vio.studies.variants import parse_variant, variant_config
 
 
 @pytest.mark.parametrize(

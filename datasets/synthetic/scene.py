@@ -18,7 +18,7 @@ import numpy as np
 
 from mdvio.calib.camera import CameraModel
 from mdvio.classes import VOID
-from mdvio.datasets.motion_labels import MOTION_LUT
+from mdvio.datasets.labelled.motion_labels import MOTION_LUT
 from mdvio.datasets.synthetic import textures
 from mdvio.datasets.synthetic.motion import Trajectory
 from mdvio.datasets.synthetic.vec3 import cross3

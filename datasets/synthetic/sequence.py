@@ -34,7 +34,7 @@ from mdvio.calib.euroc_defaults import (
 from mdvio.calib.euroc_yaml import write_euroc_camera_yaml, write_euroc_imu_yaml
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.calib.sensors import CameraSensor, ImuSensor
-from mdvio.datasets.euroc_writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png
+from mdvio.datasets.euroc.writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.presets import get_preset

@@ -265,7 +265,7 @@ class World:
     def sample_static_points(self, n: int, seed: int) -> np.ndarray:
         """`(n, 3)` random points on static surfaces (not unstable, not moving), area-weighted."""
         from mdvio.classes import STATIC
-        from mdvio.datasets.motion_labels import MOTION_LUT
+        from mdvio.datasets.labelled.motion_labels import MOTION_LUT
 
         quads = [q for q in self.static_quads if MOTION_LUT[q.label_id] == STATIC and not q.variants]
         corners = np.stack([q.corners for q in quads])

@@ -36,12 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the variants, print the table and where the files are."""
-    from mdvio.datasets.euroc import open_euroc
+    from mdvio.datasets.euroc.reader import open_euroc
     from mdvio.eval.trajectory import Trajectory
     from mdvio.eval.trajectory_io import read_trajectory
-    from mdvio.vio.ablation import default_variants, format_markdown, parse_variant, run_ablation
-    from mdvio.vio.batch_executors import Executor, InlineExecutor, LocalExecutor
     from mdvio.vio.config import load_config
+    from mdvio.vio.studies.ablation import default_variants, format_markdown, parse_variant, run_ablation
+    from mdvio.vio.studies.executors import Executor, InlineExecutor, LocalExecutor
 
     config = load_config(args.config)
     if args.classifier:

@@ -41,11 +41,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Find the sequences, run the pairs not finished yet, print the ATE table and where the files are."""
-    from mdvio.vio.batch import run_batch
-    from mdvio.vio.batch_executors import Executor, LocalExecutor, RayExecutor
-    from mdvio.vio.batch_sequences import discover_sequences
     from mdvio.vio.config import load_config
-    from mdvio.vio.variants import parse_variants
+    from mdvio.vio.studies.batch import run_batch
+    from mdvio.vio.studies.executors import Executor, LocalExecutor, RayExecutor
+    from mdvio.vio.studies.sequences import discover_sequences
+    from mdvio.vio.studies.variants import parse_variants
 
     if args.threads is not None and args.threads < 1:
         raise InputError(f"--threads {args.threads}: needs at least 1")

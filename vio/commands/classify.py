@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
 
     from mdvio.frontend.classifiers import MDNetClassifier
     from mdvio.frontend.weights import load_mdnet
-    from mdvio.vio.classify_images import classify_images, list_images
+    from mdvio.vio.tools.classify_images import classify_images, list_images
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     if args.images:
         images = list_images(args.images)
     else:
-        from mdvio.datasets.euroc import open_euroc
+        from mdvio.datasets.euroc.reader import open_euroc
 
         images = [(str(f.t_ns), Path(f.path)) for f in open_euroc(args.sequence).frames(0)]
     classifier = MDNetClassifier(load_mdnet(args.weights), args.threads)
@@ -73,10 +73,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_belief(args: argparse.Namespace, out: Path) -> int:
     """`--belief`: the sequence through the pipeline, its tracks drawn as the belief judged them."""
-    from mdvio.datasets.euroc import open_euroc
-    from mdvio.vio.belief_overlays import BeliefOverlays
+    from mdvio.datasets.euroc.reader import open_euroc
     from mdvio.vio.config import load_config
-    from mdvio.vio.pipeline import run_sequence
+    from mdvio.vio.pipeline.frame_loop import run_sequence
+    from mdvio.vio.tools.belief_overlays import BeliefOverlays
 
     if not args.sequence:
         raise InputError("--belief needs --sequence (a recording with its IMU)")

@@ -31,7 +31,7 @@ def _use_packaged_or_oracle(config) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Synthesise, run, evaluate; print the ATE and where the files are."""
-    from mdvio.datasets.euroc import open_euroc
+    from mdvio.datasets.euroc.reader import open_euroc
     from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
     from mdvio.eval.evaluate import compare
     from mdvio.eval.plots import write_plots
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from mdvio.eval.trajectory import Trajectory
     from mdvio.eval.trajectory_io import read_trajectory
     from mdvio.vio.config import PipelineConfig
-    from mdvio.vio.pipeline import run_sequence
+    from mdvio.vio.pipeline.frame_loop import run_sequence
 
     out = Path(args.out)
     # Recordings usually start standing still; the static start initialises gravity and gyro bias cleanly.

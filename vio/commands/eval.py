@@ -39,10 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _read_groundtruth(args: argparse.Namespace) -> Trajectory:
     """`--gt` as a trajectory file, or the pose topic of a bag (as evo's `--gt_topic` reads it)."""
-    from mdvio.datasets.ros_bag import is_bag
+    from mdvio.datasets.rosbag.recording import is_bag
 
     if is_bag(args.gt):
-        from mdvio.datasets.bag_poses import read_bag_poses
+        from mdvio.datasets.rosbag.poses import read_bag_poses
 
         t_ns, T_W_B = read_bag_poses(args.gt, args.gt_topic)
         return Trajectory.from_T(t_ns * 1e-9, T_W_B)

@@ -107,9 +107,9 @@ def run(args: argparse.Namespace) -> int:
     for flag in ("calib", "imu_calib"):
         if getattr(args, flag) and not Path(getattr(args, flag)).is_file():
             raise MdvioError(f"--{flag.replace('_', '-')} {getattr(args, flag)}: no such file")
-    from mdvio.datasets.ros_bag import is_bag
-    from mdvio.vio.output_folder import check_output_folder, staged_output
-    from mdvio.vio.run_input import run_input
+    from mdvio.datasets.rosbag.recording import is_bag
+    from mdvio.vio.pipeline.one_run import run_input
+    from mdvio.vio.report.output_folder import check_output_folder, staged_output
 
     seq = None
     if sequence.is_dir() or is_bag(sequence):  # read (and its streams checked) once, before anything is written

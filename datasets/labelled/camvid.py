@@ -1,14 +1,14 @@
 """CamVid-style layout reader (SegNet's 11-class release): `<root>/<split>.txt` lists `image label` pairs,
 paths relative to `<root>`; label images hold class ids mapped to motion attributes by a class map
-(`datasets/class_maps/camvid.yaml` by default).
+(`datasets/labelled/class_maps/camvid.yaml` by default).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from mdvio.datasets.labelled_images import PairListSplit
-from mdvio.datasets.motion_labels import class_map_lut
+from mdvio.datasets.labelled.images import PairListSplit
+from mdvio.datasets.labelled.motion_labels import class_map_lut
 from mdvio.errors import InputError
 
 

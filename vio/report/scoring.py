@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mdvio.datasets.euroc_groundtruth import GroundTruth
+from mdvio.datasets.euroc.groundtruth import GroundTruth
 from mdvio.eval.errors import MdvioError
 from mdvio.eval.evaluate import compare
 from mdvio.eval.trajectory import Trajectory

@@ -1,9 +1,9 @@
 """`vio run` on an image sequence: EuRoC reader -> frontend (MD-Net, FAST, KLT, RANSAC) -> GTSAM backend -> files.
 
-Data flows one way; images are decoded ahead (`vio.prefetch`) and the backend runs in a child process a few
-frames behind the frontend (`vio.backend_worker`). Poses are written as they come (`trajectory.txt`, TUM,
+Data flows one way; images are decoded ahead (`vio.pipeline.prefetch`) and the backend runs in a child process a few
+frames behind the frontend (`vio.pipeline.backend_worker`). Poses are written as they come (`trajectory.txt`, TUM,
 `T_W_B` per camera frame after initialization; `trajectory_smoothed.txt`, each keyframe once it leaves the sliding
-window) and `report.json` is refreshed every few seconds and on any stop (see `vio.run_output`).
+window) and `report.json` is refreshed every few seconds and on any stop (see `vio.report.output`).
 """
 
 from __future__ import annotations
@@ -18,23 +18,23 @@ import numpy as np
 from tqdm import tqdm
 
 from mdvio.backend.imu_gaps import imu_gap_between
-from mdvio.datasets.euroc import EurocSequence, open_euroc
+from mdvio.datasets.euroc.reader import EurocSequence, open_euroc
 from mdvio.datasets.stream_checks import IMU_SPLIT_GAP_S, check_streams
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.frontend import FrameStats, Frontend, build_frontend, summarize
 from mdvio.frontend.stereo import StereoRig
 from mdvio.frontend.track_lengths import TrackLengths
 from mdvio.types import Frame
-from mdvio.vio.backend_worker import REPLY_TIMEOUT_S, BackendResult, BackendWorker
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.filter_watch import FilterWatch
-from mdvio.vio.gyro_prior import body_rotation, camera_rotation
-from mdvio.vio.kept_true_class import KeptTrueClass
-from mdvio.vio.prefetch import Prefetcher, load_pair
-from mdvio.vio.run_health import run_health
-from mdvio.vio.run_output import RunOutput
-from mdvio.vio.run_verdict import run_verdict
-from mdvio.vio.stage_times import StageTimes
+from mdvio.vio.pipeline.backend_worker import REPLY_TIMEOUT_S, BackendResult, BackendWorker
+from mdvio.vio.pipeline.gyro_prior import body_rotation, camera_rotation
+from mdvio.vio.pipeline.prefetch import Prefetcher, load_pair
+from mdvio.vio.report.filter_watch import FilterWatch
+from mdvio.vio.report.health import run_health
+from mdvio.vio.report.kept_true_class import KeptTrueClass
+from mdvio.vio.report.output import RunOutput
+from mdvio.vio.report.stage_times import StageTimes
+from mdvio.vio.report.verdict import run_verdict
 
 log = logging.getLogger(__name__)
 

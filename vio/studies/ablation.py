@@ -9,13 +9,13 @@ from mdvio.eval.errors import MdvioError
 from mdvio.eval.evaluate import Comparison, compare
 from mdvio.eval.trajectory import Trajectory
 from mdvio.eval.trajectory_io import read_trajectory
-from mdvio.vio.batch import run_jobs
-from mdvio.vio.batch_executors import Executor, InlineExecutor
-from mdvio.vio.batch_jobs import REPORT_FILE, Job
-from mdvio.vio.batch_sequences import Sequence, sequence_kind
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.run_output import write_json_atomic
-from mdvio.vio.variants import DESCRIPTORS, MOTION_VARIANTS, Variant, parse_variant, variant_config
+from mdvio.vio.report.output import write_json_atomic
+from mdvio.vio.studies.batch import run_jobs
+from mdvio.vio.studies.executors import Executor, InlineExecutor
+from mdvio.vio.studies.jobs import REPORT_FILE, Job
+from mdvio.vio.studies.sequences import Sequence, sequence_kind
+from mdvio.vio.studies.variants import DESCRIPTORS, MOTION_VARIANTS, Variant, parse_variant, variant_config
 
 __all__ = [
     "ABLATION_VARIANTS",

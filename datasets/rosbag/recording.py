@@ -3,7 +3,7 @@
 A bag carries no calibration: it comes from Kalibr files (`camchain-imucam.yaml`, `imu.yaml`). Topics are the
 ones asked for, else the ones the calibration's `rostopic` names, else the only topic of the right type (two image
 topics in name order for stereo). IMU samples and ground truth are read whole (they are small); images are only
-indexed (their `header.stamp`) and decoded later, on request, by `datasets.bag_images`. Times are `header.stamp`.
+indexed (their `header.stamp`) and decoded later, on request, by `datasets.rosbag.images`. Times are `header.stamp`.
 Repairs are counted in `warnings` as for folders (duplicate or backwards stamps, `imu.default_noise` when no IMU
 calibration was given).
 """
@@ -26,11 +26,11 @@ from mdvio.calib.kalibr_yaml import (
     read_kalibr_imu_topic,
 )
 from mdvio.calib.sensors import CameraSensor, ImuSensor
-from mdvio.datasets.bag_images import IMAGE_TYPES, BagImageStream, header_stamp_ns, image_to_gray
-from mdvio.datasets.bag_poses import read_bag_groundtruth
-from mdvio.datasets.bag_reader import open_reader, topic_listing
-from mdvio.datasets.euroc import EurocSequence
-from mdvio.datasets.euroc_csv import count, order_rows
+from mdvio.datasets.euroc.csv_files import count, order_rows
+from mdvio.datasets.euroc.reader import EurocSequence
+from mdvio.datasets.rosbag.images import IMAGE_TYPES, BagImageStream, header_stamp_ns, image_to_gray
+from mdvio.datasets.rosbag.poses import read_bag_groundtruth
+from mdvio.datasets.rosbag.reader import open_reader, topic_listing
 from mdvio.datasets.stream_checks import check_streams
 from mdvio.errors import InputError
 from mdvio.types import Frame, ImuBatch

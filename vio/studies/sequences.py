@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from mdvio.datasets.ros_bag import is_bag
+from mdvio.datasets.rosbag.recording import is_bag
 from mdvio.errors import InputError
 
 LIST_SUFFIXES = (".txt", ".list")  # a ROOT file with one of these suffixes names the sequences, one a line

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mdvio.datasets.euroc import EurocSequence
+from mdvio.datasets.euroc.reader import EurocSequence
 from mdvio.vio.config import PipelineConfig
 
 
@@ -15,7 +15,7 @@ def run_input(
     """Run `sequence` into the folder `out` and return its report (also `out/report.json`). `seq`: the recording
     already opened (and its streams checked) by the caller; else a folder or a bag (its default topics) is opened
     here."""
-    from mdvio.datasets.ros_bag import is_bag
+    from mdvio.datasets.rosbag.recording import is_bag
 
     if seq is None and (sequence.is_dir() or is_bag(sequence)):
         from mdvio.datasets.open_sequence import BagTopics, open_sequence
@@ -23,15 +23,15 @@ def run_input(
         seq = open_sequence(sequence, BagTopics(stereo=config.run.stereo))
     if seq is not None:
         return _run_recording(sequence, seq, out, config, plot)
-    from mdvio.vio.run_tracks import run_track_file  # heavy imports (gtsam) only when running
+    from mdvio.vio.pipeline.track_replay import run_track_file  # heavy imports (gtsam) only when running
 
     return run_track_file(sequence, out, config.backend, progress=config.run.progress)
 
 
 def _run_recording(sequence: Path, seq: EurocSequence, out: Path, config: PipelineConfig, plot: bool) -> dict:
-    from mdvio.vio.pipeline import run_sequence
-    from mdvio.vio.run_output import write_json_atomic
-    from mdvio.vio.run_scoring import score_run
+    from mdvio.vio.pipeline.frame_loop import run_sequence
+    from mdvio.vio.report.output import write_json_atomic
+    from mdvio.vio.report.scoring import score_run
 
     report = run_sequence(sequence, out, config, seq)
     truth = seq.groundtruth

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mdvio.errors import MdvioError
-from mdvio.vio.batch_sequences import Sequence
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.run_output import write_json_atomic
-from mdvio.vio.variants import Variant
+from mdvio.vio.report.output import write_json_atomic
+from mdvio.vio.studies.sequences import Sequence
+from mdvio.vio.studies.variants import Variant
 
 JOB_FILE = "job.json"
 REPORT_FILE = "report.json"
@@ -91,7 +91,7 @@ def run_job(job: Job, threads: int | None = None, folder: Path | None = None) ->
         if folder.exists():
             shutil.rmtree(folder)  # an unfinished or outdated result: the pair starts afresh
         folder.mkdir(parents=True)
-        from mdvio.vio.run_input import run_input
+        from mdvio.vio.pipeline.one_run import run_input
 
         report = run_input(job.sequence.path, folder, config)
         write_json_atomic(folder / JOB_FILE, job.description())

@@ -16,7 +16,7 @@ import numpy as np
 
 from mdvio.calib.transform import inv_T, validate_T
 from mdvio.calib.yaml_fields import load_yaml, require_matrix
-from mdvio.datasets.euroc_csv import count, drop_nonfinite, fits_int64, order_rows, parse_numbers, read_rows
+from mdvio.datasets.euroc.csv_files import count, drop_nonfinite, fits_int64, order_rows, parse_numbers, read_rows
 from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import rotations_from_quat
 from mdvio.text_files import read_text

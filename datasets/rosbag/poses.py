@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from mdvio.datasets.bag_reader import open_reader, topic_listing
-from mdvio.datasets.euroc_csv import count, drop_nonfinite, order_rows
-from mdvio.datasets.euroc_groundtruth import GroundTruth
+from mdvio.datasets.euroc.csv_files import count, drop_nonfinite, order_rows
+from mdvio.datasets.euroc.groundtruth import GroundTruth
+from mdvio.datasets.rosbag.reader import open_reader, topic_listing
 from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import rotations_from_quat
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from mdvio.datasets.euroc import EurocSequence, load_gray
+from mdvio.datasets.euroc.reader import EurocSequence, load_gray
 from mdvio.eval.trajectory_io import quat_wxyz
 
 

@@ -20,7 +20,8 @@ USED_BGR, HELD_OUT_BGR = (0, 200, 0), (0, 0, 255)
 
 
 class BeliefOverlays:
-    """A `UsedTracksObserver` (`vio.pipeline`) that draws each frame's tracks and counts the belief's verdicts."""
+    """A `UsedTracksObserver` (`vio.pipeline.frame_loop`) that draws each frame's tracks and counts the belief's
+    verdicts."""
 
     def __init__(self, out_dir: str | Path, frames: list[Frame]) -> None:
         self.out_dir = Path(out_dir)

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mdvio.datasets.labelled_images import read_pair
-from mdvio.datasets.motion_labels import MOTION_LUT
+from mdvio.datasets.labelled.images import read_pair
+from mdvio.datasets.labelled.motion_labels import MOTION_LUT
 from mdvio.errors import InputError
 
 IMAGE_SUFFIX = "_leftImg8bit.png"
@@ -56,7 +56,7 @@ def list_cityscapes(root: str | Path, split: str = "train") -> list[CityscapesIt
 
 def read_item(item: CityscapesItem, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """Grayscale image `(H, W)` uint8 and motion labels `(H, W)` uint8, both resized by `scale`
-    (`datasets.labelled_images.read_pair`).
+    (`datasets.labelled.images.read_pair`).
 
     Raises:
         InputError: when a file cannot be decoded or the two sizes differ.

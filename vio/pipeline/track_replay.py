@@ -2,7 +2,7 @@
 
 `DIR/trajectory.txt` (TUM, body frame `T_W_B` per camera frame) is appended and flushed pose by pose,
 `DIR/trajectory_smoothed.txt` keyframe by keyframe as each leaves the window, and `DIR/report.json` is valid at any
-stop (see `vio.run_output`), so an interrupt or a crash loses no pose.
+stop (see `vio.report.output`), so an interrupt or a crash loses no pose.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.datasets.track_file import read_track_file
 from mdvio.types import StateEstimate
-from mdvio.vio.run_output import RunOutput
+from mdvio.vio.report.output import RunOutput
 
 log = logging.getLogger(__name__)
 

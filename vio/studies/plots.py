@@ -6,7 +6,7 @@ import math
 from collections import Counter
 from pathlib import Path
 
-from mdvio.datasets.euroc_groundtruth import read_groundtruth
+from mdvio.datasets.euroc.groundtruth import read_groundtruth
 from mdvio.eval.errors import MdvioError
 from mdvio.eval.evaluate import compare
 from mdvio.eval.plots import plt

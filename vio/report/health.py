@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections import Counter
 
-from mdvio.datasets.euroc import EurocSequence
+from mdvio.datasets.euroc.reader import EurocSequence
 
 
 def run_health(seq: EurocSequence, counts: Counter, backend: dict) -> dict:

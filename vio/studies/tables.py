@@ -7,7 +7,7 @@ import csv
 import statistics
 from pathlib import Path
 
-from mdvio.vio.run_output import write_json_atomic
+from mdvio.vio.report.output import write_json_atomic
 
 # metric key, its heading, its format in the Markdown tables
 METRICS = (

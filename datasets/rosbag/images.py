@@ -19,7 +19,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from mdvio.datasets.bag_reader import open_reader
+from mdvio.datasets.rosbag.reader import open_reader
 from mdvio.errors import InputError
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")

@@ -1,5 +1,5 @@
 """Semantic label ids -> motion attributes, as 256-entry lookup tables read from the class maps in
-`datasets/class_maps/<name>.yaml` (the paper's Table I for Cityscapes; the same grouping for CamVid).
+`datasets/labelled/class_maps/<name>.yaml` (the paper's Table I for Cityscapes; the same grouping for CamVid).
 
 Motion-attribute ids are `mdvio.classes`' (0 unstable, 1 moving, 2 static, 255 void).
 Use as `lut[label_ids]` on a uint8 label image.

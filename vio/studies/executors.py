@@ -1,7 +1,7 @@
 """Where a batch's pairs run: in this process, in local worker processes, or as Ray tasks on a cluster.
 
 Each executor takes `(index, job)` items and yields `(index, row)` as pairs finish, in any order. Local workers
-are spawned, not forked: a worker forks its own backend child per run (`vio.backend_worker`), and a fork of a
+are spawned, not forked: a worker forks its own backend child per run (`vio.pipeline.backend_worker`), and a fork of a
 process with torch's thread pool running is unsafe; spawned workers also start without the caller's state.
 """
 
@@ -18,7 +18,15 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from mdvio.errors import InputError
-from mdvio.vio.batch_jobs import THREAD_VARIABLES, Job, failed_row, run_job, run_job_detached, set_threads, store_files
+from mdvio.vio.studies.jobs import (
+    THREAD_VARIABLES,
+    Job,
+    failed_row,
+    run_job,
+    run_job_detached,
+    set_threads,
+    store_files,
+)
 
 _ATTEMPTS = 2  # a pair whose worker process died is tried once more (the death may have been its neighbour's)
 
@@ -132,7 +140,7 @@ def _init_worker(threads: int) -> None:
 def _stop(pool: ProcessPoolExecutor) -> None:
     """End the pool's workers now. SIGKILL, not SIGTERM: a pair they were running is rerun from an empty folder
     anyway, and a signal turned into KeyboardInterrupt can land in a finaliser, be swallowed, and leave the
-    worker running on (its backend child ends with it: `vio.backend_worker` asks for that)."""
+    worker running on (its backend child ends with it: `vio.pipeline.backend_worker` asks for that)."""
     processes = list(getattr(pool, "_processes", {}).values())  # the executor keeps no public handle on them
     for process in processes:
         with contextlib.suppress(OSError, ValueError):

@@ -1,7 +1,7 @@
 """`vio batch`: every sequence x every variant, each a `vio run` with its scoring, into one results table.
 
 Pairs run into `DIR/runs/<sequence>/<variant>/` (a `vio run` output folder each). A pair already finished there
-is not run again (see `vio.batch_jobs`), so an interrupted batch continues where it stopped; one pair's failure
+is not run again (see `vio.studies.jobs`), so an interrupted batch continues where it stopped; one pair's failure
 is its row's status, never the batch's end. The tables and plots are rewritten at the end, also on an interrupt.
 """
 
@@ -14,11 +14,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from mdvio.vio.batch_executors import Executor
-from mdvio.vio.batch_jobs import Job, failed_row, finished_report, report_row
-from mdvio.vio.batch_sequences import Sequence
 from mdvio.vio.config import PipelineConfig
-from mdvio.vio.variants import Variant, variant_config
+from mdvio.vio.studies.executors import Executor
+from mdvio.vio.studies.jobs import Job, failed_row, finished_report, report_row
+from mdvio.vio.studies.sequences import Sequence
+from mdvio.vio.studies.variants import Variant, variant_config
 
 RUNS_FOLDER = "runs"
 
@@ -95,8 +95,8 @@ def run_batch(
     header: dict | None = None,
 ) -> BatchOutcome:
     """Run every pair (those not finished yet) and write results.csv, .md, .json and the plots into `out_dir`."""
-    from mdvio.vio.batch_plots import plot_ate, plot_trajectory_grid
-    from mdvio.vio.batch_tables import write_results
+    from mdvio.vio.studies.plots import plot_ate, plot_trajectory_grid
+    from mdvio.vio.studies.tables import write_results
 
     out_dir = Path(out_dir).absolute()
     out_dir.mkdir(parents=True, exist_ok=True)

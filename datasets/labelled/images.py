@@ -1,6 +1,6 @@
 """One interface over every labelled-image layout that `vio train --data` reads: Cityscapes
-(`datasets.cityscapes`), CamVid-style list files (`datasets.camvid`) and EuRoC folders with motion labels
-(`mav0/cam0/labels/`, as `vio synth` writes them).
+(`datasets.labelled.cityscapes`), CamVid-style list files (`datasets.labelled.camvid`) and EuRoC folders with
+motion labels (`mav0/cam0/labels/`, as `vio synth` writes them).
 
 A split is indexable: `split[i] -> (gray (H, W) uint8, motion labels (H, W) uint8)`, labels 0 unstable,
 1 moving, 2 static, 255 void; `split.names[i]` is frame i's file stem.
@@ -100,8 +100,8 @@ def open_labelled(root: str | Path, split: str = "train", scale: float = 1.0) ->
     Raises:
         InputError: when the folder is none of these layouts or holds no labelled frame.
     """
-    from mdvio.datasets.camvid import CamVidMotion  # the layouts import this module's helpers
-    from mdvio.datasets.cityscapes import CityscapesMotion
+    from mdvio.datasets.labelled.camvid import CamVidMotion  # the layouts import this module's helpers
+    from mdvio.datasets.labelled.cityscapes import CityscapesMotion
 
     root = Path(root)
     if (root / "leftImg8bit").is_dir():

@@ -18,8 +18,8 @@ import cv2
 import numpy as np
 
 from mdvio.classes import CLASS_NAMES
-from mdvio.datasets.labelled_images import IMAGE_SUFFIXES, read_gray
-from mdvio.datasets.motion_labels import class_map_lut
+from mdvio.datasets.labelled.images import IMAGE_SUFFIXES, read_gray
+from mdvio.datasets.labelled.motion_labels import class_map_lut
 from mdvio.errors import InputError
 from mdvio.frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from mdvio.frontend.config import FrontendConfig

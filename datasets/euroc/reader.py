@@ -24,8 +24,8 @@ import numpy as np
 
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml, read_euroc_imu_yaml
 from mdvio.calib.sensors import CameraSensor, ImuSensor
-from mdvio.datasets.euroc_csv import count, parse_numbers, read_rows
-from mdvio.datasets.euroc_groundtruth import GroundTruth, read_groundtruth
+from mdvio.datasets.euroc.csv_files import count, parse_numbers, read_rows
+from mdvio.datasets.euroc.groundtruth import GroundTruth, read_groundtruth
 from mdvio.datasets.stream_checks import StreamSummary, check_streams
 from mdvio.errors import InputError
 from mdvio.types import Frame, ImuBatch
@@ -47,7 +47,7 @@ def load_gray(path: str) -> np.ndarray | None:
 class EurocSequence:
     """A sequence as read from disk: calibration, all IMU samples, frame lists per camera, ground truth.
 
-    `source` is `"euroc"` for a folder or `"bag"` for a ROS bag (`datasets.ros_bag`), whose `root` is the bag
+    `source` is `"euroc"` for a folder or `"bag"` for a ROS bag (`datasets.rosbag.recording`), whose `root` is the bag
     and which has no `mav0/` folder (so no label images); `inputs` says where each stream came from (topics,
     calibration files), for the report.
     """

@@ -1,0 +1,2 @@
+"""Runs of many inputs and settings: `vio batch` (jobs, executors, tables, plots) and `vio ablate`, over the
+pipeline variants of `variants`."""
