@@ -1,33 +1,13 @@
-"""Shared fixtures: the real data in ../shared/data (skipped cleanly when absent) and seeded RNGs."""
+"""Shared fixtures: seeded RNGs, a short synthetic street, an estimate beside its ground truth (helpers that are
+not fixtures live in `tests/helpers.py`)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-
-REPO = Path(__file__).resolve().parents[1]
-SHARED_DATA = Path(os.environ.get("MDVIO_SHARED_DATA", REPO.parent / "shared" / "data"))
-
-
-def shared_path(*parts: str) -> Path:
-    """A path under ../shared/data, or skip the calling test when it is absent."""
-    path = SHARED_DATA.joinpath(*parts)
-    if not path.exists():
-        pytest.skip(f"shared data not available: {path}")
-    return path
-
-
-def patch_ncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Normalised cross-correlation of each pair of patches `(N, h, w), (N, h, w) -> (N,)`."""
-    a = a.reshape(len(a), -1).astype(float)
-    b = b.reshape(len(b), -1).astype(float)
-    a = (a - a.mean(1, keepdims=True)) / (a.std(1, keepdims=True) + 1e-6)
-    b = (b - b.mean(1, keepdims=True)) / (b.std(1, keepdims=True) + 1e-6)
-    return (a * b).mean(1)
 
 
 @pytest.fixture
