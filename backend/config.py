@@ -155,7 +155,7 @@ class MovingStartConfig(Tunables):
         20.0, "the two-view rotation may differ this much from the gyro's at zero bias", unit="deg", gt=0
     )
     init_bias_gyro_sigma: float = tunable(0.1, "gyro bias prior of the start's bundle adjustment", unit="rad/s", gt=0)
-    # a start on an uncertain bias diverges (`pytest tests/test_backend_eqvio.py -k in_flight` cuts the eqvio file)
+    # a start on an uncertain bias diverges (`pytest tests/backend/test_eqvio.py -k in_flight` cuts the eqvio file)
     init_max_bias_gyro_sigma: float = tunable(
         0.004, "a start whose window leaves the gyro bias less certain than this waits", unit="rad/s", gt=0
     )

@@ -44,7 +44,7 @@ def integrate(pim, imu: ImuBatch, t0_ns: int, t1_ns: int) -> None:
     """Integrate `imu` over `[t0_ns, t1_ns)` into `pim`, each sample interval by `midpoint_sample`.
 
     Holding the earlier sample instead (zero-order hold) leaves an O(dt) error, the midpoint an O(dt^2) one
-    (`tests/test_backend_synthetic.py::test_midpoint_preintegration_matches_the_true_motion` measures both).
+    (`tests/backend/test_synthetic_tracks.py::test_midpoint_preintegration_matches_the_true_motion` measures both).
     Before the first / after the last sample, the nearest sample is held.
     """
     if t1_ns <= t0_ns or len(imu) == 0:

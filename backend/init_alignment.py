@@ -94,7 +94,7 @@ def solve_scale_gravity_velocity(
     and then `v_i = v_0 + T_i g + R_0 dv_0i`; `c_i` are the up-to-scale camera centres, `R_i = R_C0_Bi`.
     VINS-Mono's form (every neighbour pair, a free velocity per frame) takes the scale from the second
     differences of the centres, which 1 px noise swamps over 0.1 s, so its scale comes out far too small
-    (`tests/test_backend_initialization.py` checks this one's). Gravity is then refined with |g| fixed.
+    (`tests/backend/test_initialization.py` checks this one's). Gravity is then refined with |g| fixed.
     Returns `(s, g_C0 (3,), v_C0 (n, 3))`.
     """
     total = from_first(deltas)

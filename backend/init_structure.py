@@ -114,7 +114,7 @@ def up_to_scale_structure(
     The first frame and the latest one it shares enough tracks and parallax with give the essential matrix
     and the first points (`|t_C0_Cj| = 1`); every other frame is registered by PnP in turn and adds the tracks
     it sees (`bundle_adjust` refines it all). Needing one pair that spans the whole window would delay the start
-    wherever the camera pans and the window's ends share few tracks (`tests/test_backend_initialization.py`).
+    wherever the camera pans and the window's ends share few tracks (`tests/backend/test_initialization.py`).
     `R_0_gyro`: the camera rotations `R_C0_Ci` the gyro measured, to check the essential matrix's. None when it
     cannot. `focal_px`: the camera's focal length, px.
     """
@@ -218,7 +218,7 @@ def bundle_adjust(
 
     From vision alone a short, narrow-view window confuses rotation with sideways translation (bas-relief); held
     to the gyro at an assumed zero bias, real data with EuRoC's large bias (0.077 rad/s) diverge (`pytest
-    tests/test_backend_eqvio.py -k in_flight`). The gauge: the first pose is held, and camera `j` stays at its
+    tests/backend/test_eqvio.py -k in_flight`). The gauge: the first pose is held, and camera `j` stays at its
     distance from the first (the scale).
     """
     graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()

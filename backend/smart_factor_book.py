@@ -6,7 +6,7 @@ index (`factorsToRemove`) and rebuilt, so no smart factor ever references a marg
 
 A factor about to lose a keyframe to marginalisation is not shortened, though: dropping the leaving keyframe's
 observations throws away what the track said about it, and the window then drifts (the slow test
-`tests/test_backend_synthetic.py::test_tracks_leaving_the_window_keep_their_information`). Its track becomes a
+`tests/backend/test_synthetic_tracks.py::test_tracks_leaving_the_window_keep_their_information`). Its track becomes a
 landmark variable `L(track)` with one Huber projection factor per observation, later ones included; the smoother
 marginalises the keyframe with its factors, and the landmark once its newest observation leaves. Only a
 well-conditioned (enough parallax) and settled (small error at the current poses) track becomes a landmark; the

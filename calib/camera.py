@@ -165,7 +165,7 @@ class PinholeRadtan(CameraModel):
         """Distorted normalised `(N, 2)` -> undistorted normalised `(N, 2)` by Newton's method.
 
         Newton rather than OpenCV's default fixed-point loop: with EuRoC's k1 = -0.28 that loop's 5 iterations
-        stop visibly short in the corners (`tests/test_calib_camera.py::test_radtan_beats_opencv_default_iterations`).
+        stop visibly short in the corners (`tests/calib/test_camera.py::test_radtan_beats_opencv_default_iterations`).
         """
         xy_d = np.asarray(xy_d, dtype=float).reshape(-1, 2)
         xy = xy_d.copy()

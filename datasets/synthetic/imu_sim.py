@@ -6,7 +6,7 @@ Measurements are instantaneous samples at `t_k = k / rate_hz`:
 `b_{k+1} = b_k + random_walk * sqrt(dt) * N(0, 1)`.
 Integrating them with a zero-order hold over `[t_k, t_k+1)` has an O(dt) discretisation error; using the mean of
 samples k and k+1 over that interval (sample k+1's specific force rotated into the frame at t_k) is second-order
-accurate, as tests/test_synth_imu.py shows; the backend integrates that way
+accurate, as tests/datasets/synthetic/test_imu_sim.py shows; the backend integrates that way
 (`backend.imu_preintegration.midpoint_sample`).
 """
 

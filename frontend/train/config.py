@@ -86,7 +86,7 @@ class TrainConfig:
     reweight_power: float = 1.0  # w_j ~ N_j^-p: 1 the paper's, 0.5 its square root (`losses.class_weights`)
     seed: int = 0
     max_minutes: float | None = None  # wall-clock cap: the lr schedule follows the clock and stops at its end
-    extra_data: tuple[str, ...] = field(default=())  # labelled folders (`datasets.labelled_images`), split train
+    extra_data: tuple[str, ...] = field(default=())  # labelled folders (`datasets.labelled.images`), split train
     extra_scales: tuple[float, ...] = (1.0,)  # their scale augmentation, on top of the preset's input scale
     heldout_data: tuple[str, ...] = field(default=())  # labelled folders scored on their val split, never trained on
     distil_data: tuple[str, ...] = field(default=())  # unlabelled real frames: descriptor targets only (void labels)

@@ -1,6 +1,6 @@
 """Training sets for MD-Net: labelled grayscale frames at network resolution with cached teacher targets.
 
-Frames come from the synthetic renderer (`synthetic_source`), Cityscapes-layout folders (`datasets.cityscapes`,
+Frames come from the synthetic renderer (`synthetic_source`), Cityscapes-layout folders (`datasets.labelled.cityscapes`,
 which is also what `vio synth` writes beside its EuRoC folders) or EuRoC folders with `mav0/cam0/labels/`.
 The teacher (dense HardNet) is run once per clean frame and sampled at the centres of MD-Net's 8x8 cells, so a
 cell-aligned crop of the frame has the matching crop of the targets.
@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from mdvio.classes import NUM_CLASSES, VOID
-from mdvio.datasets.labelled_images import open_labelled, read_gray
+from mdvio.datasets.labelled.images import open_labelled, read_gray
 from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from mdvio.frontend.mdnet import DESCRIPTOR_DIM, STRIDE, cell_offset_px
 from mdvio.frontend.sampling import sample_descriptors
@@ -51,7 +51,7 @@ def evenly_spaced(n_items: int, limit: int | None) -> list[int]:
 
 
 def folder_frames(root: str | Path, scale: float, split: str = "train", limit: int | None = None) -> list[Frame]:
-    """Labelled frames of a folder in any layout `datasets.labelled_images.open_labelled` reads (Cityscapes,
+    """Labelled frames of a folder in any layout `datasets.labelled.images.open_labelled` reads (Cityscapes,
     CamVid-style list files, EuRoC with motion labels), at most `limit` of them evenly spaced, resized by `scale`
     and cropped to the stride.
 

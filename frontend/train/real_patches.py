@@ -13,9 +13,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from mdvio.datasets.camvid import read_pair_list
-from mdvio.datasets.cityscapes import list_cityscapes
-from mdvio.datasets.labelled_images import IMAGE_SUFFIXES, read_gray
+from mdvio.datasets.labelled.camvid import read_pair_list
+from mdvio.datasets.labelled.cityscapes import list_cityscapes
+from mdvio.datasets.labelled.images import IMAGE_SUFFIXES, read_gray
 from mdvio.errors import InputError
 from mdvio.frontend.hardnet import PATCH_SIZE
 from mdvio.frontend.train.augment import photometric
