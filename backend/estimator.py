@@ -36,7 +36,7 @@ from mdvio.backend.smoothed_output import SmoothedOutput, state_estimate, window
 from mdvio.backend.stillness import StillnessDetector
 from mdvio.backend.window_priors import WindowPriors
 from mdvio.calib.imu_noise import ImuNoise
-from mdvio.datasets.stream_checks import IMU_SPLIT_GAP_S
+from mdvio.stream_limits import IMU_SPLIT_GAP_S
 from mdvio.types import FrameObservations, ImuBatch, StateEstimate
 
 # The focal length (px) for callers with no camera calibration to take it from: the simulated scenarios and tests

@@ -2,7 +2,7 @@
 
 Run: `python bench/bench_backend.py [--quick] [--tracks 140] [--keyframes every-frame|10hz]` (prints one JSON line
 per case: the causal poses' ATE and the smoothed keyframes'). The eqvio file runs with `BackendConfig`'s defaults, the
-synthetic cases with every frame a keyframe (`backend.scenario.FULL_RATE_CONFIG`) unless `--keyframes 10hz`.
+synthetic cases with every frame a keyframe (`vio.studies.backend_scenario.FULL_RATE_CONFIG`) unless `--keyframes 10hz`.
 """
 
 from __future__ import annotations
@@ -16,11 +16,17 @@ from pathlib import Path
 
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
-from mdvio.backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_frames, run_synthetic, states_trajectory
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
 from mdvio.eval.evaluate import evaluate
 from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.vio.studies.backend_scenario import (
+    FRONTEND_TRACKS,
+    KEYFRAME_RATES,
+    run_frames,
+    run_synthetic,
+    states_trajectory,
+)
 
 GT_V101 = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "euroc_v101_gt.txt"
 
@@ -48,7 +54,8 @@ def bench_eqvio() -> dict:
 
 def bench_synthetic(duration_s: float, n_tracks: int, config: BackendConfig) -> list[dict]:
     """Static/moving starts with and without 5 % outliers, a 3 s blackout, and both starts with stereo tracks;
-    `n_tracks` simulated tracks per frame (the default: our frontend's, `backend.scenario.FRONTEND_TRACKS`)."""
+    `n_tracks` simulated tracks per frame (the default: our frontend's,
+    `vio.studies.backend_scenario.FRONTEND_TRACKS`)."""
     base = replace(FRONTEND_TRACKS, max_tracks=n_tracks)
     outliers = replace(base, outlier_fraction=0.05)
     cases = {

@@ -1,11 +1,11 @@
 """Backend accuracy over several simulated sequences: one seed is not a score (60 s mono ATE spans 0.03-0.10 m).
 
-Runs `backend.scenario.run_synthetic` (1 px, our frontend's 140 tracks per frame: `FRONTEND_TRACKS`; every frame a
-keyframe: `FULL_RATE_CONFIG`, or `BackendConfig`'s 10 Hz with `--keyframes 10hz`: `SYNTHETIC_CONFIG`) for static and
-moving starts over seeds, optionally with backend settings or the simulated tracks changed, and prints one JSON line
-per run and a summary line: the causal poses' ATE (`trajectory.txt`; also after a sim3 alignment, which forgives the
-scale error) and the smoothed keyframes' (`trajectory_smoothed.txt`). `--set window.lag_s=70` is a full batch (nothing
-marginalised): what the data allow at that keyframe rate.
+Runs `vio.studies.backend_scenario.run_synthetic` (1 px, our frontend's 140 tracks per frame: `FRONTEND_TRACKS`;
+every frame a keyframe: `FULL_RATE_CONFIG`, or `BackendConfig`'s 10 Hz with `--keyframes 10hz`: `SYNTHETIC_CONFIG`)
+for static and moving starts over seeds, optionally with backend settings or the simulated tracks changed, and
+prints one JSON line per run and a summary line: the causal poses' ATE (`trajectory.txt`; also after a sim3
+alignment, which forgives the scale error) and the smoothed keyframes' (`trajectory_smoothed.txt`). `--set
+window.lag_s=70` is a full batch (nothing marginalised): what the data allow at that keyframe rate.
 
 Run: `python bench/bench_backend_seeds.py [--seeds 1 2 3 4 5] [--starts static moving] [--duration 60]
 [--outliers 0.05] [--lifetime 30] [--tracks 140] [--keyframes every-frame|10hz] [--set window.lag_s=4.0 ...]`
@@ -23,9 +23,9 @@ import numpy as np
 import yaml
 
 from mdvio.backend.config import BackendConfig
-from mdvio.backend.scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic
 from mdvio.errors import MdvioError
 from mdvio.vio.config import PipelineConfig, apply_overrides
+from mdvio.vio.studies.backend_scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic
 
 STARTS = {"static": 1.5, "moving": 0.0}  # seconds standing still before the motion
 

@@ -24,8 +24,8 @@ from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN,
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.frontend import build_frontend, summarize
-from mdvio.frontend.hardnet import HardNetDense, HardNetPatch
 from mdvio.frontend.mdnet import PRESETS, MDNet
+from mdvio.training.hardnet import HardNetDense, HardNetPatch
 
 SIZES = ((752, 480), (376, 240))
 EUROC_MICRO = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro" / "mav0" / "cam0"

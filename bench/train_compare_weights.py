@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mdvio.frontend.hardnet import load_hardnet
-from mdvio.frontend.train.data import PreparedSet
-from mdvio.frontend.train.evaluate import corner_cosine, majority_iou, segmentation_iou
 from mdvio.frontend.weights import load_mdnet
+from mdvio.training.data import PreparedSet
+from mdvio.training.evaluate import corner_cosine, majority_iou, segmentation_iou
+from mdvio.training.hardnet import load_hardnet
 
 
 def _row(iou: dict[str, float]) -> str:

@@ -17,12 +17,12 @@ from pathlib import Path
 
 import torch
 
-from mdvio.frontend.hardnet import load_hardnet
-from mdvio.frontend.train.config import CONFIGS, get_config
-from mdvio.frontend.train.data import synthetic_frames
-from mdvio.frontend.train.evaluate import corner_cosine, segmentation_iou
-from mdvio.frontend.train.matching import sequence_accuracy
 from mdvio.frontend.weights import load_mdnet
+from mdvio.training.config import CONFIGS, get_config
+from mdvio.training.data import synthetic_frames
+from mdvio.training.evaluate import corner_cosine, segmentation_iou
+from mdvio.training.hardnet import load_hardnet
+from mdvio.training.matching import sequence_accuracy
 
 HPATCHES = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "hpatches_v_churchill"
 

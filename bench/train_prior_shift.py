@@ -23,8 +23,9 @@ import torch
 
 from mdvio.classes import CLASS_NAMES
 from mdvio.frontend.mdnet import MDNet
-from mdvio.frontend.train.data import Frame, PreparedSet
-from mdvio.frontend.train.evaluate import (
+from mdvio.frontend.weights import load_mdnet
+from mdvio.training.data import Frame, PreparedSet
+from mdvio.training.evaluate import (
     confusion,
     corner_confusion,
     corner_pixels,
@@ -33,7 +34,6 @@ from mdvio.frontend.train.evaluate import (
     pixel_logits,
     recall_precision_from_confusion,
 )
-from mdvio.frontend.weights import load_mdnet
 
 
 def log_weights(run_dir: Path) -> np.ndarray:

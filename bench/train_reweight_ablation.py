@@ -27,9 +27,9 @@ from pathlib import Path
 import torch
 
 from mdvio.datasets.synthetic.world import PRESETS as WORLD_PRESETS
-from mdvio.frontend.train.config import CONFIGS, TrainConfig, get_config, override
-from mdvio.frontend.train.pipeline import run_training
-from mdvio.frontend.train.synthetic_source import SequenceSpec
+from mdvio.training.config import CONFIGS, TrainConfig, get_config, override
+from mdvio.training.pipeline import run_training
+from mdvio.training.synthetic_source import SequenceSpec
 
 SHARED = ("teacher.pth", "trainset.pt", "heldout.pt")
 ROWS = {

@@ -23,6 +23,7 @@ import numpy as np
 
 from mdvio.datasets.euroc.csv_files import count, order_rows
 from mdvio.errors import InputError
+from mdvio.stream_limits import IMU_SPLIT_GAP_S
 from mdvio.types import ImuBatch
 
 if TYPE_CHECKING:
@@ -34,10 +35,6 @@ MAX_ACCEL_MPS2 = 50 * 9.81
 MAX_GYRO_RADPS = 35.0
 # A few glitches are dropped; more than this share of the samples means the whole stream is suspect (wrong units).
 MAX_OUT_OF_RANGE_SHARE = 0.01
-# Holding one IMU sample across a longer hole invents motion (0.5 a t^2 of any unmodelled acceleration, growing
-# with the square of the hole): the run is split there instead. Shorter holes (dropped samples, a short stall) are
-# integrated as the preintegration always does; the visual factors around them absorb the error.
-IMU_SPLIT_GAP_S = 0.5
 # Holes longer than this many median sample periods are counted as short gaps (dropped samples).
 SHORT_GAP_PERIODS = 3.0
 # An accelerometer at rest reads gravity and none is in free fall for a whole sequence: below this it is not working.

@@ -10,12 +10,12 @@ from mdvio.backend.estimator import NOMINAL_FOCAL_PX
 from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_error
 from mdvio.backend.init_structure import up_to_scale_structure
 from mdvio.backend.initialization import Initializer, InitResult
-from mdvio.backend.scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import Trajectory, make_trajectory
 from mdvio.datasets.synthetic.tracks import simulate_tracks
 from mdvio.datasets.synthetic.world import make_world
+from mdvio.vio.studies.backend_scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG
 
 GYRO_SIGMA = EUROC_IMU_NOISE.gyro_noise_density * np.sqrt(EUROC_IMU_NOISE.rate_hz)
 ACCEL_SIGMA = EUROC_IMU_NOISE.accel_noise_density * np.sqrt(EUROC_IMU_NOISE.rate_hz)

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
-from mdvio.backend.scenario import SYNTHETIC_CONFIG, states_trajectory
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
@@ -16,6 +15,7 @@ from mdvio.datasets.synthetic.world import make_world
 from mdvio.eval.evaluate import evaluate
 from mdvio.eval.trajectory import Trajectory
 from mdvio.types import FrameObservations
+from mdvio.vio.studies.backend_scenario import SYNTHETIC_CONFIG, states_trajectory
 
 DURATION_S, SEED = 8.0, 5
 WALKERS = 40

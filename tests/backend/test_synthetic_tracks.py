@@ -10,12 +10,18 @@ import pytest
 
 from mdvio.backend.config import replaced
 from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
-from mdvio.backend.scenario import DEFAULT_TRACKS, FRONTEND_TRACKS, FULL_RATE_CONFIG, SYNTHETIC_CONFIG, run_synthetic
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.tracks import TrackSimConfig
 from mdvio.types import ImuBatch
+from mdvio.vio.studies.backend_scenario import (
+    DEFAULT_TRACKS,
+    FRONTEND_TRACKS,
+    FULL_RATE_CONFIG,
+    SYNTHETIC_CONFIG,
+    run_synthetic,
+)
 
 
 def _preintegration_errors(imu: ImuBatch, traj, zero_order_hold: bool) -> tuple[float, float]:

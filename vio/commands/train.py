@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from mdvio.frontend.train.config import CONFIGS, TrainConfig, get_config, override
+from mdvio.training.config import CONFIGS, TrainConfig, get_config, override
 
 HELP = (
     "Train MD-Net on real (CamVid, Cityscapes layouts) and synthetic streets, distilling a HardNet teacher; "
@@ -69,8 +69,8 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
 def run(args: argparse.Namespace) -> int:
     """Build the configuration from the flags and run the training pipeline."""
     # torch loads only when training runs, so every other `vio` command starts fast
-    from mdvio.frontend.train.distributed import finish, init_from_environment
-    from mdvio.frontend.train.pipeline import run_training, torch_threads
+    from mdvio.training.distributed import finish, init_from_environment
+    from mdvio.training.pipeline import run_training, torch_threads
 
     torch_threads(args.threads)
     cfg = config_from_args(args)

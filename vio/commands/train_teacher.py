@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from mdvio.frontend.train.config import CONFIGS, get_config, override
+from mdvio.training.config import CONFIGS, get_config, override
 
 HELP = "Train HardNet on synthetic 32x32 patch pairs (hardest-in-batch triplet loss), saved in the official layout."
 
@@ -26,8 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Mine pairs, train, save the checkpoint and print the held-out retrieval accuracy."""
     # torch loads only when training runs, so every other `vio` command starts fast
-    from mdvio.frontend.train.pipeline import teacher_scale, torch_threads
-    from mdvio.frontend.train.teacher_train import train_teacher
+    from mdvio.training.pipeline import teacher_scale, torch_threads
+    from mdvio.training.teacher_train import train_teacher
 
     torch_threads(args.threads)
     base = get_config(args.config)

@@ -19,11 +19,12 @@ from tqdm import tqdm
 
 from mdvio.backend.imu_gaps import imu_gap_between
 from mdvio.datasets.euroc.reader import EurocSequence, open_euroc
-from mdvio.datasets.stream_checks import IMU_SPLIT_GAP_S, check_streams
+from mdvio.datasets.stream_checks import check_streams
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.frontend import FrameStats, Frontend, build_frontend, summarize
 from mdvio.frontend.stereo import StereoRig
 from mdvio.frontend.track_lengths import TrackLengths
+from mdvio.stream_limits import IMU_SPLIT_GAP_S
 from mdvio.types import Frame
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline.backend_worker import REPLY_TIMEOUT_S, BackendResult, BackendWorker

@@ -25,7 +25,7 @@ from mdvio.frontend.classifiers import MDNetAnalysis, MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import config_corners
 from mdvio.frontend.motion_filter import DropRule, apply_motion_filter, decided_class
-from mdvio.frontend.train.evaluate import confusion, iou_from_confusion
+from mdvio.training.evaluate import confusion, iou_from_confusion
 
 log = logging.getLogger(__name__)
 

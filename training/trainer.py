@@ -2,7 +2,7 @@
 
 Every epoch draws its batches from its own generator `default_rng([seed, epoch])`, so a run resumed from the
 checkpoint of epoch e replays epochs e+1.. exactly as an uninterrupted run would. Data-parallel (`torchrun`, see
-`frontend.train.distributed`), each process trains its shard of the same global batches; rank 0 writes.
+`training.distributed`), each process trains its shard of the same global batches; rank 0 writes.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from tqdm import tqdm
 
 from mdvio.errors import InputError
 from mdvio.frontend.mdnet import PRESETS, MDNet
-from mdvio.frontend.train.config import TrainConfig
-from mdvio.frontend.train.data import PreparedSet, sample_batch
-from mdvio.frontend.train.distributed import (
+from mdvio.training.config import TrainConfig
+from mdvio.training.data import PreparedSet, sample_batch
+from mdvio.training.distributed import (
     Rank,
     check_batch,
     current,
@@ -28,8 +28,8 @@ from mdvio.frontend.train.distributed import (
     shard_pixel_count,
     with_global_batchnorm,
 )
-from mdvio.frontend.train.losses import class_weights, multitask_loss
-from mdvio.frontend.train.schedule import make_optimizer, set_lr
+from mdvio.training.losses import class_weights, multitask_loss
+from mdvio.training.schedule import make_optimizer, set_lr
 
 CHECKPOINT_NAME = "checkpoint.pt"
 

@@ -1,5 +1,5 @@
 """Training the HardNet teacher on mined patch pairs with HardNet's hardest-in-batch triplet margin loss
-(Mishchuk et al. 2017), saved in the official checkpoint layout so `frontend.hardnet.load_hardnet` reads it.
+(Mishchuk et al. 2017), saved in the official checkpoint layout so `training.hardnet.load_hardnet` reads it.
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from mdvio.frontend.hardnet import HardNetPatch, save_official_checkpoint
-from mdvio.frontend.train.config import TeacherConfig
-from mdvio.frontend.train.patches import mine_pairs
-from mdvio.frontend.train.real_patches import mine_real_pairs
+from mdvio.training.config import TeacherConfig
+from mdvio.training.hardnet import HardNetPatch, save_official_checkpoint
+from mdvio.training.patches import mine_pairs
+from mdvio.training.real_patches import mine_real_pairs
 
 _SAME_PATCH_DIST = 0.008  # HardNet: negatives this close are duplicates of the anchor, not negatives
 

@@ -17,10 +17,10 @@ import torch
 from mdvio.errors import InputError
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import detect_fast
-from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px
 from mdvio.frontend.sampling import sample_descriptors
-from mdvio.frontend.train.data import to_tensor
+from mdvio.training.data import to_tensor
+from mdvio.training.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 
 THRESHOLDS_PX = (1, 3, 5)
 N_CORNERS = 500

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from mdvio.errors import InvalidValueError, MdvioError
-from mdvio.frontend.train.synthetic_source import SequenceSpec
+from mdvio.training.synthetic_source import SequenceSpec
 
 _STYLES = ("handheld", "car", "mav")
 

@@ -7,11 +7,11 @@ from dataclasses import replace
 import pytest
 import torch
 
-from mdvio.frontend.hardnet import HardNetDense
 from mdvio.frontend.mdnet import PRESETS
-from mdvio.frontend.train.config import get_config
-from mdvio.frontend.train.data import prepare, synthetic_frames
-from mdvio.frontend.train.trainer import _progress, train_student
+from mdvio.training.config import get_config
+from mdvio.training.data import prepare, synthetic_frames
+from mdvio.training.hardnet import HardNetDense
+from mdvio.training.trainer import _progress, train_student
 
 
 def _tiny_set():

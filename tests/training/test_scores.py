@@ -6,7 +6,7 @@ import torch
 
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.mdnet import PRESETS, MDNet
-from mdvio.frontend.train.evaluate import (
+from mdvio.training.evaluate import (
     confusion,
     corner_confusion,
     corner_pixels,

@@ -19,7 +19,7 @@ import torch.distributed as dist
 from torch import nn
 
 from mdvio.errors import InputError
-from mdvio.frontend.train.losses import IGNORE_INDEX
+from mdvio.training.losses import IGNORE_INDEX
 
 _WAIT_HOURS = 12
 

@@ -17,9 +17,9 @@ from mdvio.datasets.labelled.camvid import read_pair_list
 from mdvio.datasets.labelled.cityscapes import list_cityscapes
 from mdvio.datasets.labelled.images import IMAGE_SUFFIXES, read_gray
 from mdvio.errors import InputError
-from mdvio.frontend.hardnet import PATCH_SIZE
-from mdvio.frontend.train.augment import photometric
-from mdvio.frontend.train.patches import cut_patches, strongest_corners
+from mdvio.training.augment import photometric
+from mdvio.training.hardnet import PATCH_SIZE
+from mdvio.training.patches import cut_patches, strongest_corners
 
 
 def image_paths(folder: str | Path, split: str = "train") -> list[Path]:

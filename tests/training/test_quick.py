@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from mdvio.errors import InputError
-from mdvio.frontend.hardnet import HardNetDense, load_hardnet
-from mdvio.frontend.train.config import get_config
-from mdvio.frontend.train.pipeline import run_training
 from mdvio.frontend.weights import load_mdnet
+from mdvio.training.config import get_config
+from mdvio.training.hardnet import HardNetDense, load_hardnet
+from mdvio.training.pipeline import run_training
 from tests.helpers import shared_path
 
 pytestmark = pytest.mark.slow  # the second CI tier: minutes of training or whole runs
@@ -53,7 +53,7 @@ def test_eval_only_without_the_runs_teacher_is_an_input_error(tmp_path):
 def test_teacher_mines_at_its_own_scale_when_set():
     """hires distils at 0.75 but trains its teacher on patches at 0.5, as the shipped fine teacher was."""
     from mdvio.frontend.mdnet import PRESETS
-    from mdvio.frontend.train.pipeline import input_scale, teacher_scale
+    from mdvio.training.pipeline import input_scale, teacher_scale
 
     hires, quick = get_config("hires"), get_config("quick")
     assert input_scale(hires) == PRESETS["cpu-hires"].input_scale == 0.75

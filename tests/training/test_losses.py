@@ -7,9 +7,9 @@ import math
 import pytest
 import torch
 
-from mdvio.frontend.train.losses import class_counts, class_weights, descriptor_loss, motion_loss, multitask_loss
-from mdvio.frontend.train.schedule import learning_rate, make_optimizer, set_epoch_lr
-from mdvio.frontend.train.teacher_train import hardest_in_batch_loss
+from mdvio.training.losses import class_counts, class_weights, descriptor_loss, motion_loss, multitask_loss
+from mdvio.training.schedule import learning_rate, make_optimizer, set_epoch_lr
+from mdvio.training.teacher_train import hardest_in_batch_loss
 
 
 def test_class_weights_follow_the_paper_formula():

@@ -16,12 +16,12 @@ import torch
 
 from mdvio.classes import NUM_CLASSES, VOID
 from mdvio.datasets.labelled.images import open_labelled, read_gray
-from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from mdvio.frontend.mdnet import DESCRIPTOR_DIM, STRIDE, cell_offset_px
 from mdvio.frontend.sampling import sample_descriptors
-from mdvio.frontend.train.augment import PhotometricConfig, photometric, random_cell_crop
-from mdvio.frontend.train.real_patches import image_paths
-from mdvio.frontend.train.synthetic_source import SequenceSpec, render_labelled, resize_pair
+from mdvio.training.augment import PhotometricConfig, photometric, random_cell_crop
+from mdvio.training.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
+from mdvio.training.real_patches import image_paths
+from mdvio.training.synthetic_source import SequenceSpec, render_labelled, resize_pair
 
 DEFAULT_PHOTOMETRIC = PhotometricConfig()
 

@@ -9,7 +9,8 @@ import torch
 from torch import nn
 
 from mdvio.errors import InputError
-from mdvio.frontend.hardnet import (
+from mdvio.frontend.sampling import sample_descriptors
+from mdvio.training.hardnet import (
     HardNetDense,
     HardNetPatch,
     dense_cell_to_pixel,
@@ -17,7 +18,6 @@ from mdvio.frontend.hardnet import (
     local_normalize,
     save_official_checkpoint,
 )
-from mdvio.frontend.sampling import sample_descriptors
 from tests.helpers import shared_path
 
 EUROC_FRAME = "1403715273262142976.png"

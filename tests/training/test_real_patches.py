@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mdvio.errors import InputError
-from mdvio.frontend.train.real_patches import homography_pairs, image_paths, mine_real_pairs, random_homography
+from mdvio.training.real_patches import homography_pairs, image_paths, mine_real_pairs, random_homography
 from tests.helpers import patch_ncc, shared_path
 
 

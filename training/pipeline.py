@@ -16,22 +16,22 @@ import numpy as np
 import torch
 
 from mdvio.errors import InputError
-from mdvio.frontend.hardnet import HardNetDense, load_hardnet
 from mdvio.frontend.mdnet import PRESETS, MDNet
-from mdvio.frontend.train.config import TrainConfig
-from mdvio.frontend.train.data import PreparedSet, distil_frames, folder_frames, prepare, synthetic_frames
-from mdvio.frontend.train.distributed import current, wait_for_main
-from mdvio.frontend.train.evaluate import (
+from mdvio.frontend.weights import load_mdnet, save_mdnet
+from mdvio.training.config import TrainConfig
+from mdvio.training.data import PreparedSet, distil_frames, folder_frames, prepare, synthetic_frames
+from mdvio.training.distributed import current, wait_for_main
+from mdvio.training.evaluate import (
     corner_cosine,
     iou_from_confusion,
     majority_iou,
     recall_precision_from_confusion,
     segmentation_confusions,
 )
-from mdvio.frontend.train.matching import sequence_accuracy
-from mdvio.frontend.train.teacher_train import train_teacher
-from mdvio.frontend.train.trainer import train_student
-from mdvio.frontend.weights import load_mdnet, save_mdnet
+from mdvio.training.hardnet import HardNetDense, load_hardnet
+from mdvio.training.matching import sequence_accuracy
+from mdvio.training.teacher_train import train_teacher
+from mdvio.training.trainer import train_student
 
 
 def input_scale(cfg: TrainConfig) -> float:

@@ -7,11 +7,11 @@ import pytest
 import torch
 
 from mdvio.errors import InputError
-from mdvio.frontend.hardnet import HardNetDense
-from mdvio.frontend.train.augment import photometric, random_cell_crop
-from mdvio.frontend.train.data import PreparedSet, folder_frames, prepare, sample_batch, teacher_targets
-from mdvio.frontend.train.patches import cut_patches, mine_sequence
-from mdvio.frontend.train.synthetic_source import SequenceSpec
+from mdvio.training.augment import photometric, random_cell_crop
+from mdvio.training.data import PreparedSet, folder_frames, prepare, sample_batch, teacher_targets
+from mdvio.training.hardnet import HardNetDense
+from mdvio.training.patches import cut_patches, mine_sequence
+from mdvio.training.synthetic_source import SequenceSpec
 from tests.helpers import patch_ncc, shared_path
 
 

@@ -9,12 +9,12 @@ import torch
 from mdvio.classes import CLASS_NAMES, NUM_CLASSES
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import config_corners
-from mdvio.frontend.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 from mdvio.frontend.mdnet import MDNet, cell_offset_px
 from mdvio.frontend.sampling import sample_descriptors
-from mdvio.frontend.train.data import Frame, to_tensor
-from mdvio.frontend.train.losses import upsample_logits
-from mdvio.frontend.train.patches import strongest_corners
+from mdvio.training.data import Frame, to_tensor
+from mdvio.training.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
+from mdvio.training.losses import upsample_logits
+from mdvio.training.patches import strongest_corners
 
 CORNERS_PER_FRAME = 300
 

@@ -13,9 +13,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from mdvio.frontend.hardnet import PATCH_SIZE
-from mdvio.frontend.train.augment import photometric
-from mdvio.frontend.train.synthetic_source import (
+from mdvio.training.augment import photometric
+from mdvio.training.hardnet import PATCH_SIZE
+from mdvio.training.synthetic_source import (
     SequenceSpec,
     correspondences,
     frame_times,

@@ -11,11 +11,11 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from mdvio.frontend.hardnet import HardNetDense
 from mdvio.frontend.mdnet import PRESETS
-from mdvio.frontend.train.config import TrainConfig, get_config
-from mdvio.frontend.train.data import PreparedSet, prepare, synthetic_frames
-from mdvio.frontend.train.trainer import train_student
+from mdvio.training.config import TrainConfig, get_config
+from mdvio.training.data import PreparedSet, prepare, synthetic_frames
+from mdvio.training.hardnet import HardNetDense
+from mdvio.training.trainer import train_student
 from tests.helpers import REPO
 
 pytestmark = pytest.mark.slow  # several trainings, each in freshly started processes
@@ -82,7 +82,7 @@ def test_two_process_run_resumes_bit_for_bit(data_path, tmp_path):
 
 def test_batch_that_does_not_split_evenly_is_an_input_error(data_path, tmp_path):
     from mdvio.errors import InputError
-    from mdvio.frontend.train.distributed import Rank
+    from mdvio.training.distributed import Rank
 
     with pytest.raises(InputError, match="batch size 4 does not split over 3 processes"):
         train_student(_config(), PreparedSet.load(data_path), tmp_path, progress=False, rank=Rank(0, 3))

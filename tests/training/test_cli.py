@@ -6,7 +6,7 @@ import argparse
 
 import pytest
 
-from mdvio.frontend.train.config import get_config
+from mdvio.training.config import get_config
 from mdvio.vio.commands.train import add_arguments, config_from_args
 
 
