@@ -14,6 +14,7 @@ from pathlib import Path
 from mdvio.calib.kalibr_yaml import read_kalibr_camchain, read_kalibr_imu
 from mdvio.datasets.euroc.reader import EurocSequence, open_euroc
 from mdvio.datasets.rosbag.recording import BagTopics, is_bag, open_bag
+from mdvio.datasets.sequence import RecordedSequence
 from mdvio.datasets.stream_checks import check_streams
 from mdvio.errors import InputError
 from mdvio.types import ImuBatch
@@ -52,7 +53,7 @@ def kalibr_beside(bag: Path, kind: str) -> Path | None:
     return None
 
 
-def open_sequence(path: str | Path, want: BagTopics | None = None) -> EurocSequence:
+def open_sequence(path: str | Path, want: BagTopics | None = None) -> RecordedSequence:
     """The sequence at `path` (folder or bag) with the calibration and topics of `want` (for a bag without
     `want.calib` / `want.imu_calib`: the Kalibr files beside it, if any)."""
     path, want = Path(path), want or BagTopics()

@@ -1,8 +1,8 @@
 """The one input-validation stage: the camera and IMU streams of an opened sequence, checked before a run writes
 anything.
 
-Every reader (EuRoC folders, and any other that builds an `EurocSequence`) ends with `check_streams(seq)`. What is
-safe to repair is repaired in place and counted in `seq.warnings` under `"<sensor>.<kind>"`:
+Every provider of a `datasets.sequence.RecordedSequence` (EuRoC folders, bags) ends with `check_streams(seq)`. What
+is safe to repair is repaired in place and counted in `seq.warnings` under `"<sensor>.<kind>"`:
 - rows out of time order: a stream mostly out of order (a CSV written backwards, shuffled rows) is sorted
   (`.sorted_rows`); a few backwards rows in an ordered stream are dropped (`.backwards_timestamp`);
 - repeated timestamps: the first row kept (`.duplicate_timestamp`);
@@ -27,7 +27,7 @@ from mdvio.stream_limits import IMU_SPLIT_GAP_S
 from mdvio.types import ImuBatch
 
 if TYPE_CHECKING:
-    from mdvio.datasets.euroc.reader import EurocSequence
+    from mdvio.datasets.sequence import RecordedSequence
 
 # Physical limits of the IMUs mdvio runs on: consumer and industrial MEMS accelerometers top out at +-16..+-50 g and
 # gyros at +-2000 deg/s (~35 rad/s); a sample beyond either is a glitch or the wrong unit, never motion.
@@ -101,26 +101,18 @@ def _imu_gaps(t_ns: np.ndarray, span_ns: tuple[int, int], rate_hz: float, warnin
     return gaps
 
 
-def _checked_frames(seq: EurocSequence) -> None:
+def _checked_frames(seq: RecordedSequence) -> None:
     for cam, frames in seq.frame_lists.items():
         t_ns = np.array([f.t_ns for f in frames], dtype=np.int64)
         seq.frame_lists[cam] = [frames[i] for i in order_rows(t_ns, f"cam{cam}", seq.warnings)]
         if not seq.frame_lists[cam]:
-            raise InputError(f"{stream_source(seq, f'cam{cam}')}: no usable frames")
+            raise InputError(f"{seq.stream_source(f'cam{cam}')}: no usable frames")
 
 
-def stream_source(seq: EurocSequence, sensor: str) -> str:
-    """Where `sensor`'s stream (`cam0`, `cam1`, `imu0`) comes from, for messages: its CSV, or its bag topic."""
-    if seq.source == "bag":
-        key = {"cam0": "image_topic", "cam1": "image_topic_right", "imu0": "imu_topic"}[sensor]
-        return f"{seq.mav0}: topic {seq.inputs.get(key, sensor)}"
-    return str(seq.mav0 / sensor / "data.csv")
-
-
-def check_streams(seq: EurocSequence) -> StreamSummary:
+def check_streams(seq: RecordedSequence) -> StreamSummary:
     """Check and repair `seq`'s IMU and frame lists in place, set and return `seq.streams`; InputError when the
     streams cannot be used. Running it again on a checked sequence changes nothing."""
-    imu_source = stream_source(seq, "imu0")
+    imu_source = seq.stream_source("imu0")
     seq.imu = _checked_imu(seq.imu, imu_source, seq.warnings)
     _checked_frames(seq)
     t_imu = seq.imu.t_ns

@@ -16,17 +16,17 @@ from __future__ import annotations
 
 import logging
 from collections import Counter
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml, read_euroc_imu_yaml
-from mdvio.calib.sensors import CameraSensor, ImuSensor
+from mdvio.calib.sensors import ImuSensor
 from mdvio.datasets.euroc.csv_files import count, parse_numbers, read_rows
 from mdvio.datasets.euroc.groundtruth import GroundTruth, read_groundtruth
-from mdvio.datasets.stream_checks import StreamSummary, check_streams
+from mdvio.datasets.sequence import RecordedSequence
+from mdvio.datasets.stream_checks import check_streams
 from mdvio.errors import InputError
 from mdvio.types import Frame, ImuBatch
 
@@ -43,49 +43,28 @@ def load_gray(path: str) -> np.ndarray | None:
     return img
 
 
-@dataclass
-class EurocSequence:
-    """A sequence as read from disk: calibration, all IMU samples, frame lists per camera, ground truth.
-
-    `source` is `"euroc"` for a folder or `"bag"` for a ROS bag (`datasets.rosbag.recording`), whose `root` is the bag
-    and which has no `mav0/` folder (so no label images); `inputs` says where each stream came from (topics,
-    calibration files), for the report.
-    """
-
-    root: Path  # the folder holding mav0/, or the bag
-    cam0: CameraSensor
-    cam1: CameraSensor | None
-    imu_sensor: ImuSensor
-    imu: ImuBatch
-    groundtruth: GroundTruth | None
-    warnings: Counter = field(default_factory=Counter)
-    frame_lists: dict[int, list[Frame]] = field(default_factory=dict, repr=False)
-    streams: StreamSummary | None = None  # set by `check_streams`, which every reader ends with
-    source: str = "euroc"
-    inputs: dict[str, str] = field(default_factory=dict)
+class EurocSequence(RecordedSequence):
+    """An EuRoC/ASL folder's recording: `root` holds `mav0/`, whose CSV files and label images are named in
+    messages."""
 
     @property
     def mav0(self) -> Path:
-        """The `mav0/` folder; for a bag, the bag itself (what messages about the sequence name)."""
-        return self.root / "mav0" if self.source == "euroc" else self.root
+        """The `mav0/` folder."""
+        return self.root / "mav0"
 
     @property
-    def labels_dir(self) -> Path | None:
-        """The motion-label images of cam0 (`mav0/cam0/labels`, as `vio synth` writes), None where there are none."""
-        labels = self.mav0 / "cam0" / "labels"
-        return labels if self.source == "euroc" and labels.is_dir() else None
+    def where(self) -> Path:
+        """The `mav0/` folder (what messages about the sequence name)."""
+        return self.mav0
 
-    def camera(self, cam: int = 0) -> CameraSensor:
-        """The calibration of camera `cam` (0 or 1); InputError when the sequence has no such camera."""
-        sensor = self.cam0 if cam == 0 else self.cam1 if cam == 1 else None
-        if sensor is None:
-            raise InputError(f"{self.mav0}: no cam{cam} in this sequence")
-        return sensor
+    @property
+    def labels_path(self) -> Path:
+        """`mav0/cam0/labels`, where `vio synth` writes the motion labels (it may be missing)."""
+        return self.mav0 / "cam0" / "labels"
 
-    def frames(self, cam: int = 0) -> list[Frame]:
-        """The frames of camera `cam` in time order; images are decoded by `Frame.load()`."""
-        self.camera(cam)
-        return list(self.frame_lists[cam])
+    def stream_source(self, sensor: str) -> str:
+        """The CSV file of `sensor` (`cam0`, `cam1`, `imu0`)."""
+        return str(self.mav0 / sensor / "data.csv")
 
 
 def _find_mav0(root: Path) -> Path:

@@ -1,4 +1,5 @@
-"""Read a ROS 1 bag, a ROS 2 bag (sqlite3 or MCAP) or a bare `.mcap` as the sequence type EuRoC folders give.
+"""Read a ROS 1 bag, a ROS 2 bag (sqlite3 or MCAP) or a bare `.mcap` as a `BagSequence`, which offers what an EuRoC
+folder's sequence does (`datasets.sequence`).
 
 A bag carries no calibration: it comes from Kalibr files (`camchain-imucam.yaml`, `imu.yaml`). Topics are the
 ones asked for, else the ones the calibration's `rostopic` names, else the only topic of the right type (two image
@@ -27,10 +28,10 @@ from mdvio.calib.kalibr_yaml import (
 )
 from mdvio.calib.sensors import CameraSensor, ImuSensor
 from mdvio.datasets.euroc.csv_files import count, order_rows
-from mdvio.datasets.euroc.reader import EurocSequence
 from mdvio.datasets.rosbag.images import IMAGE_TYPES, BagImageStream, header_stamp_ns, image_to_gray
 from mdvio.datasets.rosbag.poses import read_bag_groundtruth
 from mdvio.datasets.rosbag.reader import open_reader, topic_listing
+from mdvio.datasets.sequence import RecordedSequence
 from mdvio.datasets.stream_checks import check_streams
 from mdvio.errors import InputError
 from mdvio.types import Frame, ImuBatch
@@ -39,6 +40,15 @@ logger = logging.getLogger(__name__)
 
 IMU_TYPE = "sensor_msgs/msg/Imu"
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
+_TOPIC_OF = {"cam0": "image_topic", "cam1": "image_topic_right", "imu0": "imu_topic"}
+
+
+class BagSequence(RecordedSequence):
+    """A bag's recording: `root` is the bag; its streams are topics, and it has no label images."""
+
+    def stream_source(self, sensor: str) -> str:
+        """The bag and the topic of `sensor` (`cam0`, `cam1`, `imu0`)."""
+        return f"{self.root}: topic {self.inputs.get(_TOPIC_OF[sensor], sensor)}"
 
 
 @dataclass
@@ -186,7 +196,7 @@ def _camera_rate(frames: list[Frame], sensor: CameraSensor) -> CameraSensor:
     return sensor
 
 
-def open_bag(path: str | Path, want: BagTopics) -> EurocSequence:
+def open_bag(path: str | Path, want: BagTopics) -> BagSequence:
     """Read the bag at `path` with the calibration and topics of `want`; images are decoded only on request."""
     path = Path(path)
     warnings: Counter = Counter()
@@ -214,7 +224,7 @@ def open_bag(path: str | Path, want: BagTopics) -> EurocSequence:
         inputs["imu_calib"] = str(want.imu_calib)
     if gt_topic is not None:
         inputs["groundtruth_topic"] = gt_topic
-    sequence = EurocSequence(
+    sequence = BagSequence(
         root=path,
         cam0=_camera_rate(frame_lists[0], cameras[0]),
         cam1=_camera_rate(frame_lists[1], cameras[1]) if want.stereo else None,
@@ -223,7 +233,6 @@ def open_bag(path: str | Path, want: BagTopics) -> EurocSequence:
         groundtruth=groundtruth,
         warnings=warnings,
         frame_lists=frame_lists,
-        source="bag",
         inputs=inputs,
     )
     check_streams(sequence)  # also refuses an empty stream, naming its topic

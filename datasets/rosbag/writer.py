@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from mdvio.datasets.euroc.reader import EurocSequence, load_gray
+from mdvio.datasets.euroc.reader import load_gray
+from mdvio.datasets.sequence import Sequence
 from mdvio.eval.trajectory_io import quat_wxyz
 
 
@@ -73,7 +74,7 @@ def _pose(types: Any, header: Any, T: np.ndarray) -> Any:
     return types["geometry_msgs/msg/PoseStamped"](header=header, pose=pose)
 
 
-def _messages(seq: EurocSequence, layout: BagLayout) -> list[tuple[int, str, str, Any]]:
+def _messages(seq: Sequence, layout: BagLayout) -> list[tuple[int, str, str, Any]]:
     """`(t_ns, topic, msgtype, build)` for every message, in stamp order; `build(types)` makes the message."""
     out: list[tuple[int, str, str, Any]] = []
     image_type = "sensor_msgs/msg/CompressedImage" if layout.compressed else "sensor_msgs/msg/Image"
@@ -90,7 +91,7 @@ def _messages(seq: EurocSequence, layout: BagLayout) -> list[tuple[int, str, str
     return out
 
 
-def write_bag(seq: EurocSequence, path: str | Path, layout: BagLayout | None = None) -> Path:
+def write_bag(seq: Sequence, path: str | Path, layout: BagLayout | None = None) -> Path:
     """Write `seq` (IMU samples as the folder holds them: the body is the IMU) to a new bag at `path`."""
     from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import StoragePlugin

@@ -18,8 +18,8 @@ import numpy as np
 from tqdm import tqdm
 
 from mdvio.backend.imu_gaps import imu_gap_between
-from mdvio.datasets.euroc.reader import EurocSequence, open_euroc
-from mdvio.datasets.stream_checks import check_streams
+from mdvio.datasets.euroc.reader import open_euroc
+from mdvio.datasets.sequence import Sequence
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.frontend import FrameStats, Frontend, build_frontend, summarize
 from mdvio.frontend.stereo import StereoRig
@@ -56,11 +56,11 @@ _REPORT_EVERY_S = 2.0
 _INTERRUPTED_WAIT_S = 15.0  # after Ctrl-C, how long a silent backend may keep the run from ending, s
 
 
-def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
+def _make_frontend(seq: Sequence, config: PipelineConfig) -> Frontend:
     run = config.run
     # a folder without labels gets the oracle's own "not found" error; a bag has no label images at all
     oracle = run.classifier in ("oracle", "motion-oracle")
-    labels = seq.mav0 / "cam0" / "labels" if oracle and seq.source == "euroc" else None
+    labels = seq.labels_path if oracle else None
     frontend = build_frontend(
         seq.cam0.camera,
         config.frontend,
@@ -76,22 +76,22 @@ def _make_frontend(seq: EurocSequence, config: PipelineConfig) -> Frontend:
     return frontend
 
 
-def _frame_pairs(seq: EurocSequence, config: PipelineConfig) -> list[tuple[Frame, Frame | None]]:
+def _frame_pairs(seq: Sequence, config: PipelineConfig) -> list[tuple[Frame, Frame | None]]:
     """`(cam0 frame, cam1 frame of the same stamp, or None in mono)` pairs."""
     left = seq.frames(0)[: config.run.max_frames]
     if not config.run.stereo:
         return [(f, None) for f in left]
     if seq.cam1 is None:
-        raise InputError(f"{seq.mav0}: --stereo needs a second camera (mav0/cam1), and there is none")
+        raise InputError(f"{seq.where}: --stereo needs a second camera (mav0/cam1), and there is none")
     right = {f.t_ns: f for f in seq.frames(1)}
     return [(f, right.get(f.t_ns)) for f in left]
 
 
-def _checked_pairs(seq: EurocSequence, config: PipelineConfig) -> list[tuple[Frame, Frame | None]]:
-    """The frame pairs to run, after the streams' checks (a sequence from any reader gets them here, once);
+def _checked_pairs(seq: Sequence, config: PipelineConfig) -> list[tuple[Frame, Frame | None]]:
+    """The frame pairs to run, from a sequence whose provider checked its streams (`datasets.sequence`);
     InputError, before any output exists, when there is nothing to run."""
     if seq.streams is None:
-        check_streams(seq)
+        raise InputError(f"{seq.where}: its streams were never checked (open it with datasets.open_sequence)")
     return _frame_pairs(seq, config)
 
 
@@ -100,7 +100,7 @@ class _Loop:
 
     def __init__(
         self,
-        seq: EurocSequence,
+        seq: Sequence,
         config: PipelineConfig,
         out: RunOutput,
         duration_s: float,
@@ -277,7 +277,7 @@ def run_sequence(
     sequence: str | Path,
     out_dir: str | Path,
     config: PipelineConfig | None = None,
-    seq: EurocSequence | None = None,
+    seq: Sequence | None = None,
     observer: UsedTracksObserver | None = None,
 ) -> dict:
     """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`.

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mdvio.datasets.euroc.reader import EurocSequence
+from mdvio.datasets.sequence import Sequence
 from mdvio.vio.config import PipelineConfig
 
 
 def run_input(
-    sequence: Path, out: Path, config: PipelineConfig, plot: bool = False, seq: EurocSequence | None = None
+    sequence: Path, out: Path, config: PipelineConfig, plot: bool = False, seq: Sequence | None = None
 ) -> dict:
     """Run `sequence` into the folder `out` and return its report (also `out/report.json`). `seq`: the recording
     already opened (and its streams checked) by the caller; else a folder or a bag (its default topics) is opened
@@ -28,7 +28,7 @@ def run_input(
     return run_track_file(sequence, out, config.backend, progress=config.run.progress)
 
 
-def _run_recording(sequence: Path, seq: EurocSequence, out: Path, config: PipelineConfig, plot: bool) -> dict:
+def _run_recording(sequence: Path, seq: Sequence, out: Path, config: PipelineConfig, plot: bool) -> dict:
     from mdvio.vio.pipeline.frame_loop import run_sequence
     from mdvio.vio.report.output import write_json_atomic
     from mdvio.vio.report.scoring import score_run

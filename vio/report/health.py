@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from collections import Counter
 
-from mdvio.datasets.euroc.reader import EurocSequence
+from mdvio.datasets.sequence import Sequence
 
 
-def run_health(seq: EurocSequence, counts: Counter, backend: dict) -> dict:
+def run_health(seq: Sequence, counts: Counter, backend: dict) -> dict:
     """`health` for report.json from the checked sequence, the pipeline's frame counts and the backend's report."""
     failures = backend.get("failures") or []
     return {

@@ -35,6 +35,15 @@ def test_real_excerpt_frames(real):
         assert img.shape == (480, 752) and img.dtype == np.uint8 and img.std() > 10
 
 
+def test_a_folder_names_its_csv_files_and_label_folder(real):
+    mav0 = shared_path("euroc_v101_micro") / "mav0"
+    assert real.where == mav0 and real.stream_source("imu0") == str(mav0 / "imu0" / "data.csv")
+    # the folder keeps label images under cam0/labels; the real excerpt has none
+    assert real.labels_path == mav0 / "cam0" / "labels" and real.labels_dir is None
+    with pytest.raises(InputError, match="no cam2"):
+        real.camera(2)
+
+
 def test_real_excerpt_calibration_equals_yaml(real):
     mav0 = shared_path("euroc_v101_micro", "mav0")
     for sensor, name in ((real.cam0, "cam0"), (real.cam1, "cam1")):

@@ -13,6 +13,7 @@ import pytest
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.open_sequence import BagTopics, kalibr_beside, open_sequence
 from mdvio.datasets.rosbag.images import image_to_gray
+from mdvio.datasets.rosbag.recording import BagSequence
 from mdvio.datasets.rosbag.writer import BagLayout, write_bag
 from mdvio.errors import InputError
 from mdvio.eval.trajectory_io import read_trajectory
@@ -54,7 +55,9 @@ def _calib_flags(bags) -> list[str]:
 @pytest.mark.parametrize("name", LAYOUTS)
 def test_bag_gives_the_folders_frames_imu_and_groundtruth(excerpt, bags, name):
     seq = open_sequence(bags.paths[name], BagTopics(calib=bags.calib, imu_calib=bags.imu))
-    assert seq.source == "bag" and seq.inputs["image_topic"] == "/cam0/image_raw"
+    assert isinstance(seq, BagSequence) and seq.inputs["image_topic"] == "/cam0/image_raw"
+    # the bag names its streams by topic, and has no label images
+    assert seq.stream_source("imu0") == f"{bags.paths[name]}: topic /imu0" and seq.labels_dir is None
     np.testing.assert_array_equal(seq.imu.t_ns, excerpt.imu.t_ns)
     np.testing.assert_array_equal(seq.imu.accel, excerpt.imu.accel)
     np.testing.assert_array_equal(seq.groundtruth.t_ns, excerpt.groundtruth.t_ns)
