@@ -79,7 +79,7 @@ class VioEstimator:
             scaled.gyro_noise_density * np.sqrt(imu_noise.rate_hz),
             scaled.accel_noise_density * np.sqrt(imu_noise.rate_hz),
         )
-        self.initializer = Initializer(self.T_B_C, self.focal_px, self.gravity, self.cfg, self.imu_sigmas)
+        self.initializer = self._new_initializer()
         self.imu = ImuBatch(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
         self.policy = KeyframePolicy(self.cfg.window, self.focal_px)
         self.T_B_C1 = None if T_B_C1 is None else np.asarray(T_B_C1, dtype=float)
@@ -102,6 +102,12 @@ class VioEstimator:
         self.belief = MotionBelief(self.cfg.motion) if motion_evidence else None
         self.motion_test = TrackMotionTest(self.T_B_C, self.focal_px, self.cfg.motion)
         self.admitted_ids = np.zeros(0, np.int64)  # the newest frame's tracks the estimator used
+        # the newest keyframe's state and the IMU preintegrated since it: set by every start, refreshed at each keyframe
+        self.nav = gtsam.NavState()
+        self.bias = gtsam.imuBias.ConstantBias()
+        self.good_bias = self.bias  # the last bias the health checks passed: a reset restarts from it
+        self.pim = make_pim(self.params, self.bias)
+        self.pim_t_ns = 0
 
     # ------------------------------------------------------------------ public API
 
@@ -200,7 +206,7 @@ class VioEstimator:
                     self._reinitialize(obs, detail, kind="imu_gap")
                 else:
                     self.failures.record(self._rel_s(obs.t_ns), "imu_gap", detail, "restart initialization")
-                    self.initializer = Initializer(self.T_B_C, self.focal_px, self.gravity, self.cfg, self.imu_sigmas)
+                    self.initializer = self._new_initializer()
         if obs.t_ns < self.gap_end_ns:
             self.frames_in_imu_gap += 1
             return True
@@ -215,6 +221,9 @@ class VioEstimator:
         """The smoother: it exists from `_start` until `_reinitialize`, the span its callers run in."""
         assert self.smoother is not None, "no smoother before initialization"
         return self.smoother
+
+    def _new_initializer(self) -> Initializer:
+        return Initializer(self.T_B_C, self.focal_px, self.gravity, self.cfg, self.imu_sigmas)
 
     def _new_smoother(self) -> None:
         isam = gtsam.ISAM2Params()
@@ -316,7 +325,7 @@ class VioEstimator:
         self.kf_t_s.clear()
         self.output.forget()
         self.book = SmartFactorBook(self.T_B_C, self.focal_px, self.cfg.vision, self.T_B_C1)
-        self.initializer = Initializer(self.T_B_C, self.focal_px, self.gravity, self.cfg, self.imu_sigmas)
+        self.initializer = self._new_initializer()
         self.good_bias = gtsam.imuBias.ConstantBias()
         return None
 

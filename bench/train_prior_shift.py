@@ -37,7 +37,7 @@ from mdvio.training.evaluate import (
 
 
 def log_weights(run_dir: Path) -> np.ndarray:
-    """log w_j of the paper's re-weighting (up to a constant, which no argmax sees) from the run's class shares."""
+    """The log w_j of the paper's re-weighting (up to a constant, which no argmax sees) from the run's class shares."""
     shares = np.asarray(json.loads((run_dir / "report.json").read_text())["evaluation"]["train_class_fraction"])
     return -np.log(shares)
 

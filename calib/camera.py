@@ -148,7 +148,7 @@ class PinholeRadtan(CameraModel):
         return np.column_stack([x_d, y_d])
 
     def _distortion_jacobian(self, xy: np.ndarray) -> np.ndarray:
-        """d distort_normalised / d xy, `(N, 2, 2)`."""
+        """The Jacobian d distort_normalised / d xy, `(N, 2, 2)`."""
         k1, k2, p1, p2 = self.dist
         x, y = xy[:, 0], xy[:, 1]
         r2 = x * x + y * y

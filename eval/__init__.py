@@ -1,0 +1,1 @@
+"""Trajectory formats, alignment and metrics (ATE, RPE, drift), RTK ground truth, plots."""

@@ -80,6 +80,8 @@ def ransac_essential(
     """Inliers of the two-view epipolar geometry between `xy0 (N, 2)` and `xy1 (N, 2)` normalised points.
 
     Args:
+        xy0: `(N, 2)` normalised points in view 0.
+        xy1: `(N, 2)` the same points in view 1.
         threshold: Sampson distance bound, normalised units (pixels / focal length).
         R_1_0: optional rotation prior from the IMU (camera 0 -> camera 1); selects the 2-point solver.
         confidence: RANSAC success probability (5-point solver).

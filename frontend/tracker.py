@@ -26,11 +26,14 @@ def track_klt(
     started, and the new position is at least `border_px` inside the image.
 
     Args:
-        prev_image, cur_image: `(H, W)` uint8.
+        prev_image: `(H, W)` uint8, the previous image.
+        cur_image: `(H, W)` uint8, the current image.
         prev_uv: `(N, 2)` pixels in the previous image.
         predicted_uv: optional `(N, 2)` initial guess (e.g. rotated by the gyro), pixels.
-        win_px: KLT window side, pixels. levels: pyramid levels above the base.
-        fb_max_px: forward-backward tolerance, pixels. border_px: margin, pixels.
+        win_px: KLT window side, pixels.
+        levels: pyramid levels above the base.
+        fb_max_px: forward-backward tolerance, pixels.
+        border_px: margin, pixels.
 
     Returns:
         `(N, 2)` float32 positions in the current image and `(N,)` bool ok.

@@ -64,7 +64,8 @@ def simulate_imu(
         seed: seeds noise, bias walk and the initial biases (drawn when not given).
         t0_ns: the stamp of the first sample.
         noise_free: exact measurements, zero biases.
-        bias_gyro0, bias_accel0: the biases at the first sample `(3,)`.
+        bias_gyro0: the gyro bias at the first sample `(3,)`.
+        bias_accel0: the accelerometer bias at the first sample `(3,)`.
     """
     t_ns = imu_sample_times_ns(traj.duration_s, noise.rate_hz, t0_ns)
     motion = traj.sample((t_ns - t0_ns) * 1e-9)

@@ -18,8 +18,9 @@ import signal
 import sys
 import time
 from collections import deque
+from dataclasses import dataclass
 from multiprocessing.connection import Connection
-from typing import cast
+from typing import NamedTuple, cast
 
 import numpy as np
 
@@ -34,21 +35,78 @@ log = logging.getLogger(__name__)
 _ALIVE_CHECK_S = 1.0  # while waiting for the child, check this often that it still lives, s
 # A frame costs the backend well under 2 s: a child that is alive and silent this long has hung.
 REPLY_TIMEOUT_S = 120.0
-# The states one frame gave, its backend time (ms), the keyframes' smoothed states it made final and the ids of
-# the frame's tracks the estimator used (with motion evidence: the ones the belief admitted).
-BackendResult = tuple[list[StateEstimate], float, list[StateEstimate], np.ndarray]
+
+
+class BackendResult(NamedTuple):
+    """What the backend made of one frame."""
+
+    states: list[StateEstimate]  # the frame's states (none before initialization)
+    backend_ms: float  # its backend time
+    smoothed: list[StateEstimate]  # the keyframes' smoothed states it made final
+    admitted_ids: np.ndarray  # the frame's tracks the estimator used (with motion evidence: the belief's)
+
+
+# The messages to the child, one class each: an unknown one is an error, never taken for another.
+@dataclass(frozen=True)
+class FrameRequest:
+    """Estimate one frame; answered with its `BackendResult`."""
+
+    obs: FrameObservations
+
+
+@dataclass(frozen=True)
+class ReportRequest:
+    """The estimator's report; answered with a dict."""
+
+
+@dataclass(frozen=True)
+class FinishRequest:
+    """The smoothed states of the keyframes still in the window; answered with a list of `StateEstimate`."""
+
+
+@dataclass(frozen=True)
+class StopRequest:
+    """End the child; not answered."""
+
+
+# The child's answers: the value asked for, or what went wrong there.
+@dataclass(frozen=True)
+class Answer:
+    """A request's result."""
+
+    value: object
+
+
+@dataclass(frozen=True)
+class Failure:
+    """The exception a request raised in the child, as its type's name and message (raised again here)."""
+
+    kind: str
+    message: str
+
+
+class BackendFailedError(MdvioError):
+    """The estimator raised in the child process."""
+
+
+class BackendUnavailableError(MdvioError):
+    """The child is gone, was stopped, or gave no answer in time."""
 
 
 def _timed(estimator: VioEstimator, obs: FrameObservations) -> BackendResult:
     tic = time.perf_counter()
     states = estimator.add_frame(obs)
-    return states, 1e3 * (time.perf_counter() - tic), estimator.pop_smoothed(), estimator.admitted_ids
+    return BackendResult(states, 1e3 * (time.perf_counter() - tic), estimator.pop_smoothed(), estimator.admitted_ids)
 
 
-def _handle(estimator: VioEstimator, message: tuple) -> object:
-    if message[0] == "frame":
-        return _timed(estimator, message[1])
-    return estimator.finish() if message[0] == "finish" else estimator.report()
+def _handle(estimator: VioEstimator, request: object) -> object:
+    if isinstance(request, FrameRequest):
+        return _timed(estimator, request.obs)
+    if isinstance(request, FinishRequest):
+        return estimator.finish()
+    if isinstance(request, ReportRequest):
+        return estimator.report()
+    raise TypeError(f"unknown request {type(request).__name__}")
 
 
 _PR_SET_PDEATHSIG = 1  # prctl option: the signal this process gets when its parent dies (Linux)
@@ -76,8 +134,8 @@ def _serve(
     T_B_C1: np.ndarray | None,
     motion_evidence: bool,
 ) -> None:
-    """The child's loop: ("frame", obs) -> ("ok", result), ("report",) -> ("ok", dict), ("finish",) -> ("ok", the
-    window's smoothed states), ("stop",) ends it."""
+    """The child's loop: each request (`FrameRequest`, `ReportRequest`, `FinishRequest`) answered with an `Answer`
+    or a `Failure`, in order, until a `StopRequest` or the parent's end."""
     # Ctrl-C reaches the whole process group: the parent decides when to stop, after collecting the last frame.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, which raises KeyboardInterrupt
@@ -88,15 +146,15 @@ def _serve(
     estimator.add_imu(imu)
     while True:
         try:
-            message = conn.recv()
+            request = conn.recv()
         except EOFError:  # the parent is gone
             return
-        if message[0] == "stop":
+        if isinstance(request, StopRequest):
             return
         try:
-            conn.send(("ok", _handle(estimator, message)))
+            conn.send(Answer(_handle(estimator, request)))
         except Exception as exc:  # noqa: BLE001 (handed to the parent, which raises it)
-            conn.send(("error", f"{type(exc).__name__}: {exc}"))
+            conn.send(Failure(type(exc).__name__, str(exc)))
 
 
 class BackendWorker:
@@ -119,7 +177,7 @@ class BackendWorker:
         motion_evidence: bool = False,
     ) -> None:
         self._pending: deque[FrameObservations | None] = deque()  # inline: the frames; process: placeholders
-        self._replies: deque[tuple[str, object]] = deque()  # read from the pipe, not handed to the caller yet
+        self._replies: deque[Answer | Failure] = deque()  # read from the pipe, not handed to the caller yet
         self._estimator: VioEstimator | None = None
         self._conn: Connection | None = None
         if separate_process:
@@ -149,9 +207,9 @@ class BackendWorker:
             return
         with interrupts_deferred():  # whole messages only: half of one leaves the child waiting for the rest
             try:
-                self._conn.send(("frame", obs))
+                self._conn.send(FrameRequest(obs))
             except OSError:
-                raise MdvioError(f"backend process ended (exit code {self._process.exitcode})") from None
+                raise BackendUnavailableError(f"backend process ended (exit code {self._process.exitcode})") from None
             self._pending.append(None)
 
     def collect(self, timeout_s: float = REPLY_TIMEOUT_S) -> BackendResult:
@@ -166,60 +224,63 @@ class BackendWorker:
                 self._wait(timeout_s)  # an interrupt while waiting leaves the frame pending, for the caller to collect
                 with interrupts_deferred():  # an interrupt after the read leaves the reply here, for the next call
                     self._replies.append(self._read())
-            except MdvioError:
+            except BackendUnavailableError:
                 self._pending.clear()  # the child is gone: nothing pending will come back
                 raise
         self._pending.popleft()
-        return self._payload(self._replies.popleft())
+        return cast(BackendResult, self._payload(self._replies.popleft()))
 
     def report(self, timeout_s: float = REPLY_TIMEOUT_S) -> dict:
         """The estimator's report (collect every pending frame first); says so when the child is gone or frames
         are still pending."""
         if self._pending:  # a run that failed while frames were in flight: its report must still be written
             return {"unavailable": f"{len(self._pending)} frames still pending"}
-        reply = self._ask("report", timeout_s)
-        return {"unavailable": reply} if isinstance(reply, str) else cast(dict, reply)
+        try:
+            return cast(dict, self._ask(ReportRequest(), timeout_s))
+        except BackendUnavailableError as exc:
+            return {"unavailable": str(exc)}
 
     def finish(self, timeout_s: float = REPLY_TIMEOUT_S) -> list[StateEstimate]:
         """The smoothed states of the keyframes still in the window (collect every pending frame first); none when
         the child is gone or frames are still pending."""
         if self._pending:
             return []
-        reply = self._ask("finish", timeout_s)
-        if isinstance(reply, str):
-            log.warning("the last window's smoothed keyframes are lost: %s", reply)
+        try:
+            return cast(list[StateEstimate], self._ask(FinishRequest(), timeout_s))
+        except BackendUnavailableError as exc:
+            log.warning("the last window's smoothed keyframes are lost: %s", exc)
             return []
-        return cast(list[StateEstimate], reply)
 
-    def _ask(self, what: str, timeout_s: float) -> object:
-        """The estimator's `report()` or `finish()`, inline or from the child; the error as a string when the child
-        is gone, failed or gave no answer in `timeout_s`."""
+    def _ask(self, request: ReportRequest | FinishRequest, timeout_s: float) -> object:
+        """The answer to `request`, inline or from the child; `BackendUnavailableError` when the child is gone,
+        failed or gave no answer in `timeout_s`."""
         if self._estimator is not None:
-            return getattr(self._estimator, what)()
+            return _handle(self._estimator, request)
         assert self._conn is not None  # no estimator here: the backend is the child
         if self._conn.closed:
-            return "backend process was stopped"
+            raise BackendUnavailableError("backend process was stopped")
         try:
             with interrupts_deferred():  # question and answer as one: an answer left in the pipe answers the next
-                self._conn.send((what,))
+                self._conn.send(request)
                 self._wait(timeout_s)
                 return self._payload(self._read())
         except (MdvioError, OSError) as exc:
-            return str(exc)
+            raise BackendUnavailableError(str(exc)) from None
 
     def close(self) -> None:
         """Stop the child (collect the pending frames first, or their poses are lost)."""
         if self._conn is None or self._conn.closed:
             return
         with contextlib.suppress(OSError):  # already gone
-            self._conn.send(("stop",))
+            self._conn.send(StopRequest())
         self._process.join(timeout=10)
         if self._process.is_alive():
             self._process.kill()
         self._conn.close()
 
     def _wait(self, timeout_s: float) -> None:
-        """Until the child's next reply is in the pipe; `MdvioError` when it dies or hangs (then it is stopped)."""
+        """Until the child's next reply is in the pipe; `BackendUnavailableError` when it dies or hangs (then it is
+        stopped)."""
         deadline = time.monotonic() + timeout_s
         assert self._conn is not None  # only the process mode waits for replies
         try:
@@ -230,23 +291,22 @@ class BackendWorker:
                 if time.monotonic() >= deadline:
                     self._process.kill()
                     self._conn.close()
-                    raise MdvioError(f"backend process gave no answer in {timeout_s:g} s; stopped it")
+                    raise BackendUnavailableError(f"backend process gave no answer in {timeout_s:g} s; stopped it")
         except (EOFError, OSError):
             raise self._ended() from None
 
-    def _read(self) -> tuple[str, object]:
+    def _read(self) -> Answer | Failure:
         assert self._conn is not None  # only the process mode reads replies
         try:
             return self._conn.recv()
         except (EOFError, OSError):
             raise self._ended() from None
 
-    def _ended(self) -> MdvioError:
-        return MdvioError(f"backend process ended unexpectedly (exit code {self._process.exitcode})")
+    def _ended(self) -> BackendUnavailableError:
+        return BackendUnavailableError(f"backend process ended unexpectedly (exit code {self._process.exitcode})")
 
     @staticmethod
-    def _payload(reply: tuple[str, object]):
-        status, payload = reply
-        if status == "error":
-            raise MdvioError(f"backend failed: {payload}")
-        return payload
+    def _payload(reply: Answer | Failure) -> object:
+        if isinstance(reply, Failure):
+            raise BackendFailedError(f"backend failed: {reply.kind}: {reply.message}")
+        return reply.value

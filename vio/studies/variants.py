@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import cast
 
 from mdvio.errors import InputError
+from mdvio.frontend.config import DESCRIPTORS as FRONTEND_DESCRIPTORS
 from mdvio.frontend.config import ClassifierName, Descriptor
 from mdvio.vio.config import PipelineConfig
 
@@ -26,7 +27,8 @@ class Variant:
     classifier: ClassifierName | None = None
 
 
-DESCRIPTORS = ("mdnet", "orb", "freak")
+# every descriptor a frontend can verify tracks with (a variant names one)
+DESCRIPTORS = tuple(d for d in FRONTEND_DESCRIPTORS if d != "none")
 # How a variant judges motion (`<descriptor>-<judge>`): `on` as configured, `off` not at all, and the motion
 # belief's ablation (backend/motion_belief.py): MD-Net's looks alone, geometry alone (no classifier), both, and
 # the synthetic streets' motion truth as the classifier (`moving_now` labels).
