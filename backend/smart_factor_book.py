@@ -255,14 +255,14 @@ class SmartFactorBook:
         candidates = {tid: self._candidate_slots(rec, T_W_B) for tid, rec in dirty}
         n_outliers = {tid: len(rec.outliers) for tid, rec in dirty}
         wanted_of = self._usable_slots(
-            [(self.tracks[tid], ks) for tid, ks in candidates.items() if ks], self._camera_poses(T_W_B)
+            [(tid, self.tracks[tid], ks) for tid, ks in candidates.items() if ks], self._camera_poses(T_W_B)
         )
         for tid, rec in dirty:
             if len(rec.outliers) > n_outliers[tid]:
                 self.rejected[tid] = self.rejected.get(tid, 0) + len(rec.outliers) - n_outliers[tid]
         for tid, rec in dirty:
             rec.dirty = False
-            wanted = wanted_of.get(id(rec), ())
+            wanted = wanted_of.get(tid, ())
             if wanted == rec.factor_slots:
                 continue
             if rec.factor_index is not None:
@@ -356,9 +356,10 @@ class SmartFactorBook:
         return stack[index], xy, mask
 
     def _usable_slots(
-        self, rec_ks: list[tuple[TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray]
+        self, rows: list[tuple[int, TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray]
     ) -> dict[int, tuple[Slot, ...]]:
-        """`id(rec)` -> the slots its factor should use (outliers gated away and recorded); unusable: absent.
+        """Track id -> the slots its factor should use (outliers gated away and recorded), for `rows` of (track id,
+        record, candidate slots); unusable: absent.
 
         Per track, the observation with the largest reprojection error of the DLT point is dropped while it exceeds
         the threshold (or the point is behind a camera) and enough observations remain. The drops are recorded as
@@ -366,10 +367,10 @@ class SmartFactorBook:
         corrupts may lose its good observations first, and then waits for more instead of rejecting them for good
         (`bench/bench_backend_seeds.py --outliers 0.05`).
         """
-        if not rec_ks:
+        if not rows:
             return {}
         cfg = self.config
-        poses, xy, keep = self._padded(rec_ks, T_C_W)
+        poses, xy, keep = self._padded([(rec, slots) for _, rec, slots in rows], T_C_W)
         parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, keep) * self.focal_px
         active = np.flatnonzero(parallax_px >= cfg.min_parallax_px)
         threshold = cfg.outlier_threshold_px / self.focal_px
@@ -383,17 +384,17 @@ class SmartFactorBook:
             worst = np.argmax(err, axis=1)
             good = (err[np.arange(len(active)), worst] <= threshold) & np.all((z > 0) | ~keep_a, axis=1)
             for i in active[ok & good]:
-                rec, slots = rec_ks[i]
-                usable[id(rec)] = tuple(slot for slot, m in zip(slots, keep[i], strict=False) if m)
+                tid, _, slots = rows[i]
+                usable[tid] = tuple(slot for slot, m in zip(slots, keep[i], strict=False) if m)
             dropping = ok & ~good
             for i, j in zip(active[dropping], worst[dropping], strict=True):
                 keep[i, j] = False
-                dropped.setdefault(i, []).append(rec_ks[i][1][j])
+                dropped.setdefault(i, []).append(rows[i][2][j])
             active = active[dropping]
             active = active[keep[active].sum(axis=1) >= cfg.min_track_keyframes]
         for i, slots in dropped.items():
-            rec = rec_ks[i][0]
-            if id(rec) in usable:
+            tid, rec, _ = rows[i]
+            if tid in usable:
                 rec.outliers.update(slots)
                 self.n_outliers += len(slots)
         return usable
