@@ -14,7 +14,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of `vio classify`."""
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--images", help="folder of images (png, jpg, ...; colour is converted to gray)")
-    source.add_argument("--sequence", help="EuRoC/ASL folder: its cam0 frames, named by timestamp")
+    source.add_argument(
+        "--sequence", help="EuRoC/ASL folder: its cam0 frames, named by timestamp (with --belief also a ROS bag)"
+    )
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--weights", default=None, help="MD-Net weights file (default: the packaged one)")
     parser.add_argument("--labels", default=None, help="folder of <name>.png label images: score IoU against them")
@@ -72,8 +74,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_belief(args: argparse.Namespace, out: Path) -> int:
-    """`--belief`: the sequence through the pipeline, its tracks drawn as the belief judged them."""
-    from mdvio.datasets.euroc.reader import open_euroc
+    """`--belief`: the sequence (a folder, or a bag with its Kalibr files beside it) through the pipeline, its
+    tracks drawn as the belief judged them."""
+    from mdvio.datasets.open_sequence import open_sequence
     from mdvio.vio.config import load_config
     from mdvio.vio.pipeline.frame_loop import run_sequence
     from mdvio.vio.tools.belief_overlays import BeliefOverlays
@@ -86,7 +89,7 @@ def _run_belief(args: argparse.Namespace, out: Path) -> int:
     config.run.progress = not args.no_progress
     if args.weights:
         config.run.weights = args.weights
-    seq = open_euroc(args.sequence)
+    seq = open_sequence(args.sequence)
     overlays = BeliefOverlays(out, seq.frames(0))
     try:
         run_sequence(args.sequence, out / "run", config, seq, observer=overlays)

@@ -8,6 +8,8 @@ import shutil
 import cv2
 import numpy as np
 
+from mdvio.datasets.euroc.reader import open_euroc
+from mdvio.datasets.rosbag.writer import BagLayout, write_bag
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import config_corners
@@ -95,6 +97,21 @@ def test_belief_draws_which_tracks_the_estimator_used(synthetic_dynamic_3s, tmp_
     # the class oracle calls parked cars moving: their tracks are held out until their geometry lets them in
     assert 0.5 < summary["observations_used"] < 1.0 and 0 < summary["tracks_static_at_end"] <= 1.0
     assert json.loads((out / "run" / "report.json").read_text())["status"] == "ok"
+    assert "believed static" in capsys.readouterr().out
+
+
+def test_belief_reads_a_bag_like_a_folder(synthetic_dynamic_3s, tmp_path, capsys):
+    # the street as a ROS 1 bag, its calibration as Kalibr files beside it (what a bag user has)
+    assert main(["calib", "--from", "euroc", str(synthetic_dynamic_3s), "--to", "kalibr", str(tmp_path)]) == 0
+    bag = write_bag(open_euroc(synthetic_dynamic_3s), tmp_path / "street.bag", BagLayout())
+    config = tmp_path / "c.yaml"
+    config.write_text("run:\n  classifier: none\nfrontend:\n  descriptor: orb\n")
+    out = tmp_path / "belief"
+    argv = ["classify", "--sequence", str(bag), "--belief", "--config", str(config), "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    summary = json.loads((out / "belief_summary.json").read_text())
+    assert summary["frames_drawn"] == 61 and summary["tracks"] > 0
+    assert len(list(out.glob("*_belief.png"))) == 61
     assert "believed static" in capsys.readouterr().out
 
 
