@@ -20,6 +20,7 @@ from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
 from mdvio.eval.evaluate import evaluate
 from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.shared_data import shared_data
 from mdvio.vio.studies.backend_scenario import (
     FRONTEND_TRACKS,
     KEYFRAME_RATES,
@@ -28,7 +29,7 @@ from mdvio.vio.studies.backend_scenario import (
     states_trajectory,
 )
 
-GT_V101 = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "euroc_v101_gt.txt"
+GT_V101 = Path(shared_data("acceptance", "euroc_v101_gt.txt"))
 
 
 def bench_eqvio() -> dict:

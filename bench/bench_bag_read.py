@@ -15,9 +15,10 @@ from pathlib import Path
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.open_sequence import BagTopics, open_sequence
 from mdvio.datasets.rosbag.writer import BagLayout, write_bag
+from mdvio.shared_data import shared_data
 from mdvio.vio.pipeline.prefetch import Prefetcher
 
-DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro"
+DEFAULT_DATA = Path(shared_data("euroc_v101_micro"))
 
 
 def measure(path: Path, want: BagTopics | None) -> tuple[float, float]:

@@ -25,10 +25,11 @@ from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.frontend import build_frontend, summarize
 from mdvio.frontend.mdnet import PRESETS, MDNet
+from mdvio.shared_data import shared_data
 from mdvio.training.hardnet import HardNetDense, HardNetPatch
 
 SIZES = ((752, 480), (376, 240))
-EUROC_MICRO = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro" / "mav0" / "cam0"
+EUROC_MICRO = Path(shared_data("euroc_v101_micro", "mav0", "cam0"))
 
 
 def _time_ms(fn, repeats: int) -> dict[str, float]:

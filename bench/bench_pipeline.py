@@ -19,11 +19,12 @@ import torch
 
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.shared_data import shared_data
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline.frame_loop import run_sequence
 from mdvio.vio.report.scoring import score_run
 
-REAL_EXCERPT = Path(__file__).resolve().parents[2] / "shared" / "data" / "euroc_v101_micro"
+REAL_EXCERPT = Path(shared_data("euroc_v101_micro"))
 
 
 def _run(sequence: Path, out: Path, classifier: str, descriptor: str) -> dict:

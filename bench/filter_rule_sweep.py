@@ -26,7 +26,7 @@ from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import config_corners
 from mdvio.frontend.motion_filter import DropRule, static_mask
 from mdvio.frontend.weights import load_mdnet
-from mdvio.training.config import shared_data
+from mdvio.shared_data import shared_data
 
 GRID = np.round(np.arange(0.05, 1.0, 0.05), 2)
 

@@ -16,9 +16,10 @@ from mdvio.datasets.labelled.images import read_gray
 from mdvio.frontend.classifiers import MDNetClassifier
 from mdvio.frontend.two_view_inliers import sequence_inlier_ratios
 from mdvio.frontend.weights import load_mdnet
+from mdvio.shared_data import shared_data
 from mdvio.vio.tools.classify_images import list_images
 
-DEFAULT_IMAGES = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "camvid" / "val"
+DEFAULT_IMAGES = Path(shared_data("camvid", "val"))
 
 
 def main(argv: list[str]) -> int:

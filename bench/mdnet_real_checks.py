@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from mdvio.training.config import shared_data
+from mdvio.shared_data import shared_data
 from mdvio.vio.cli import main as vio
 
 

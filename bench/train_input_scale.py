@@ -18,13 +18,14 @@ from pathlib import Path
 import torch
 
 from mdvio.frontend.weights import load_mdnet
+from mdvio.shared_data import shared_data
 from mdvio.training.config import CONFIGS, get_config
 from mdvio.training.data import synthetic_frames
 from mdvio.training.evaluate import corner_cosine, segmentation_iou
 from mdvio.training.hardnet import load_hardnet
 from mdvio.training.matching import sequence_accuracy
 
-HPATCHES = Path(__file__).resolve().parents[2] / "shared" / "data" / "acceptance" / "hpatches_v_churchill"
+HPATCHES = Path(shared_data("acceptance", "hpatches_v_churchill"))
 
 
 def score(net, teacher, cfg, scale: float) -> dict:

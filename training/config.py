@@ -9,21 +9,14 @@ Every value can be overridden from `vio train` flags through `dataclasses.replac
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any, TypeVar
 
 from mdvio.errors import InvalidValueError, MdvioError
+from mdvio.shared_data import shared_data
 from mdvio.training.synthetic_source import SequenceSpec
 
 _STYLES = ("handheld", "car", "mav")
-
-
-def shared_data(*parts: str) -> str:
-    """A path under the project's shared data (`$MDVIO_SHARED_DATA`, default `../shared/data` beside the repo)."""
-    root = Path(os.environ.get("MDVIO_SHARED_DATA", Path(__file__).resolve().parents[3] / "shared" / "data"))
-    return str(root.joinpath(*parts))
 
 
 def _specs(worlds: tuple[str, ...], seeds: range, duration_s: float) -> tuple[SequenceSpec, ...]:
