@@ -31,6 +31,7 @@ from mdvio.backend.keyframes import KeyframePolicy
 from mdvio.backend.motion_belief import MotionBelief
 from mdvio.backend.motion_evidence import TrackMotionTest
 from mdvio.backend.recovery import FailureLog, divergence_reason
+from mdvio.backend.report import BackendReport
 from mdvio.backend.smart_factor_book import SmartFactorBook, Stamps
 from mdvio.backend.smoothed_output import SmoothedOutput, state_estimate, window_estimate
 from mdvio.backend.stillness import StillnessDetector
@@ -169,25 +170,29 @@ class VioEstimator:
         """Sequence time of each zero-velocity prior, s."""
         return self.stillness.zero_velocity_times_s
 
-    def report(self) -> dict:
+    def report(self) -> BackendReport:
         """Summary for report.json: keyframes, window, per-keyframe timing, init, failures."""
         stats = self.stats
-        return {
-            "keyframes": self.kf + 1,
-            **stats.keyframe_summary(),
-            "lag_s": self.cfg.window.lag_s,
-            "init_mode": stats.init_mode,
-            "init_t_s": None if stats.init_t_s is None else round(stats.init_t_s, 4),
-            "init_attempts_moving": self.initializer.attempts,
-            "zero_velocity_keyframes": self.stillness.n_zero_velocity,
-            "outlier_observations": self.book.n_outliers,
-            "smoothed_keyframes": self.output.n_smoothed,
-            "failures": self.failures.events,
-            "resets": self.failures.n_resets,
-            "frames_in_imu_gap": self.frames_in_imu_gap,
-            "initialized_at_end": self.initialized,
-            **({} if self.belief is None else {"motion_belief": self.belief.summary()}),
-        }
+        timing = stats.keyframe_summary()
+        return BackendReport(
+            keyframes=self.kf + 1,
+            window_keyframes_median=timing["window_keyframes_median"],
+            smart_factors_median=timing["smart_factors_median"],
+            backend_ms_median=timing["backend_ms_median"],
+            backend_ms_p95=timing["backend_ms_p95"],
+            lag_s=self.cfg.window.lag_s,
+            init_mode=stats.init_mode,
+            init_t_s=None if stats.init_t_s is None else round(stats.init_t_s, 4),
+            init_attempts_moving=self.initializer.attempts,
+            zero_velocity_keyframes=self.stillness.n_zero_velocity,
+            outlier_observations=self.book.n_outliers,
+            smoothed_keyframes=self.output.n_smoothed,
+            failures=list(self.failures.events),
+            resets=self.failures.n_resets,
+            frames_in_imu_gap=self.frames_in_imu_gap,
+            initialized_at_end=self.initialized,
+            motion_belief=None if self.belief is None else self.belief.summary(),
+        )
 
     # ------------------------------------------------------------------ start / reset
 

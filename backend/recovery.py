@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mdvio.backend.config import HealthConfig
+from mdvio.backend.report import BackendFailure
 
 log = logging.getLogger(__name__)
 
@@ -29,14 +30,14 @@ def divergence_reason(v_W: np.ndarray, bias_gyro: np.ndarray, bias_accel: np.nda
 class FailureLog:
     """Every failure the estimator detected, and what it did about it (for report.json)."""
 
-    events: list[dict] = field(default_factory=list)
+    events: list[BackendFailure] = field(default_factory=list)
 
     def record(self, t_s: float, kind: str, detail: str, action: str) -> None:
         """Log one failure at sequence time `t_s` (s) and the recovery `action` taken."""
         log.warning("backend failure at t=%.3f s: %s (%s) -> %s", t_s, kind, detail, action)
-        self.events.append({"t_s": round(t_s, 4), "kind": kind, "detail": detail[:200], "action": action})
+        self.events.append(BackendFailure(round(t_s, 4), kind, detail[:200], action))
 
     @property
     def n_resets(self) -> int:
         """How many times the smoother was restarted (after a solver failure) or re-initialised (divergence)."""
-        return sum(e["action"] in ("reset", "reinitialize") for e in self.events)
+        return sum(e.action in ("reset", "reinitialize") for e in self.events)

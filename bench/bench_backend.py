@@ -20,6 +20,7 @@ from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.datasets.track_file import bundled_eqvio_path, read_track_file
 from mdvio.eval.evaluate import evaluate
 from mdvio.eval.trajectory_io import read_trajectory
+from mdvio.json_record import to_json
 from mdvio.shared_data import shared_data
 from mdvio.vio.studies.backend_scenario import (
     FRONTEND_TRACKS,
@@ -42,7 +43,7 @@ def bench_eqvio() -> dict:
     wall = time.perf_counter() - tic
     traj = states_trajectory(states)
     gt = read_trajectory(GT_V101)
-    rep = est.report()
+    rep = to_json(est.report())
     return {
         "case": "eqvio_30s",
         "ate_se3_m": evaluate(gt, traj, align="se3")["ate"]["rmse"],
@@ -71,7 +72,7 @@ def bench_synthetic(duration_s: float, n_tracks: int, config: BackendConfig) -> 
     rows = []
     for name, kw in cases.items():
         run = run_synthetic(duration_s, config=config, **kw)
-        res, rep = run.result, run.est.report()
+        res, rep = run.result, to_json(run.est.report())
         rows.append(
             {
                 "case": f"{name}_{duration_s:.0f}s",

@@ -24,6 +24,7 @@ import yaml
 
 from mdvio.backend.config import BackendConfig
 from mdvio.errors import MdvioError
+from mdvio.json_record import to_json
 from mdvio.vio.config import PipelineConfig, apply_overrides
 from mdvio.vio.studies.backend_scenario import FRONTEND_TRACKS, KEYFRAME_RATES, run_synthetic
 
@@ -74,7 +75,7 @@ def main() -> int:
         still_s = STARTS[start]
         for seed in args.seeds:
             run = run_synthetic(args.duration, still_s, tracks, config=config, seed=seed)
-            rep = run.est.report()
+            rep = to_json(run.est.report())
             ate[start].append(run.result["ate"]["rmse"])
             smoothed[start].append(run.smoothed_result["ate"]["rmse"])
             row = {"start": start, "seed": seed, "ate_se3_m": round(ate[start][-1], 4)}

@@ -23,6 +23,7 @@ import numpy as np
 
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.json_record import to_json
 from mdvio.vio.config import load_config
 from mdvio.vio.pipeline.frame_loop import run_sequence
 from mdvio.vio.report.scoring import score_run
@@ -43,8 +44,8 @@ def run_one(sequence: Path, out: Path, judge: str, config_file: str | None) -> d
     """One `vio run` of `sequence` with the judgement `judge`; its score and the motion truth of what it used."""
     config = variant_config(load_config(config_file), parse_variant(f"mdnet-{judge}"))
     config.run.progress = False
-    report = run_sequence(sequence, out, config)
-    score = score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)
+    report = to_json(run_sequence(sequence, out, config))
+    score = to_json(score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth))
     frontend = report["frontend"]
     truth = frontend.get("kept_true_class", {})
     return {

@@ -19,6 +19,7 @@ import torch
 
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.json_record import to_json
 from mdvio.shared_data import shared_data
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline.frame_loop import run_sequence
@@ -30,8 +31,8 @@ REAL_EXCERPT = Path(shared_data("euroc_v101_micro"))
 def _run(sequence: Path, out: Path, classifier: str, descriptor: str) -> dict:
     config = PipelineConfig()
     config.run.classifier, config.frontend.descriptor, config.run.progress = classifier, descriptor, True
-    report = run_sequence(sequence, out, config)
-    report["score"] = score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)
+    report = to_json(run_sequence(sequence, out, config))
+    report["score"] = to_json(score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth))
     return report
 
 

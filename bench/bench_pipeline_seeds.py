@@ -20,6 +20,7 @@ import numpy as np
 
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.json_record import to_json
 from mdvio.vio.config import PipelineConfig, load_config
 from mdvio.vio.pipeline.frame_loop import run_sequence
 from mdvio.vio.report.scoring import score_run
@@ -47,10 +48,10 @@ def bench_config(args: argparse.Namespace) -> PipelineConfig:
 
 def run_one(sequence: Path, out: Path, config: PipelineConfig) -> dict:
     """One `vio run` with the bench's configuration; its se3/posyaw scores and the frontend's counts."""
-    report = run_sequence(sequence, out, config)
+    report = to_json(run_sequence(sequence, out, config))
     truth = open_euroc(sequence).groundtruth
-    score = score_run(out / "trajectory.txt", truth)
-    smoothed = score_run(out / "trajectory_smoothed.txt", truth)
+    score = to_json(score_run(out / "trajectory.txt", truth))
+    smoothed = to_json(score_run(out / "trajectory_smoothed.txt", truth))
     return {
         "ate_se3_m": round(score["se3"]["ate_rmse_m"], 4),
         "ate_posyaw_m": round(score["posyaw"]["ate_rmse_m"], 4),

@@ -29,12 +29,12 @@ def run():
 def test_eqvio_runs_without_reset_and_outputs_every_frame(run):
     tracks, est, states = run
     rep = est.report()
-    assert rep["resets"] == 0, rep["failures"]
-    assert rep["init_mode"] == "static"  # the MAV stands still for 5 s
+    assert rep.resets == 0, rep.failures
+    assert rep.init_mode == "static"  # the MAV stands still for 5 s
     first = next(i for i, f in enumerate(tracks.frames) if f.t_ns == states[0].t_ns)
     assert len(states) == len(tracks.frames) - first
-    assert rep["zero_velocity_keyframes"] >= 10  # the still start is detected from image flow, not only assumed
-    assert 200 <= rep["keyframes"] <= 400  # ~10 Hz over 30 s
+    assert rep.zero_velocity_keyframes >= 10  # the still start is detected from image flow, not only assumed
+    assert 200 <= rep.keyframes <= 400  # ~10 Hz over 30 s
 
 
 def test_eqvio_ate_against_v101_ground_truth(run):
@@ -75,7 +75,7 @@ def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
     est.add_imu(type(tracks.imu)(tracks.imu.t_ns[keep], tracks.imu.gyro[keep], tracks.imu.accel[keep]))
     states = [s for f in tracks.frames if f.t_ns >= t0 for s in est.add_frame(f)]
     rep = est.report()
-    assert rep["init_mode"] == "moving" and rep["init_t_s"] < 4.0 and rep["resets"] == 0, rep["failures"]
+    assert rep.init_mode == "moving" and rep.init_t_s < 4.0 and rep.resets == 0, rep.failures
     gt = read_trajectory(shared_path("acceptance", "euroc_v101_gt.txt"))
     traj = Trajectory.from_T(np.array([s.t_ns for s in states]) * 1e-9, np.stack([s.T_W_B for s in states]))
     se3 = evaluate(gt, traj, align="se3")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import jsonschema
 import numpy as np
 import pytest
 
@@ -11,6 +12,7 @@ from mdvio.datasets.track_file import bundled_eqvio_path
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.cli import main
 from mdvio.vio.pipeline.track_replay import run_track_file
+from mdvio.vio.report.run_report import report_schema
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +39,7 @@ def test_vio_run_writes_trajectory_and_report(eqvio_path, tmp_path, capsys):
     smoothed = read_trajectory(tmp_path / "trajectory_smoothed.txt")
     assert len(smoothed.t_s) == report["smoothed_poses_written"] == backend["keyframes"] > 200  # one per keyframe
     assert set(smoothed.t_s) <= set(traj.t_s)
+    jsonschema.validate(report, report_schema())  # a replay's report is a report too
 
 
 def test_interrupted_run_keeps_its_poses(eqvio_path, tmp_path):

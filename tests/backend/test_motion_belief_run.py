@@ -110,7 +110,7 @@ def test_the_belief_admits_static_tracks_that_look_movable_and_evicts_walkers_th
     assert walkers.mean() < 0.002
     parked = ~walkers & (used % 3 == 0)
     assert parked.sum() > 0  # static tracks that look movable and were seen with parallax earned their way in
-    summary = est.report()["motion_belief"]
+    summary = est.report().motion_belief
     assert summary["evicted"] > 0 and summary["admitted_on_evidence"] > 0
     assert ate <= runs["looks"][1]
 
@@ -119,4 +119,4 @@ def test_without_evidence_the_looks_decide_and_the_billboards_get_in(runs) -> No
     est, _, used = runs["looks"]
     assert (used >= WALKER_ID0).mean() > 0.005  # the static-looking walkers
     assert not np.any((used < WALKER_ID0) & (used % 3 == 0))  # no parked car
-    assert "motion_belief" not in est.report()
+    assert est.report().motion_belief is None

@@ -40,9 +40,9 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
     est.add_imu(sim.imu)
     states, smoothed = run_frames(est, frames)
 
-    failures = est.report()["failures"]
-    assert [f["action"] for f in failures] == ["reinitialize"]  # once, not a spiral of restarts
-    assert 6.0 < failures[0]["t_s"] < 7.5
+    failures = est.report().failures
+    assert [f.action for f in failures] == ["reinitialize"]  # once, not a spiral of restarts
+    assert 6.0 < failures[0].t_s < 7.5
     t_state = np.array([s.t_ns for s in states]) * 1e-9
     assert t_state[-1] > duration - 0.2  # poses go on to the end
     T_align = traj.T_W_B(t_state[0]) @ np.linalg.inv(states[0].T_W_B)
@@ -55,7 +55,7 @@ def test_accelerometer_knock_reinitialises_once_and_recovers():
     # The diverged window's keyframes get no smoothed pose (their estimates are what diverged); all others do.
     t_smoothed = np.array([s.t_ns for s in smoothed]) * 1e-9
     assert set(t_smoothed) <= set(t_state[[s.is_keyframe for s in states]])
-    lost = (t_smoothed > failures[0]["t_s"] - SYNTHETIC_CONFIG.window.lag_s + 0.2) & (t_smoothed <= failures[0]["t_s"])
+    lost = (t_smoothed > failures[0].t_s - SYNTHETIC_CONFIG.window.lag_s + 0.2) & (t_smoothed <= failures[0].t_s)
     assert not lost.any() and t_smoothed[-1] > duration - 0.2
 
 
@@ -66,10 +66,10 @@ def test_a_start_the_solver_rejects_is_a_logged_failure_not_a_crash():
     for f in frames:
         est.add_frame(f)
 
-    failures = est.report()["failures"]
-    assert failures and all(f["kind"] == "solver" and f["action"] == "reinitialize" for f in failures)
-    assert failures[0]["detail"].startswith("start: ")
-    assert not est.initialized and est.report()["init_mode"] is None  # no start was made, so none is reported
+    failures = est.report().failures
+    assert failures and all(f.kind == "solver" and f.action == "reinitialize" for f in failures)
+    assert failures[0].detail.startswith("start: ")
+    assert not est.initialized and est.report().init_mode is None  # no start was made, so none is reported
 
 
 def test_a_start_that_cannot_succeed_is_said_not_silent(caplog):
@@ -78,9 +78,9 @@ def test_a_start_that_cannot_succeed_is_said_not_silent(caplog):
     est, frames = _moving_walk(9.0, SYNTHETIC_CONFIG, TrackSimConfig(max_tracks=10))
     with caplog.at_level("WARNING", logger="mdvio.backend.initialization"):
         states = [s for f in frames for s in est.add_frame(f)]
-    assert states == [] and est.report()["init_attempts_moving"] >= WARN_EVERY_ATTEMPTS
+    assert states == [] and est.report().init_attempts_moving >= WARN_EVERY_ATTEMPTS
     said = [r.getMessage() for r in caplog.records if "no start yet" in r.getMessage()]
-    assert len(said) == est.report()["init_attempts_moving"] // WARN_EVERY_ATTEMPTS
+    assert len(said) == est.report().init_attempts_moving // WARN_EVERY_ATTEMPTS
     assert "1.5 s window share" in said[0] and "(15 needed" in said[0]
 
 
@@ -117,11 +117,11 @@ def test_a_solver_failure_resets_from_the_last_good_state():
         smoothed += est.pop_smoothed()
     smoothed += est.finish()
 
-    failures = est.report()["failures"]
-    assert [(f["kind"], f["action"]) for f in failures] == [("solver", "reset")]
-    assert failures[0]["t_s"] == pytest.approx(4.0, abs=0.15) and "Indeterminant" in failures[0]["detail"]
+    failures = est.report().failures
+    assert [(f.kind, f.action) for f in failures] == [("solver", "reset")]
+    assert failures[0].t_s == pytest.approx(4.0, abs=0.15) and "Indeterminant" in failures[0].detail
     t_state = np.array([s.t_ns for s in states]) * 1e-9
-    after_start = {f.t_ns for f in frames if f.t_ns * 1e-9 >= est.report()["init_t_s"]}
+    after_start = {f.t_ns for f in frames if f.t_ns * 1e-9 >= est.report().init_t_s}
     assert after_start <= {s.t_ns for s in states}  # a pose for every frame, the failed keyframe's too
     T_align = traj.T_W_B(t_state[0]) @ np.linalg.inv(states[0].T_W_B)
     err = [np.linalg.norm((T_align @ s.T_W_B)[:3, 3] - traj.T_W_B(s.t_ns * 1e-9)[:3, 3]) for s in states]
@@ -136,4 +136,4 @@ def test_finishing_before_initialization_gives_no_keyframes_and_no_error():
     est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE)
     assert not est.initialized
     assert est.finish() == []
-    assert est.report()["keyframes"] == 0
+    assert est.report().keyframes == 0

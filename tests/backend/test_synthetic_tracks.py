@@ -60,7 +60,7 @@ def test_exact_measurements_give_an_exact_trajectory():
     exact = TrackSimConfig(pixel_noise_px=0.0, max_tracks=50)
     run = run_synthetic(8.0, static_start_s=1.0, tracks=exact, noise_free=True)
     rep = run.est.report()
-    assert rep["init_mode"] == "static" and rep["resets"] == 0
+    assert rep.init_mode == "static" and rep.resets == 0
     # exact data: the bound sits just under what holding each IMU sample gives, so it guards the midpoint scheme
     assert run.result["ate"]["rmse"] < 0.015
 
@@ -94,15 +94,15 @@ def test_zero_velocity_only_while_still(static_run):
     # 1 px track noise gives a 1.7 px median flow when still: the flow test alone would fire while slowly moving
     # off, and a zero-velocity prior there costs real ATE; the IMU spread test keeps it to the still start.
     rep = static_run.est.report()
-    assert rep["zero_velocity_keyframes"] >= 8
+    assert rep.zero_velocity_keyframes >= 8
     assert max(static_run.est.zero_velocity_times_s) < 1.6  # the body starts moving at 1.5 s
 
 
 def test_static_start_with_noisy_tracks(static_run):
     rep = static_run.est.report()
-    assert rep["init_mode"] == "static" and rep["init_t_s"] == pytest.approx(0.5, abs=0.06)
+    assert rep.init_mode == "static" and rep.init_t_s == pytest.approx(0.5, abs=0.06)
     assert len(static_run.states) == len(static_run.frames) - 10  # every frame after the 0.5 s init window
-    assert rep["resets"] == 0
+    assert rep.resets == 0
     assert static_run.sim3_scale == pytest.approx(1.0, abs=0.01)  # a zero-velocity prior while moving pulls it off
     # the issue asks 0.05 m over 60 s (bench/bench_backend.py measures that); the bound here is about twice what
     # this 20 s run with the lean 50 tracks gives, so a regression trips it
@@ -123,8 +123,8 @@ def test_outlier_observations_are_rejected():
     run = run_synthetic(20.0, static_start_s=1.5, tracks=tracks)
     rep = run.est.report()
     n_obs = sum(len(f.track_ids) for f in run.frames) / 2  # ~ every second frame is a keyframe
-    assert rep["outlier_observations"] > 0.5 * 0.05 * n_obs  # most injected outliers are caught
-    assert rep["resets"] == 0
+    assert rep.outlier_observations > 0.5 * 0.05 * n_obs  # most injected outliers are caught
+    assert rep.resets == 0
     # rejected outliers cost little: about twice this run's error
     # (bench/bench_backend_seeds.py --outliers 0.05 --tracks 50 --keyframes 10hz measures it over seeds)
     assert run.result["ate"]["rmse"] < 0.11
@@ -134,8 +134,8 @@ def test_outlier_observations_are_rejected():
 def test_moving_start_by_visual_inertial_alignment():
     run = run_synthetic(20.0, tracks=DEFAULT_TRACKS)
     rep = run.est.report()
-    assert rep["init_mode"] == "moving" and rep["init_t_s"] == pytest.approx(1.5, abs=0.06)
-    assert rep["resets"] == 0
+    assert rep.init_mode == "moving" and rep.init_t_s == pytest.approx(1.5, abs=0.06)
+    assert rep.resets == 0
     # The scale and tilt come from the bundle-adjusted alignment of the first 1.5 s: a start that gets them wrong
     # spends the run paying for it (bench/bench_backend_seeds.py --starts moving --tracks 50 --keyframes 10hz).
     assert run.result["ate"]["rmse"] < 0.08
@@ -148,7 +148,7 @@ def test_moving_start_with_our_frontends_track_budget():
     # (bench/bench_backend_seeds.py --starts moving --keyframes 10hz measures it over 60 s and seeds)
     run = run_synthetic(20.0, tracks=FRONTEND_TRACKS)
     rep = run.est.report()
-    assert rep["init_mode"] == "moving" and rep["resets"] == 0
+    assert rep.init_mode == "moving" and rep.resets == 0
     assert run.result["ate"]["rmse"] < 0.04
     assert run.smoothed_result["ate"]["rmse"] < 0.03
 
@@ -161,7 +161,7 @@ def test_every_frame_a_keyframe_uses_the_independent_noise_of_the_frames_between
     full = run_synthetic(20.0, static_start_s=1.5, tracks=FRONTEND_TRACKS, config=FULL_RATE_CONFIG)
     tenth = run_synthetic(20.0, static_start_s=1.5, tracks=FRONTEND_TRACKS)
     rep = full.est.report()
-    assert rep["resets"] == 0 and rep["keyframes"] > 1.9 * tenth.est.report()["keyframes"]
+    assert rep.resets == 0 and rep.keyframes > 1.9 * tenth.est.report().keyframes
     assert full.result["ate"]["rmse"] < 0.035
     assert full.result["ate"]["rmse"] < 0.7 * tenth.result["ate"]["rmse"]
 
@@ -170,7 +170,7 @@ def test_every_frame_a_keyframe_uses_the_independent_noise_of_the_frames_between
 def test_stereo_gives_a_moving_start_its_scale():
     run = run_synthetic(20.0, tracks=DEFAULT_TRACKS, stereo=True)
     rep = run.est.report()
-    assert rep["init_mode"] == "moving" and rep["resets"] == 0
+    assert rep.init_mode == "moving" and rep.resets == 0
     assert sum(np.isfinite(f.xy_right).all(axis=1).sum() for f in run.frames) > 0.5 * len(run.frames) * 50
     # the right camera's rays fix each new track's depth, hence the scale (bench/bench_backend.py's stereo cases)
     assert run.result["ate"]["rmse"] < 0.09
@@ -182,7 +182,7 @@ def test_three_seconds_without_tracks_survive_on_imu():
     run = run_synthetic(20.0, static_start_s=1.5, tracks=TrackSimConfig(max_tracks=50, blackouts_s=((5.0, 8.0),)))
     rep = run.est.report()
     assert len(run.states) == len(run.frames) - 10  # poses straight through the blackout
-    assert rep["resets"] == 0, rep["failures"]  # integration_sigma keeps the IMU-only stretch solvable
+    assert rep.resets == 0, rep.failures  # integration_sigma keeps the IMU-only stretch solvable
     assert run.est.book.n_factors > 20  # tracks are back in the graph after the blackout
     # 3 s of the 24 m on the IMU alone; bench/bench_backend.py's blackout_3s case measures it over 60 s
     assert run.result["ate"]["rmse"] < 0.15

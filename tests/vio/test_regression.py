@@ -13,12 +13,15 @@ from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline.frame_loop import run_sequence
+from mdvio.vio.report.run_report import RunReport, Score
 from mdvio.vio.report.scoring import score_run
 
 pytestmark = pytest.mark.slow  # the second CI tier: minutes of training or whole runs
 
 
-def _run(tmp_path: Path, synth: SynthConfig, classifier: str = "none", motion_filter: bool = True) -> tuple[dict, dict]:
+def _run(
+    tmp_path: Path, synth: SynthConfig, classifier: str = "none", motion_filter: bool = True
+) -> tuple[RunReport, Score]:
     sequence = tmp_path / "seq"
     if not (sequence / "mav0").exists():
         generate_sequence(synth, sequence, progress=False)
@@ -35,30 +38,30 @@ def test_motion_filter_stops_the_crowd_dragging_the_pose(tmp_path):
     synth = SynthConfig("dynamic", seed=5, duration_s=12.0, static_start_s=1.0, camera_rate_hz=10.0, cityscapes_every=0)
     report_on, on = _run(tmp_path, synth, "oracle", motion_filter=True)
     report_off, off = _run(tmp_path, synth, "oracle", motion_filter=False)
-    assert report_on["frontend"]["filter_dropped"]["moving"] > 1000
+    assert report_on.frontend.filter_dropped["moving"] > 1000
     # a 12 s walk: several times this seed's error, so a regression trips it (bench/bench_pipeline.py runs 60 s)
-    assert on["se3"]["ate_rmse_m"] < 0.15
+    assert on.se3.ate_rmse_m < 0.15
     # The paper's claim as a margin: with the filter, at most a third of the error. Not more: the backend's Huber
     # landmarks shed part of what the crowd does on their own (`vio ablate`, variants mdnet-on,mdnet-off, at 60 s).
-    assert on["se3"]["ate_rmse_m"] < off["se3"]["ate_rmse_m"] / 3
+    assert on.se3.ate_rmse_m < off.se3.ate_rmse_m / 3
 
 
 def test_static_street_walk_ate(tmp_path):
     synth = SynthConfig("static", seed=2, duration_s=8.0, static_start_s=1.0, cityscapes_every=0)
     report, score = _run(tmp_path, synth)
-    assert report["backend"]["init_mode"] == "static" and report["backend"]["resets"] == 0
-    assert report["poses_written"] >= 150
+    assert report.backend.init_mode == "static" and report.backend.resets == 0
+    assert report.poses_written >= 150
     # 2 % of a 9 m walk with nothing moving: several times what it gives, so a regression trips it
-    assert score["se3"]["ate_rmse_m"] < 0.18
-    assert score["se3"]["path_length_m"] == pytest.approx(9.0, abs=0.5)
+    assert score.se3.ate_rmse_m < 0.18
+    assert score.se3.path_length_m == pytest.approx(9.0, abs=0.5)
 
 
 def test_loop_final_drift(tmp_path):
     # The ring street (155 m) in 20 s at a 10 Hz camera keeps the test short; the 90 s loop is in the benchmark.
     synth = SynthConfig("loop", seed=3, duration_s=20.0, static_start_s=1.0, camera_rate_hz=10.0, cityscapes_every=0)
     report, score = _run(tmp_path, synth)
-    assert report["backend"]["resets"] == 0
-    drift_percent = 100 * score["se3"]["final_drift_m"] / score["se3"]["path_length_m"]
-    assert score["se3"]["path_length_m"] > 140
+    assert report.backend.resets == 0
+    drift_percent = 100 * score.se3.final_drift_m / score.se3.path_length_m
+    assert score.se3.path_length_m > 140
     # far above the 1 % target, for 20 s at 10 Hz; bench/bench_pipeline.py --preset loop --duration 90 measures it
     assert drift_percent < 4.0

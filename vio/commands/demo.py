@@ -57,10 +57,11 @@ def run(args: argparse.Namespace) -> int:
     (out / "eval" / "eval.json").write_text(json.dumps(cmp.summary, indent=2) + "\n")
     plots = write_plots(cmp, out / "eval")
     print(format_table(cmp.summary))
-    print(f"\nsequence: {sequence} ({report['frames']} frames, dynamic street, seed {args.seed})")
+    print(f"\nsequence: {sequence} ({report.frames} frames, dynamic street, seed {args.seed})")
+    backend = report.backend_report
     print(
-        f"vio run:  {report['poses_written']} poses, real-time factor {report['realtime_factor']}, "
-        f"classifier {config.run.classifier}, init {report['backend']['init_mode']}"
+        f"vio run:  {report.poses_written} poses, real-time factor {report.realtime_factor}, "
+        f"classifier {config.run.classifier}, init {backend.init_mode if backend else 'none'}"
     )
     print(f"ATE RMSE (posyaw): {cmp.summary['ate']['rmse']:.3f} m over {cmp.summary['path_length_m']:.1f} m")
     smoothed = compare(gt, read_trajectory(out / "run" / "trajectory_smoothed.txt", "tum"), "posyaw", max_dt=0.005)

@@ -119,18 +119,22 @@ def run(args: argparse.Namespace) -> int:
         seq = open_sequence(sequence, _bag_topics(args, config.run.stereo))
     with staged_output(out, args.overwrite) as staging:
         report = run_input(sequence, staging, config, args.plot, seq)
-    backend = report["backend"]
-    print(
-        f"{report['poses_written']} poses -> {out / 'trajectory.txt'} ({report['smoothed_poses_written']} smoothed "
-        f"keyframes -> trajectory_smoothed.txt); init {backend['init_mode']} "
-        f"at {backend['init_t_s']} s, {backend['keyframes']} keyframes, backend {backend['backend_ms_median']} ms "
-        f"median, {backend['resets']} resets"
-        + (f", real-time factor {report['realtime_factor']}" if "realtime_factor" in report else "")
+    backend = report.backend_report
+    estimator = (
+        f"init {backend.init_mode} at {backend.init_t_s} s, {backend.keyframes} keyframes, backend "
+        f"{backend.backend_ms_median} ms median, {backend.resets} resets"
+        if backend is not None
+        else "the backend gave no report"
     )
-    for key, what in (("eval", "ATE RMSE vs the sequence's ground truth"), ("eval_smoothed", "  smoothed keyframes")):
-        score = report.get(key) or {}
-        if "se3" in score:
-            print(f"{what}: {score['se3']['ate_rmse_m']:.4f} m (se3), {score['posyaw']['ate_rmse_m']:.4f} m (posyaw)")
+    print(
+        f"{report.poses_written} poses -> {out / 'trajectory.txt'} ({report.smoothed_poses_written} smoothed "
+        f"keyframes -> trajectory_smoothed.txt); {estimator}"
+        + (f", real-time factor {report.realtime_factor}" if report.realtime_factor is not None else "")
+    )
+    for smoothed, what in ((False, "ATE RMSE vs the sequence's ground truth"), (True, "  smoothed keyframes")):
+        score = report.score(smoothed)
+        if score is not None:
+            print(f"{what}: {score.se3.ate_rmse_m:.4f} m (se3), {score.posyaw.ate_rmse_m:.4f} m (posyaw)")
     if args.plot:
         print(f"plot: {out / 'trajectory.png'}")
     return 0

@@ -26,6 +26,7 @@ import numpy as np
 
 from mdvio.backend.config import BackendConfig
 from mdvio.backend.estimator import VioEstimator
+from mdvio.backend.report import BackendReport, BackendUnavailable
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.errors import MdvioError
 from mdvio.types import FrameObservations, ImuBatch, StateEstimate
@@ -56,7 +57,7 @@ class FrameRequest:
 
 @dataclass(frozen=True)
 class ReportRequest:
-    """The estimator's report; answered with a dict."""
+    """The estimator's report; answered with a `BackendReport`."""
 
 
 @dataclass(frozen=True)
@@ -230,15 +231,15 @@ class BackendWorker:
         self._pending.popleft()
         return cast(BackendResult, self._payload(self._replies.popleft()))
 
-    def report(self, timeout_s: float = REPLY_TIMEOUT_S) -> dict:
+    def report(self, timeout_s: float = REPLY_TIMEOUT_S) -> BackendReport | BackendUnavailable:
         """The estimator's report (collect every pending frame first); says so when the child is gone or frames
         are still pending."""
         if self._pending:  # a run that failed while frames were in flight: its report must still be written
-            return {"unavailable": f"{len(self._pending)} frames still pending"}
+            return BackendUnavailable(f"{len(self._pending)} frames still pending")
         try:
-            return cast(dict, self._ask(ReportRequest(), timeout_s))
+            return cast(BackendReport, self._ask(ReportRequest(), timeout_s))
         except BackendUnavailableError as exc:
-            return {"unavailable": str(exc)}
+            return BackendUnavailable(str(exc))
 
     def finish(self, timeout_s: float = REPLY_TIMEOUT_S) -> list[StateEstimate]:
         """The smoothed states of the keyframes still in the window (collect every pending frame first); none when

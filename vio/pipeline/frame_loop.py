@@ -34,6 +34,7 @@ from mdvio.vio.report.filter_watch import FilterWatch
 from mdvio.vio.report.health import run_health
 from mdvio.vio.report.kept_true_class import KeptTrueClass
 from mdvio.vio.report.output import RunOutput
+from mdvio.vio.report.run_report import FrontendReport, RunReport
 from mdvio.vio.report.stage_times import StageTimes
 from mdvio.vio.report.verdict import run_verdict
 
@@ -187,7 +188,7 @@ class _Loop:
             self._write(self.backend.collect(self.wait_s))
         if time.perf_counter() - self.last_save > _REPORT_EVERY_S:
             self.drain()  # the report needs an idle backend
-            self.out.report.update(self.summary(self.duration_s))
+            self.measure(self.out.report, self.duration_s)
             self.out.save()
             self.last_save = time.perf_counter()
         self.prev_t_ns = t_ns
@@ -245,28 +246,31 @@ class _Loop:
         if states:
             self.bias_by_frame.append((self.n_collected - 1, states[-1].bias_gyro))
 
-    def summary(self, duration_s: float) -> dict:
-        """The report's measured part (stages, corners, backend, real-time factor)."""
+    def measure(self, report: RunReport, duration_s: float) -> None:
+        """Set the report's measured part (stages, corners, backend, real-time factor) as it stands now."""
         wall = self.out.elapsed_s()
         frontend = summarize(self.frame_stats) if self.frame_stats else {}
         frontend.pop("times_ms", None)
-        frontend["filter_dropped_share"] = round(self.filter_watch.dropped_share, 4)
-        frontend["track_length_frames"] = self.track_lengths.summary()
         used = self.used_per_frame
-        frontend["tracks_used_per_frame_mean"] = round(float(np.mean(used)), 1) if used else 0.0
-        if self.kept_true_class is not None:
-            frontend["kept_true_class"] = self.kept_true_class.summary()
         backend = self.backend.report(self.wait_s)
-        return {
-            "frames_processed": self.counts["frames_processed"],
-            "undecodable_images": self.counts["undecodable_image"],
-            "wrong_size_images": self.counts["wrong_size_image"],
-            "realtime_factor": round(duration_s / wall, 3) if wall > 0 else None,
-            "stages_ms": self.times.summary(),
-            "frontend": frontend,
-            "backend": backend,
-            "health": run_health(self.seq, self.counts, backend),
-        }
+        report.frames_processed = self.counts["frames_processed"]
+        report.undecodable_images = self.counts["undecodable_image"]
+        report.wrong_size_images = self.counts["wrong_size_image"]
+        report.realtime_factor = round(duration_s / wall, 3) if wall > 0 else None
+        report.stages_ms = self.times.summary()
+        report.frontend = (
+            FrontendReport(
+                **frontend,
+                filter_dropped_share=round(self.filter_watch.dropped_share, 4),
+                track_length_frames=self.track_lengths.summary(),
+                tracks_used_per_frame_mean=round(float(np.mean(used)), 1) if used else 0.0,
+                kept_true_class=None if self.kept_true_class is None else self.kept_true_class.summary(),
+            )
+            if frontend
+            else None
+        )
+        report.backend = backend
+        report.health = run_health(self.seq, self.counts, backend)
 
 
 def _sequence_duration_s(frames: list) -> float:
@@ -279,7 +283,7 @@ def run_sequence(
     config: PipelineConfig | None = None,
     seq: Sequence | None = None,
     observer: UsedTracksObserver | None = None,
-) -> dict:
+) -> RunReport:
     """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`.
     `seq`: the folder or bag already opened by the caller (it is then not read again); `observer`: told which
     tracks the estimator used on every frame (`vio classify --belief` draws them)."""
@@ -288,19 +292,18 @@ def run_sequence(
     pairs = _checked_pairs(seq, config)
     frames = [left for left, _ in pairs]
     duration = _sequence_duration_s(frames)
-    base = {
-        "sequence": str(sequence),
-        "frames": len(frames),
-        "sequence_duration_s": round(duration, 3),
-        "classifier": config.run.classifier,
-        "motion_filter": config.frontend.motion_filter,
-        "descriptor": config.frontend.descriptor,
-        "stereo": config.run.stereo,
-        "reader_warnings": dict(seq.warnings),
-        "timeshift_cam_imu_s": seq.cam0.timeshift_cam_imu_s,  # t_imu = t_cam + shift; trajectories are on the IMU clock
-    }
-    if seq.inputs:
-        base["inputs"] = dict(seq.inputs)
+    base = RunReport(
+        sequence=str(sequence),
+        frames=len(frames),
+        sequence_duration_s=round(duration, 3),
+        classifier=config.run.classifier,
+        motion_filter=config.frontend.motion_filter,
+        descriptor=config.frontend.descriptor,
+        stereo=config.run.stereo,
+        reader_warnings=dict(seq.warnings),
+        timeshift_cam_imu_s=seq.cam0.timeshift_cam_imu_s,  # t_imu = t_cam + shift; trajectories are on the IMU clock
+        inputs=dict(seq.inputs) if seq.inputs else None,
+    )
     with RunOutput(out_dir, base) as out:
         loop = _Loop(seq, config, out, duration, observer)
         frames_ahead = Prefetcher(pairs, load=load_pair)
@@ -320,9 +323,9 @@ def run_sequence(
             try:
                 loop.finish(interrupted)
             finally:
-                out.report.update(loop.summary(duration))
+                loop.measure(out.report, duration)
                 loop.backend.close()
-        out.report["poses_written"] = out.writer.count
+        out.report.poses_written = out.writer.count
         failure = run_verdict(out.report)
         if failure is not None:  # the report says why (status, failure_reason); the CLI prints it and exits 3
             raise failure

@@ -7,11 +7,12 @@ from pathlib import Path
 
 from mdvio.datasets.sequence import Sequence
 from mdvio.vio.config import PipelineConfig
+from mdvio.vio.report.run_report import RunReport
 
 
 def run_input(
     sequence: Path, out: Path, config: PipelineConfig, plot: bool = False, seq: Sequence | None = None
-) -> dict:
+) -> RunReport:
     """Run `sequence` into the folder `out` and return its report (also `out/report.json`). `seq`: the recording
     already opened (and its streams checked) by the caller; else a folder or a bag (its default topics) is opened
     here."""
@@ -28,19 +29,20 @@ def run_input(
     return run_track_file(sequence, out, config.backend, progress=config.run.progress)
 
 
-def _run_recording(sequence: Path, seq: Sequence, out: Path, config: PipelineConfig, plot: bool) -> dict:
+def _run_recording(sequence: Path, seq: Sequence, out: Path, config: PipelineConfig, plot: bool) -> RunReport:
+    from mdvio.json_record import to_json
     from mdvio.vio.pipeline.frame_loop import run_sequence
     from mdvio.vio.report.output import write_json_atomic
     from mdvio.vio.report.scoring import score_run
 
     report = run_sequence(sequence, out, config, seq)
     truth = seq.groundtruth
-    report["eval"] = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
-    report["eval_smoothed"] = score_run(out / "trajectory_smoothed.txt", truth)
+    report.eval = score_run(out / "trajectory.txt", truth, out / "trajectory.png" if plot else None)
+    report.eval_smoothed = score_run(out / "trajectory_smoothed.txt", truth)
     if plot and truth is None:
         from mdvio.eval.plots import plot_trajectory
         from mdvio.eval.trajectory_io import read_trajectory
 
         plot_trajectory(read_trajectory(out / "trajectory.txt", "tum"), out / "trajectory.png")
-    write_json_atomic(out / "report.json", report)
+    write_json_atomic(out / "report.json", to_json(report))
     return report

@@ -21,6 +21,7 @@ from mdvio.calib.imu_noise import ImuNoise
 from mdvio.datasets.track_file import read_track_file
 from mdvio.types import StateEstimate
 from mdvio.vio.report.output import RunOutput
+from mdvio.vio.report.run_report import RunReport
 
 log = logging.getLogger(__name__)
 
@@ -32,7 +33,7 @@ def run_track_file(
     imu_noise: ImuNoise = EUROC_IMU_NOISE,
     progress: bool = True,
     on_pose: Callable[[StateEstimate], None] | None = None,
-) -> dict:
+) -> RunReport:
     """Run the backend on a replay CSV; returns the report that is also saved as `out_dir/report.json`.
 
     The replay file carries no IMU datasheet, so `imu_noise` defaults to EuRoC's (the bundled file is EuRoC V1_01).
@@ -45,8 +46,12 @@ def run_track_file(
     focal_px = fx if fx == fx else NOMINAL_FOCAL_PX  # NaN: the file names no intrinsics
     estimator = VioEstimator(tracks.T_B_C, focal_px, imu_noise, config)
     estimator.add_imu(tracks.imu)
-    base = {"sequence": str(sequence), "frames": len(tracks.frames), "imu_noise": dataclasses.asdict(imu_noise)}
-    base["focal_px"] = focal_px  # calibration, not config: recorded beside it
+    base = RunReport(
+        sequence=str(sequence),
+        frames=len(tracks.frames),
+        imu_noise=dataclasses.asdict(imu_noise),
+        focal_px=focal_px,  # calibration, not config: recorded beside it
+    )
     with RunOutput(out_dir, base) as out:
         try:
             for frame in tqdm(tracks.frames, desc="vio run", unit="frame", disable=not progress, leave=False):
@@ -57,8 +62,8 @@ def run_track_file(
                 out.write_smoothed(estimator.pop_smoothed())
         finally:
             out.write_smoothed(estimator.finish())  # also on an interrupt: the window's estimates are sound
-            out.report["backend"] = estimator.report()
-            out.report["config"] = dataclasses.asdict(config)
+            out.report.backend = estimator.report()
+            out.report.config = dataclasses.asdict(config)
     report = out.report
-    log.info("wrote %d poses to %s", report["poses_written"], out_dir / "trajectory.txt")
+    log.info("wrote %d poses to %s", report.poses_written, out_dir / "trajectory.txt")
     return report

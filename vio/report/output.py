@@ -23,8 +23,10 @@ import numpy as np
 
 from mdvio.errors import EstimateFailedError, OutputError
 from mdvio.eval.trajectory_io import TumWriter
+from mdvio.json_record import to_json
 from mdvio.types import StateEstimate
 from mdvio.vio.interrupts import raise_interrupt
+from mdvio.vio.report.run_report import RunReport
 
 
 def write_json_atomic(path: Path, data: dict) -> None:
@@ -54,13 +56,13 @@ class RunOutput:
     """Context manager owning `out_dir/trajectory.txt`, `out_dir/trajectory_smoothed.txt` and `out_dir/report.json`
     for one run.
 
-    `report` is a dict the pipeline fills; `save()` may be called at any time (e.g. every few seconds) and is
-    called on exit whatever the cause, with `status` and `wall_s` set.
+    `report` is the run's report, which the pipeline fills; `save()` may be called at any time (e.g. every few
+    seconds) and is called on exit whatever the cause, with `status` and `wall_s` set.
     """
 
-    def __init__(self, out_dir: str | Path, report: dict | None = None) -> None:
+    def __init__(self, out_dir: str | Path, report: RunReport) -> None:
         self.out_dir = Path(out_dir)
-        self.report: dict = dict(report or {})
+        self.report = report
         self.writer = TumWriter(self.out_dir / "trajectory.txt")
         self.smoothed_writer = TumWriter(self.out_dir / "trajectory_smoothed.txt")
         self._tic = 0.0
@@ -84,7 +86,7 @@ class RunOutput:
         except OSError as err:
             raise OutputError(f"{err.filename or self.out_dir}: cannot write ({err.strerror})") from None
         self._tic = time.perf_counter()
-        self.report["status"] = "running"
+        self.report.status = "running"
         self._old_sigterm = signal.signal(signal.SIGTERM, raise_interrupt)
         try:
             self.save()
@@ -109,21 +111,21 @@ class RunOutput:
 
     def save(self) -> None:
         """Write the report as it stands now."""
-        self.report["poses_written"] = self.writer.count
-        self.report["smoothed_poses_written"] = self.smoothed_writer.count
-        self.report["wall_s"] = round(self.elapsed_s(), 3)
-        write_json_atomic(self.report_path, self.report)
+        self.report.poses_written = self.writer.count
+        self.report.smoothed_poses_written = self.smoothed_writer.count
+        self.report.wall_s = round(self.elapsed_s(), 3)
+        write_json_atomic(self.report_path, to_json(self.report))
 
     def __exit__(self, exc_type: type | None, exc: BaseException | None, tb: object) -> None:
         if exc_type is None:
-            self.report["status"] = "ok"
+            self.report.status = "ok"
         elif isinstance(exc, EstimateFailedError):
-            self.report["status"] = exc.status
-            self.report["failure_reason"] = exc.reason
+            self.report.status = exc.status
+            self.report.failure_reason = exc.reason
         elif issubclass(exc_type, KeyboardInterrupt):
-            self.report["status"] = "interrupted"
+            self.report.status = "interrupted"
         else:
-            self.report["status"] = f"crashed: {exc_type.__name__}: {exc}"
+            self.report.status = f"crashed: {exc_type.__name__}: {exc}"
         signal.signal(signal.SIGTERM, self._old_sigterm or signal.SIG_DFL)
         try:
             self._close_writers()

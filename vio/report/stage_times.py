@@ -9,6 +9,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from mdvio.timing import timed
+from mdvio.vio.report.run_report import StageTime
 
 
 class StageTimes:
@@ -33,16 +34,16 @@ class StageTimes:
         """Record a duration measured elsewhere (e.g. inside the frontend)."""
         self._ms[name].append(float(ms))
 
-    def summary(self) -> dict[str, dict[str, float]]:
-        """`{stage: {"median_ms", "p95_ms", "mean_ms", "total_s", "count"}}`."""
+    def summary(self) -> dict[str, StageTime]:
+        """Each stage's median, p95 and mean milliseconds, total seconds and count."""
         out = {}
         for name, values in self._ms.items():
             v = np.asarray(values)
-            out[name] = {
-                "median_ms": round(float(np.median(v)), 3),
-                "p95_ms": round(float(np.percentile(v, 95)), 3),
-                "mean_ms": round(float(v.mean()), 3),
-                "total_s": round(float(v.sum()) / 1e3, 3),
-                "count": len(v),
-            }
+            out[name] = StageTime(
+                median_ms=round(float(np.median(v)), 3),
+                p95_ms=round(float(np.percentile(v, 95)), 3),
+                mean_ms=round(float(v.mean()), 3),
+                total_s=round(float(v.sum()) / 1e3, 3),
+                count=len(v),
+            )
         return out

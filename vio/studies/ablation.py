@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from mdvio.eval.errors import MdvioError
@@ -11,9 +10,10 @@ from mdvio.eval.trajectory import Trajectory
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.report.output import write_json_atomic
+from mdvio.vio.report.run_report import RunReport
 from mdvio.vio.studies.batch import run_jobs
 from mdvio.vio.studies.executors import Executor, InlineExecutor
-from mdvio.vio.studies.jobs import REPORT_FILE, Job
+from mdvio.vio.studies.jobs import REPORT_FILE, Job, read_run_report
 from mdvio.vio.studies.sequences import Sequence, sequence_kind
 from mdvio.vio.studies.variants import DESCRIPTORS, MOTION_VARIANTS, Variant, parse_variant, variant_config
 
@@ -38,25 +38,27 @@ def default_variants(sequence: str | Path) -> tuple[Variant, ...]:
     return tuple(v for v in VARIANTS if has_truth or v.classifier != "motion-oracle")
 
 
-def _row(variant: Variant, report: dict, cmp: Comparison | None, error: str | None) -> dict:
-    frontend = report.get("frontend", {})
-    truth = frontend.get("kept_true_class", {})
+def _row(variant: Variant, status: str, report: RunReport | None, cmp: Comparison | None, error: str | None) -> dict:
+    """The variant's row: its score against the given ground truth beside the report's frontend figures."""
+    frontend = report.frontend if report is not None else None
+    backend = report.backend_report if report is not None else None
+    truth = (frontend.kept_true_class if frontend is not None else None) or {}
     return {
         "variant": variant.name,
         "motion_filter": variant.motion_filter,
         "descriptor": variant.descriptor,
-        "status": report.get("status"),
+        "status": status,
         "ate_rmse_m": None if cmp is None else cmp.summary["ate"]["rmse"],
         "final_drift_m": None if cmp is None else cmp.summary["final_drift_m"],
         "path_length_m": None if cmp is None else cmp.summary["path_length_m"],
         "eval_error": error,
-        "ransac_inlier_ratio": frontend.get("ransac_inlier_ratio_mean"),
-        "corners_kept": frontend.get("corners_kept"),
-        "corners_dropped": frontend.get("filter_dropped"),
-        "poses": report.get("poses_written"),
-        "realtime_factor": report.get("realtime_factor"),
-        "resets": report.get("backend", {}).get("resets"),
-        "tracks_per_frame": frontend.get("tracks_per_frame_mean"),
+        "ransac_inlier_ratio": None if frontend is None else frontend.ransac_inlier_ratio_mean,
+        "corners_kept": None if frontend is None else frontend.corners_kept,
+        "corners_dropped": None if frontend is None else frontend.filter_dropped,
+        "poses": None if report is None else report.poses_written,
+        "realtime_factor": None if report is None else report.realtime_factor,
+        "resets": None if backend is None else backend.resets,
+        "tracks_per_frame": None if frontend is None else frontend.tracks_per_frame_mean,
         "used_moving_now": truth.get("used_moving_now"),
         "static_movable_used": truth.get("static_movable_used"),
     }
@@ -95,12 +97,13 @@ def run_ablation(
     outcome = run_jobs(jobs, executor or InlineExecutor(), progress=False)
     rows, comparisons = [], {}
     for job, batch_row in zip(jobs, outcome.rows, strict=True):
-        if batch_row["status"] == "ok":
-            report = json.loads((job.out_dir / REPORT_FILE).read_text())
+        report = read_run_report(job.out_dir / REPORT_FILE) if batch_row["status"] == "ok" else None
+        if report is not None:
+            status = report.status
             cmp, error = _score(gt, job.out_dir / "trajectory.txt", align)
         else:
-            report, cmp, error = {"status": f"{batch_row['status']}: {batch_row['error']}"}, None, batch_row["error"]
-        rows.append(_row(job.variant, report, cmp, error))
+            status, cmp, error = f"{batch_row['status']}: {batch_row['error']}", None, batch_row["error"]
+        rows.append(_row(job.variant, status, report, cmp, error))
         if cmp is not None:
             comparisons[job.variant.name] = cmp
     write_json_atomic(out_dir / "ablation.json", {"sequence": str(sequence), "align": align, "rows": rows})

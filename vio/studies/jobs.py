@@ -18,6 +18,7 @@ from pathlib import Path
 from mdvio.errors import MdvioError
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.report.output import write_json_atomic
+from mdvio.vio.report.run_report import RunReport, ScoreError, read_report
 from mdvio.vio.studies.sequences import Sequence
 from mdvio.vio.studies.variants import Variant
 
@@ -56,10 +57,18 @@ def _read_json(path: Path) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def finished_report(job: Job) -> dict | None:
+def read_run_report(path: Path) -> RunReport | None:
+    """The report in the file `path`, or None when it is missing or is not a report (e.g. half written)."""
+    try:
+        return read_report(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def finished_report(job: Job) -> RunReport | None:
     """The report of the job's finished run in its folder, or None when it has to run (again)."""
-    report = _read_json(job.out_dir / REPORT_FILE)
-    if report is None or report.get("status") != "ok":
+    report = read_run_report(job.out_dir / REPORT_FILE)
+    if report is None or report.status != "ok":
         return None
     return report if _read_json(job.out_dir / JOB_FILE) == job.description() else None
 
@@ -111,7 +120,7 @@ def run_job_detached(job: Job, threads: int | None = None) -> tuple[dict, dict[s
     if REPORT_FILE in files:  # the report names the pair's own folder, not this worker's temporary one
         text = files[REPORT_FILE].decode()
         files[REPORT_FILE] = text.replace(json.dumps(str(folder))[1:-1], json.dumps(str(job.out_dir))[1:-1]).encode()
-        row = report_row(job, json.loads(files[REPORT_FILE])) if row["status"] == "ok" else row
+        row = report_row(job, read_report(files[REPORT_FILE].decode())) if row["status"] == "ok" else row
     return row, files
 
 
@@ -153,28 +162,27 @@ def _base_row(job: Job) -> dict:
     }
 
 
-def report_row(job: Job, report: dict) -> dict:
+def report_row(job: Job, report: RunReport) -> dict:
     """The row of a finished pair, from its report (ATE and final drift after se3 alignment)."""
     row = _base_row(job)
-    score = report.get("eval")
     note = None
-    if score is None:
+    if report.eval is None:
         note = "no ground truth"
-    elif "error" in score:
-        note = _one_line(str(score["error"]))
-    se3, posyaw = (score or {}).get("se3") or {}, (score or {}).get("posyaw") or {}
-    status = report.get("status")
+    elif isinstance(report.eval, ScoreError):
+        note = _one_line(report.eval.error)
+    score = report.score()
+    backend = report.backend_report
     row.update(
-        status="ok" if status == "ok" else "failed",
-        error=None if status == "ok" else _one_line(str(status)),
+        status="ok" if report.status == "ok" else "failed",
+        error=None if report.status == "ok" else _one_line(report.status),
         note=note,
-        ate_rmse_m=se3.get("ate_rmse_m"),
-        ate_posyaw_m=posyaw.get("ate_rmse_m"),
-        final_drift_m=se3.get("final_drift_m"),
-        realtime_factor=report.get("realtime_factor"),
-        resets=(report.get("backend") or {}).get("resets"),
-        poses=report.get("poses_written"),
-        frames=report.get("frames"),
-        wall_s=report.get("wall_s"),
+        ate_rmse_m=None if score is None else score.se3.ate_rmse_m,
+        ate_posyaw_m=None if score is None else score.posyaw.ate_rmse_m,
+        final_drift_m=None if score is None else score.se3.final_drift_m,
+        realtime_factor=report.realtime_factor,
+        resets=None if backend is None else backend.resets,
+        poses=report.poses_written,
+        frames=report.frames,
+        wall_s=report.wall_s,
     )
     return row

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from mdvio.backend.config import BackendConfig
+from mdvio.backend.report import BackendUnavailable
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.errors import MdvioError
 from mdvio.eval.trajectory_io import read_trajectory
@@ -33,7 +34,7 @@ def test_backend_process_gives_the_inline_trajectory(synthetic_dynamic_3s, tmp_p
     }
     process, inline = ((tmp_path / m / "trajectory.txt").read_text() for m in ("process", "inline"))
     assert process == inline and len(process.splitlines()) > 40  # bit-identical poses, most of the 61 frames
-    assert reports["process"]["backend"]["keyframes"] == reports["inline"]["backend"]["keyframes"] > 10
+    assert reports["process"].backend.keyframes == reports["inline"].backend.keyframes > 10
 
 
 def test_backend_errors_reach_the_caller_and_the_child_serves_on(synthetic_dynamic_3s):
@@ -48,7 +49,7 @@ def test_backend_errors_reach_the_caller_and_the_child_serves_on(synthetic_dynam
         worker.submit(FrameObservations(t_ns + 50_000_000, np.arange(3), np.zeros((3, 2))))
         states, ms, smoothed, _ = worker.collect()
         assert states == smoothed == [] and ms >= 0  # still before initialization: no pose, but the child answered
-        assert worker.report()["keyframes"] == 0
+        assert worker.report().keyframes == 0
     finally:
         worker.close()
     assert not worker._process.is_alive()
@@ -63,7 +64,7 @@ def test_a_killed_backend_is_an_error_not_a_hang(synthetic_dynamic_3s):
         worker._pending.append(None)  # as if a frame had been sent just before the child died
         with pytest.raises(MdvioError, match="backend process ended"):
             worker.collect()
-        assert worker.n_pending == 0 and "unavailable" in worker.report()
+        assert worker.n_pending == 0 and isinstance(worker.report(), BackendUnavailable)
         with pytest.raises(MdvioError, match="backend process ended"):
             worker.submit(FrameObservations(seq.frames(0)[0].t_ns, np.arange(3), np.zeros((3, 2))))
     finally:
@@ -76,9 +77,9 @@ def test_report_with_frames_in_flight_says_so(synthetic_dynamic_3s):
         seq.cam0.T_B_C, seq.cam0.camera.fx, seq.imu_sensor.noise, BackendConfig(), seq.imu, separate_process=False
     )
     worker.submit(FrameObservations(seq.frames(0)[0].t_ns, np.arange(3), np.zeros((3, 2))))
-    assert worker.report() == {"unavailable": "1 frames still pending"}  # a failed run's report is still written
+    assert worker.report() == BackendUnavailable("1 frames still pending")  # a failed run's report is still written
     worker.collect()
-    assert worker.report()["keyframes"] == 0
+    assert worker.report().keyframes == 0
 
 
 def test_a_hung_backend_is_stopped_not_waited_for(synthetic_dynamic_3s):
@@ -94,7 +95,7 @@ def test_a_hung_backend_is_stopped_not_waited_for(synthetic_dynamic_3s):
         assert 2.0 <= time.monotonic() - tic < 30.0 and worker.n_pending == 0
         worker._process.join(timeout=5)
         assert not worker._process.is_alive()
-        assert worker.report() == {"unavailable": "backend process was stopped"} and worker.finish() == []
+        assert worker.report() == BackendUnavailable("backend process was stopped") and worker.finish() == []
     finally:
         worker.close()
 
@@ -134,7 +135,7 @@ def test_an_interrupt_mid_message_keeps_the_pipe_in_step(synthetic_dynamic_3s, m
         assert worker.n_pending == 1  # the frame went whole (send), or its reply was read whole and kept (recv)
         worker.submit(obs[1])
         assert [worker.collect(timeout_s=10.0)[0] for _ in range(2)] == [[], []]  # both answered, in order
-        assert worker.report(timeout_s=10.0)["keyframes"] == 0
+        assert worker.report(timeout_s=10.0).keyframes == 0
     finally:
         worker.close()
 

@@ -3,12 +3,14 @@
 import json
 import shutil
 
+import jsonschema
 import numpy as np
 import pytest
 
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline.frame_loop import run_sequence
+from mdvio.vio.report.run_report import read_report, report_schema
 
 
 @pytest.fixture
@@ -31,7 +33,7 @@ def test_run_writes_poses_and_a_full_report(dynamic_seq, tmp_path):
     saved = json.loads((tmp_path / "report.json").read_text())
     assert saved["status"] == "ok" and saved["frames_processed"] == saved["frames"] == 61
     traj = read_trajectory(tmp_path / "trajectory.txt")
-    assert len(traj) == report["poses_written"] > 0
+    assert len(traj) == report.poses_written > 0
     assert np.all(np.diff(traj.t_s) > 0)
     assert {"decode", "mdnet", "fast", "tracking", "ransac", "backend"} <= set(saved["stages_ms"])
     for stage in ("decode", "fast", "tracking", "backend"):  # work on every frame (the oracle's mdnet stage may not)
@@ -42,19 +44,22 @@ def test_run_writes_poses_and_a_full_report(dynamic_seq, tmp_path):
     # The oracle sees the moving objects of the dynamic preset: the filter drops corners on them.
     assert saved["frontend"]["filter_dropped"]["moving"] > 0
     assert "motion_belief" not in saved["backend"]
+    # the file is what its schema (docs/report.schema.json) says, and reads back as the report the run returned
+    jsonschema.validate(saved, report_schema())
+    assert read_report((tmp_path / "report.json").read_text()) == report
 
 
 def test_with_motion_evidence_the_belief_decides_what_moves(dynamic_seq, tmp_path):
     config = _config()
     config.frontend.motion_evidence = True
-    saved = run_sequence(dynamic_seq, tmp_path, config)
+    report = run_sequence(dynamic_seq, tmp_path, config)
     # the frontend drops no corner as moving; the belief holds out the ones that look moving (parked cars too)
     # until their geometry lets them in, and evicts those whose geometry moves
-    assert saved["frontend"]["filter_dropped"]["moving"] == 0
-    belief = saved["backend"]["motion_belief"]
+    frontend, belief = report.frontend, report.backend.motion_belief
+    assert frontend.filter_dropped["moving"] == 0
     assert belief["evicted"] + belief["admitted_on_evidence"] > 0
-    assert 0 < saved["frontend"]["tracks_used_per_frame_mean"] < saved["frontend"]["tracks_per_frame_mean"]
-    assert 0.5 < saved["frontend"]["ransac_inlier_ratio_mean"] <= 1.0
+    assert 0 < frontend.tracks_used_per_frame_mean < frontend.tracks_per_frame_mean
+    assert 0.5 < frontend.ransac_inlier_ratio_mean <= 1.0
 
 
 def test_undecodable_and_missing_images_are_counted(dynamic_seq, tmp_path):
@@ -64,7 +69,7 @@ def test_undecodable_and_missing_images_are_counted(dynamic_seq, tmp_path):
     images[20].write_bytes(b"not a png")
     images[30].unlink()
     report = run_sequence(seq, tmp_path / "out", _config(max_frames=40))
-    assert report["status"] == "ok"
-    assert report["undecodable_images"] == 1
-    assert report["reader_warnings"] == {"cam0.missing_image": 1}
-    assert report["frames"] == 40 and report["frames_processed"] == 39  # the missing one is never listed
+    assert report.status == "ok"
+    assert report.undecodable_images == 1
+    assert report.reader_warnings == {"cam0.missing_image": 1}
+    assert report.frames == 40 and report.frames_processed == 39  # the missing one is never listed

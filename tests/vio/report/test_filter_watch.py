@@ -9,6 +9,7 @@ from mdvio.frontend.weights import default_weights_path
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline.frame_loop import run_sequence
 from mdvio.vio.report.filter_watch import FilterWatch
+from mdvio.vio.report.run_report import RunReport
 from tests.helpers import shared_path
 
 
@@ -33,7 +34,7 @@ def test_a_busy_but_plausible_street_does_not_warn():
     assert all(watch.check(_counts(1000, 300)) is None for _ in range(5))
 
 
-def _real_room(tmp_path, weights: str | None) -> dict:
+def _real_room(tmp_path, weights: str | None) -> RunReport:
     config = PipelineConfig()
     config.run.progress, config.run.weights = False, weights
     return run_sequence(shared_path("euroc_v101_micro"), tmp_path, config)
@@ -42,9 +43,9 @@ def _real_room(tmp_path, weights: str | None) -> dict:
 def test_shipped_mdnet_keeps_the_real_room_and_does_not_warn(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="mdvio.vio.pipeline.frame_loop"):
         report = _real_room(tmp_path, None)
-    frontend = report["frontend"]
-    assert frontend["filter_dropped_share"] < 0.25  # nothing in the room moves
-    assert frontend["tracks_per_frame_mean"] >= 120 and frontend["classified_frames"] <= frontend["frames"] / 3
+    frontend = report.frontend
+    assert frontend.filter_dropped_share < 0.25  # nothing in the room moves
+    assert frontend.tracks_per_frame_mean >= 120 and frontend.classified_frames <= frontend.frames / 3
     assert not any("the motion filter dropped" in r.message for r in caplog.records)
 
 
@@ -52,5 +53,5 @@ def test_shipped_mdnet_keeps_the_real_room_and_does_not_warn(tmp_path, caplog):
 def test_synthetic_only_weights_on_the_real_room_warn(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="mdvio.vio.pipeline.frame_loop"):
         report = _real_room(tmp_path, str(default_weights_path("cpu-hires")))
-    assert report["frontend"]["filter_dropped_share"] > 0.75  # out of their domain: nearly all called moving
+    assert report.frontend.filter_dropped_share > 0.75  # out of their domain: nearly all called moving
     assert sum("the motion filter dropped" in r.message for r in caplog.records) == 1

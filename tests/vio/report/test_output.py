@@ -10,6 +10,7 @@ import pytest
 from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.types import StateEstimate
 from mdvio.vio.report.output import RunOutput
+from mdvio.vio.report.run_report import RunReport
 from mdvio.vio.report.stage_times import StageTimes
 
 
@@ -20,7 +21,7 @@ def _state(k: int) -> StateEstimate:
 
 
 def _run(out_dir, stop) -> None:
-    with RunOutput(out_dir, {"frames": 10}) as out:
+    with RunOutput(out_dir, RunReport(sequence="test", frames=10)) as out:
         for k in range(5):
             out.write(_state(k))
         if stop is not None:
@@ -68,6 +69,6 @@ def test_stage_times_summary():
     with times.stage("backend"):
         pass
     summary = times.summary()
-    assert summary["fast"]["median_ms"] == 3.0 and summary["fast"]["count"] == 5
-    assert summary["fast"]["p95_ms"] == pytest.approx(np.percentile([1, 2, 3, 4, 100], 95))
-    assert summary["backend"]["count"] == 1 and times.current == "backend"
+    assert summary["fast"].median_ms == 3.0 and summary["fast"].count == 5
+    assert summary["fast"].p95_ms == pytest.approx(np.percentile([1, 2, 3, 4, 100], 95))
+    assert summary["backend"].count == 1 and times.current == "backend"

@@ -193,8 +193,10 @@ def test_a_killed_worker_costs_only_a_rerun_of_its_pair(synthetic_dynamic_3s, tm
 
 
 def test_finished_pair_is_not_rerun_unless_its_config_changed(synthetic_dynamic_3s, tmp_path):
+    from mdvio.json_record import to_json
     from mdvio.vio.config import PipelineConfig
     from mdvio.vio.report.output import write_json_atomic
+    from mdvio.vio.report.run_report import RunReport
     from mdvio.vio.studies.batch import plan_jobs
     from mdvio.vio.studies.jobs import JOB_FILE, finished_report
     from mdvio.vio.studies.sequences import discover_sequences
@@ -203,15 +205,19 @@ def test_finished_pair_is_not_rerun_unless_its_config_changed(synthetic_dynamic_
     sequences, variants = discover_sequences(synthetic_dynamic_3s), parse_variants("orb-on")
     (job,) = plan_jobs(sequences, variants, tmp_path, PipelineConfig())
     job.out_dir.mkdir(parents=True)
-    write_json_atomic(job.out_dir / "report.json", {"status": "ok", "poses_written": 3})
+    write_json_atomic(
+        job.out_dir / "report.json", to_json(RunReport(sequence="s", frames=3, status="ok", poses_written=3))
+    )
     assert finished_report(job) is None  # no job file: the run did not get to its end
     write_json_atomic(job.out_dir / JOB_FILE, job.description())
-    assert finished_report(job) == {"status": "ok", "poses_written": 3}
+    assert finished_report(job) == RunReport(sequence="s", frames=3, status="ok", poses_written=3)
     other = PipelineConfig()
     other.backend.window.lag_s += 1.0
     (changed,) = plan_jobs(sequences, variants, tmp_path, other)
     assert changed.out_dir == job.out_dir and finished_report(changed) is None
-    write_json_atomic(job.out_dir / "report.json", {"status": "interrupted"})
+    write_json_atomic(job.out_dir / "report.json", {"status": "ok"})  # not a report: runs again
+    assert finished_report(job) is None
+    write_json_atomic(job.out_dir / "report.json", to_json(RunReport(sequence="s", frames=3, status="interrupted")))
     assert finished_report(job) is None
 
 

@@ -1,0 +1,51 @@
+"""The estimator's section of `report.json` (`VioEstimator.report()`): keyframes, window, per-keyframe timing,
+how it started, and every failure with what was done about it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from mdvio.json_record import doc, omitted
+
+
+@dataclass
+class BackendFailure:
+    """One failure the estimator detected and the recovery it took."""
+
+    t_s: float = field(metadata=doc("sequence time, s"))
+    kind: str = field(metadata=doc("solver | divergence | imu_gap | ..."))
+    detail: str = field(metadata=doc("what was seen (at most 200 characters)"))
+    action: str = field(metadata=doc("reset | reinitialize | restart initialization | ..."))
+
+
+@dataclass
+class BackendReport:
+    """The sliding-window estimator's run: keyframes, window, timing, start, failures."""
+
+    keyframes: int
+    window_keyframes_median: float
+    smart_factors_median: float
+    backend_ms_median: float
+    backend_ms_p95: float
+    lag_s: float
+    init_mode: str | None = field(metadata=doc("static | moving; null: never initialised"))
+    init_t_s: float | None = field(metadata=doc("sequence time of the first start, s"))
+    init_attempts_moving: int = field(metadata=doc("moving-start attempts"))
+    zero_velocity_keyframes: int = field(metadata=doc("keyframes given a zero-velocity prior"))
+    outlier_observations: int = field(metadata=doc("landmark observations the reprojection gate refused"))
+    smoothed_keyframes: int = field(metadata=doc("keyframes released with their smoothed pose"))
+    failures: list[BackendFailure] = field(metadata=doc("every failure, in order"))
+    resets: int = field(metadata=doc("restarts and re-initialisations"))
+    frames_in_imu_gap: int = field(metadata=doc("frames inside an IMU gap (no pose)"))
+    initialized_at_end: bool = field(metadata=doc("whether the estimator was running at the end"))
+    motion_belief: dict[str, Any] | None = field(
+        default=None, metadata=omitted("the motion belief's counts (when it is on)")
+    )
+
+
+@dataclass
+class BackendUnavailable:
+    """The backend gave no report: its process is gone or frames were still pending."""
+
+    unavailable: str
