@@ -31,7 +31,7 @@ from mdvio.backend.keyframes import KeyframePolicy
 from mdvio.backend.motion_belief import MotionBelief
 from mdvio.backend.motion_evidence import TrackMotionTest
 from mdvio.backend.recovery import FailureLog, divergence_reason
-from mdvio.backend.smart_factor_book import SmartFactorBook, Stamps
+from mdvio.backend.smart_factor_book import GraphEdits, SmartFactorBook, Stamps
 from mdvio.backend.smoothed_output import SmoothedOutput, state_estimate, window_estimate
 from mdvio.backend.stillness import StillnessDetector
 from mdvio.backend.window_priors import WindowPriors
@@ -47,6 +47,20 @@ NOMINAL_FOCAL_PX = 460.0
 
 def _bias(bias_gyro: np.ndarray, bias_accel: np.ndarray) -> gtsam.imuBias.ConstantBias:
     return gtsam.imuBias.ConstantBias(np.asarray(bias_accel, float), np.asarray(bias_gyro, float))
+
+
+def _apply_edits(
+    edits: list[GraphEdits], graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, stamps: Stamps
+) -> list[int]:
+    """Add the book's `edits` to this update's `graph`, `values` and `stamps`, one after the other (a later edit's
+    stamp of a key wins); returns the smoother indices of the factors they remove."""
+    remove: list[int] = []
+    for edit in edits:
+        graph.push_back(edit.factors)
+        values.insert(edit.values)
+        stamps.update(edit.stamps)
+        remove += edit.remove_indices
+    return remove
 
 
 class VioEstimator:
@@ -371,7 +385,7 @@ class VioEstimator:
         self.output.release(leaving, self.estimate)
         for i in leaving:
             del self.kf_t_s[i]
-        remove = self.book.landmark_leaving(k_oldest, self.estimate, graph, values, stamps, self.kf_t_s)
+        landmarks = self.book.landmark_leaving(k_oldest, self.estimate, self.kf_t_s)
         self.book.drop_keyframes_before(k_oldest)
         poses = {i: self.estimate.atPose3(X(i)).matrix() for i in window if self.estimate.exists(X(i))}
         poses[k] = predicted.pose().matrix()
@@ -379,7 +393,9 @@ class VioEstimator:
             obs = self._judge_motion(k, k_oldest, obs, poses)
         self.admitted_ids = obs.track_ids
         self.book.add_observations(k, obs.track_ids, obs.xy, obs.xy_right)
-        self.book.extend_landmarks(k, poses[k], self.estimate, values, graph, stamps, self.kf_t_s[k])
+        # The landmarks made just now are not in the estimate yet: `landmarks.values` holds them.
+        seen = self.book.extend_landmarks(k, poses[k], self.estimate, landmarks.values, self.kf_t_s[k])
+        remove = _apply_edits([landmarks, seen], graph, values, stamps)
         plan = self.book.plan(poses)
         remove += plan.remove_indices
         prior_added = self.priors.add_oldest_pose(graph, k_oldest, self.estimate, remove)

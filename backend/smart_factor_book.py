@@ -59,6 +59,19 @@ class TrackRecord:
 
 
 @dataclass
+class GraphEdits:
+    """What the book asks one smoother update to add and remove; the estimator applies it to its own graph.
+
+    The book builds these in containers of its own, never in the estimator's, so the estimator edits its update in
+    one place. It must add `factors` in their order: the solver's result depends on factor order."""
+
+    factors: gtsam.NonlinearFactorGraph = field(default_factory=gtsam.NonlinearFactorGraph)
+    values: gtsam.Values = field(default_factory=gtsam.Values)
+    stamps: Stamps = field(default_factory=dict)  # key -> time (s); overrides an earlier edit's stamp of a key
+    remove_indices: list[int] = field(default_factory=list)  # smoother indices of the factors to remove
+
+
+@dataclass
 class FactorPlan:
     """What one smoother update changes: new factors (in graph order), their tracks, and indices to remove."""
 
@@ -135,24 +148,25 @@ class SmartFactorBook:
             if not rec.obs and rec.factor_index is None and not rec.landmark:
                 del self.tracks[tid]
 
-    def landmark_leaving(
-        self,
-        keyframe: int,
-        values: gtsam.Values,
-        graph: gtsam.NonlinearFactorGraph,
-        new_values: gtsam.Values,
-        stamps: Stamps,
-        kf_t_s: dict[int, float],
-    ) -> list[int]:
-        """Turn the factors covering a keyframe older than `keyframe` into landmarks and return their indices (to
-        remove): `L(track)` at the DLT point for the poses `values`, stamped (`stamps`) with its newest keyframe's
-        time (`kf_t_s`), into `new_values`, and one projection factor per observation into `graph`. Nothing when
-        `keep_leaving_tracks` is off (those factors are then shortened by `plan`)."""
+    def landmark_leaving(self, keyframe: int, values: gtsam.Values, kf_t_s: dict[int, float]) -> GraphEdits:
+        """Turn the factors covering a keyframe older than `keyframe` into landmarks.
+
+        Args:
+            keyframe: the oldest keyframe that stays in the window.
+            values: the current estimate (read only): the poses the landmarks are triangulated at.
+            kf_t_s: keyframe index -> time (s), to stamp each landmark with its newest keyframe's time.
+
+        Returns:
+            Per landmark, in track order: `L(track)` at the DLT point with its stamp, one projection factor per
+            observation, and the index of the smart factor it replaces to remove. Empty when `keep_leaving_tracks`
+            is off (those factors are then shortened by `plan`).
+        """
+        edits = GraphEdits()
         leaving = {
             t: r for t, r in self.tracks.items() if r.factor_index is not None and r.factor_slots[0][0] < keyframe
         }
         if not self.config.keep_leaving_tracks or not leaving:
-            return []
+            return edits
         recs = list(leaving.values())
         keyframes = {k for r in recs for k, _ in r.factor_slots}
         T_C_W = self._camera_poses({k: values.atPose3(X(k)).matrix() for k in keyframes})
@@ -162,22 +176,21 @@ class SmartFactorBook:
         # Low parallax stays shortened: its depth is too poorly known to start a landmark from.
         parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, mask) * self.focal_px
         ok &= np.all((z > 0) | ~mask, axis=1) & (parallax_px >= self.config.keep_min_parallax_px)
-        remove: list[int] = []
         for (tid, rec), good, p in zip(leaving.items(), ok, p_W, strict=True):
             if not good or not self._settled(rec, values):
                 continue
             assert rec.factor_index is not None, "leaving holds only tracks with a factor"
-            new_values.insert(L(tid), gtsam.Point3(*p))
-            stamps[L(tid)] = max(kf_t_s.get(k, -np.inf) for k, _ in rec.factor_slots)
+            edits.values.insert(L(tid), gtsam.Point3(*p))
+            edits.stamps[L(tid)] = max(kf_t_s.get(k, -np.inf) for k, _ in rec.factor_slots)
             for slot in rec.factor_slots:
-                graph.add(self._projection(rec.xy(slot), slot, tid))
-            remove.append(rec.factor_index)
+                edits.factors.add(self._projection(rec.xy(slot), slot, tid))
+            edits.remove_indices.append(rec.factor_index)
             rec.obs.clear()
             rec.obs_right.clear()
             rec.outliers.clear()
             rec.factor_index, rec.factor_slots, rec.dirty, rec.landmark = None, (), False, True
-        self.n_landmarks += len(remove)
-        return remove
+        self.n_landmarks += len(edits.remove_indices)
+        return edits
 
     def _settled(self, rec: TrackRecord, values: gtsam.Values) -> bool:
         """Whether the track's factor is small at `values`: an unsettled landmark drags the window's poses."""
@@ -200,36 +213,40 @@ class SmartFactorBook:
         )
 
     def extend_landmarks(
-        self,
-        keyframe: int,
-        T_W_B: np.ndarray,
-        estimate: gtsam.Values,
-        new_values: gtsam.Values,
-        graph: gtsam.NonlinearFactorGraph,
-        stamps: Stamps,
-        t_s: float,
-    ) -> None:
-        """The observations of landmark tracks at `keyframe` (body pose `T_W_B`, time `t_s`) become projection
-        factors on `L(track)` (into `graph`, the landmark restamped in `stamps`), gated against the landmark's
-        estimate (`estimate`, or `new_values` for one made in this update). A track whose landmark has left the
-        window starts over as a smart-factor track."""
+        self, keyframe: int, T_W_B: np.ndarray, estimate: gtsam.Values, made: gtsam.Values, t_s: float
+    ) -> GraphEdits:
+        """The observations of landmark tracks at `keyframe` become projection factors on `L(track)`, gated against
+        the landmark's estimate. A track whose landmark has left the window starts over as a smart-factor track.
+
+        Args:
+            keyframe: the new keyframe.
+            T_W_B: its body pose (4x4).
+            estimate: the current estimate (read only).
+            made: the landmarks made in this same update, not yet in `estimate` (`landmark_leaving`'s values; read
+                only).
+            t_s: the keyframe's time (s): each landmark it sees is restamped with it.
+
+        Returns:
+            The inlier observations' projection factors and their landmarks' new stamps.
+        """
+        edits = GraphEdits()
         seen: list[tuple[int, int, np.ndarray, np.ndarray]] = []  # (track, camera, xy, landmark point)
         for tid in [t for t, r in self.tracks.items() if r.landmark]:
             rec, key = self.tracks[tid], L(tid)
-            if not (new_values.exists(key) or estimate.exists(key)):  # marginalised with its last keyframe
+            if not (made.exists(key) or estimate.exists(key)):  # marginalised with its last keyframe
                 rec.landmark = False
                 if not rec.obs:
                     del self.tracks[tid]
                 continue
             if keyframe not in rec.obs:
                 continue
-            p_W = np.asarray(new_values.atPoint3(key) if new_values.exists(key) else estimate.atPoint3(key))
+            p_W = np.asarray(made.atPoint3(key) if made.exists(key) else estimate.atPoint3(key))
             views = ((0, rec.obs[keyframe]), (1, rec.obs_right.get(keyframe)))
             seen += [(tid, cam, xy, p_W) for cam, xy in views if xy is not None]
             rec.obs.clear()
             rec.obs_right.clear()
         if not seen:
-            return
+            return edits
         # All of the keyframe's landmark observations gated in one batch, as `_usable_slots` gates the tracks.
         T_C_W = self._camera_poses({keyframe: T_W_B})
         poses = np.stack([T_C_W[(keyframe, cam)] for _, cam, _, _ in seen])[:, None]
@@ -239,10 +256,11 @@ class SmartFactorBook:
         self.n_outliers += int((~inlier).sum())
         for (tid, cam, obs_xy, _), good in zip(seen, inlier, strict=True):
             if good:
-                graph.add(self._projection(obs_xy, (keyframe, cam), tid))
-                stamps[L(tid)] = t_s
+                edits.factors.add(self._projection(obs_xy, (keyframe, cam), tid))
+                edits.stamps[L(tid)] = t_s
             else:
                 self.rejected[tid] = self.rejected.get(tid, 0) + 1
+        return edits
 
     def plan(self, T_W_B: dict[int, np.ndarray]) -> FactorPlan:
         """The factor changes that bring the graph in line with the current observations.

@@ -6,7 +6,7 @@ from gtsam.symbol_shorthand import L, X
 
 from mdvio.backend.config import VisionConfig
 from mdvio.backend.estimator import NOMINAL_FOCAL_PX
-from mdvio.backend.smart_factor_book import SmartFactorBook
+from mdvio.backend.smart_factor_book import GraphEdits, SmartFactorBook
 
 P_W = np.array([0.5, -0.2, 5.0])  # one point 5 m ahead of a camera sliding sideways
 
@@ -39,21 +39,21 @@ def _values(shift_of_pose_2: float) -> gtsam.Values:
     return values
 
 
-def _to_landmark(book: SmartFactorBook, values: gtsam.Values):
-    graph, new_values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
-    removed = book.landmark_leaving(1, values, graph, new_values, stamps, {0: 0.0, 1: 0.1, 2: 0.2, 3: 0.3})
-    return removed, graph, new_values, stamps
+def _to_landmark(book: SmartFactorBook, values: gtsam.Values) -> GraphEdits:
+    edits = book.landmark_leaving(1, values, {0: 0.0, 1: 0.1, 2: 0.2, 3: 0.3})
+    assert values.size() == 4  # the estimate is only read
+    return edits
 
 
 def test_settled_factor_becomes_a_landmark_with_the_leaving_keyframe():
     book = _book_with_one_factor()
-    removed, graph, new_values, stamps = _to_landmark(book, _values(0.0))
-    assert removed == [0] and book.n_landmarks == 1 and book.tracks[7].landmark
-    assert graph.size() == 4  # one projection factor per observation, on X(k) and L(7)
-    assert set(graph.at(3).keys()) == {X(3), L(7)}
-    np.testing.assert_allclose(new_values.atPoint3(L(7)), P_W, atol=1e-6)  # the DLT point
-    assert stamps == {L(7): 0.3}  # stamped with its newest keyframe: marginalised when that leaves
-    assert graph.error(_merged(new_values, _values(0.0))) < 1e-9  # exact observations: zero error
+    edits = _to_landmark(book, _values(0.0))
+    assert edits.remove_indices == [0] and book.n_landmarks == 1 and book.tracks[7].landmark
+    assert edits.factors.size() == 4  # one projection factor per observation, on X(k) and L(7)
+    assert set(edits.factors.at(3).keys()) == {X(3), L(7)}
+    np.testing.assert_allclose(edits.values.atPoint3(L(7)), P_W, atol=1e-6)  # the DLT point
+    assert edits.stamps == {L(7): 0.3}  # stamped with its newest keyframe: marginalised when that leaves
+    assert edits.factors.error(_merged(edits.values, _values(0.0))) < 1e-9  # exact observations: zero error
 
 
 def _merged(a: gtsam.Values, b: gtsam.Values) -> gtsam.Values:
@@ -65,33 +65,39 @@ def _merged(a: gtsam.Values, b: gtsam.Values) -> gtsam.Values:
 def test_unsettled_factor_is_shortened_not_made_a_landmark():
     book = _book_with_one_factor()
     # pose 2 off by 5 cm: ~4.6 px of reprojection error at 460 px, far from settled at 2 px sigma
-    removed, graph, new_values, _ = _to_landmark(book, _values(0.05))
-    assert removed == [] and graph.size() == 0 and new_values.size() == 0
+    edits = _to_landmark(book, _values(0.05))
+    assert edits.remove_indices == [] and edits.factors.size() == 0 and edits.values.size() == 0
     assert book.n_landmarks == 0 and book.tracks[7].factor_index == 0 and not book.tracks[7].landmark
 
 
 def test_landmark_takes_later_observations_and_gates_outliers():
     book = _book_with_one_factor()
-    _, _, new_values, _ = _to_landmark(book, _values(0.0))
-    estimate = _merged(new_values, _values(0.0))
+    estimate = _merged(_to_landmark(book, _values(0.0)).values, _values(0.0))
     book.add_observations(4, np.array([7]), _xy(4))
-    graph, stamps = gtsam.NonlinearFactorGraph(), {}
-    book.extend_landmarks(4, _pose(4), estimate, gtsam.Values(), graph, stamps, 0.4)
-    assert graph.size() == 1 and stamps == {L(7): 0.4} and book.n_outliers == 0
+    edits = book.extend_landmarks(4, _pose(4), estimate, gtsam.Values(), 0.4)
+    assert edits.factors.size() == 1 and edits.stamps == {L(7): 0.4} and book.n_outliers == 0
+    assert edits.values.size() == 0 and edits.remove_indices == []
     book.add_observations(5, np.array([7]), _xy(5, P_W + [0.1, 0.0, 0.0]))  # 10 cm off at 5 m: ~9 px
-    graph, stamps = gtsam.NonlinearFactorGraph(), {}
-    book.extend_landmarks(5, _pose(5), estimate, gtsam.Values(), graph, stamps, 0.5)
-    assert graph.size() == 0 and stamps == {} and book.n_outliers == 1
+    edits = book.extend_landmarks(5, _pose(5), estimate, gtsam.Values(), 0.5)
+    assert edits.factors.size() == 0 and edits.stamps == {} and book.n_outliers == 1
+
+
+def test_landmark_made_in_the_same_update_takes_that_keyframes_observation():
+    book = _book_with_one_factor()
+    made = _to_landmark(book, _values(0.0)).values  # not in the estimate until the update has run
+    book.add_observations(4, np.array([7]), _xy(4))
+    edits = book.extend_landmarks(4, _pose(4), _values(0.0), made, 0.4)
+    assert edits.factors.size() == 1 and set(edits.factors.at(0).keys()) == {X(4), L(7)}
+    assert edits.stamps == {L(7): 0.4} and book.tracks[7].landmark and made.size() == 1
 
 
 def test_track_whose_landmark_left_starts_a_new_factor():
     book = _book_with_one_factor()
     _to_landmark(book, _values(0.0))
     book.add_observations(4, np.array([7]), _xy(4))
-    graph = gtsam.NonlinearFactorGraph()
-    book.extend_landmarks(4, _pose(4), _values(0.0), gtsam.Values(), graph, {}, 0.4)  # no L(7) any more
+    edits = book.extend_landmarks(4, _pose(4), _values(0.0), gtsam.Values(), 0.4)  # no L(7) any more
     rec = book.tracks[7]
-    assert graph.size() == 0 and not rec.landmark and list(rec.obs) == [4] and rec.dirty
+    assert edits.factors.size() == 0 and not rec.landmark and list(rec.obs) == [4] and rec.dirty
 
 
 def test_track_budget_keeps_the_longest_lived_tracks():
