@@ -19,8 +19,6 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-import numpy as np
-
 from mdvio.errors import EstimateFailedError, OutputError
 from mdvio.eval.trajectory_io import TumWriter
 from mdvio.json_record import to_json
@@ -34,22 +32,12 @@ def write_json_atomic(path: Path, data: dict) -> None:
     temporary file left) when it cannot be written."""
     tmp = path.with_suffix(path.suffix + ".tmp")
     try:
-        tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+        tmp.write_text(json.dumps(to_json(data), indent=2) + "\n")
         os.replace(tmp, path)
     except OSError as err:
         with contextlib.suppress(OSError):
             tmp.unlink(missing_ok=True)
         raise OutputError(f"{path}: cannot write ({err.strerror})") from None
-
-
-def _json_default(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 class RunOutput:
