@@ -18,7 +18,8 @@ import torch
 
 from mdvio.classes import MOVING, NUM_CLASSES, STATIC, UNSTABLE, VOID
 from mdvio.errors import InputError
-from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px, fused_for_inference
+from mdvio.frontend.mdnet import MDNet, cell_offset_px, fused_for_inference
+from mdvio.frontend.mdnet_presets import STRIDE
 from mdvio.frontend.sampling import sample_descriptors, sample_map
 
 

@@ -25,7 +25,8 @@ from mdvio.frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, M
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
 from mdvio.frontend.fast import config_corners
-from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet
+from mdvio.frontend.mdnet import MDNet
+from mdvio.frontend.mdnet_presets import DEFAULT_PRESET, PRESETS
 from mdvio.frontend.motion_filter import FilterCounts, apply_motion_filter
 from mdvio.frontend.ransac import ransac_essential
 from mdvio.frontend.stereo import StereoRig, match_stereo

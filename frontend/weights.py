@@ -11,7 +11,8 @@ from pathlib import Path
 import torch
 
 from mdvio.errors import InputError, MdvioError
-from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS, MDNet, MDNetConfig, config_to_dict
+from mdvio.frontend.mdnet import MDNet, config_to_dict
+from mdvio.frontend.mdnet_presets import DEFAULT_PRESET, PRESETS, MDNetConfig
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 CHECKPOINT_FORMAT = "mdvio-mdnet"

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from mdvio.frontend.mdnet import STRIDE
+from mdvio.frontend.mdnet_presets import STRIDE
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,8 @@ import torch
 
 from mdvio.classes import NUM_CLASSES, VOID
 from mdvio.datasets.labelled.images import open_labelled, read_gray
-from mdvio.frontend.mdnet import DESCRIPTOR_DIM, STRIDE, cell_offset_px
+from mdvio.frontend.mdnet import DESCRIPTOR_DIM, cell_offset_px
+from mdvio.frontend.mdnet_presets import STRIDE
 from mdvio.frontend.sampling import sample_descriptors
 from mdvio.training.augment import PhotometricConfig, photometric, random_cell_crop
 from mdvio.training.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense

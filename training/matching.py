@@ -17,7 +17,8 @@ import torch
 from mdvio.errors import InputError
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import detect_fast
-from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px
+from mdvio.frontend.mdnet import MDNet, cell_offset_px
+from mdvio.frontend.mdnet_presets import STRIDE
 from mdvio.frontend.sampling import sample_descriptors
 from mdvio.training.data import to_tensor
 from mdvio.training.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense

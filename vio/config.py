@@ -19,7 +19,7 @@ import yaml
 from mdvio.backend.config import BackendConfig
 from mdvio.errors import InputError, InvalidValueError
 from mdvio.frontend.config import ClassifierName, FrontendConfig
-from mdvio.frontend.mdnet import DEFAULT_PRESET, PRESETS
+from mdvio.frontend.mdnet_presets import DEFAULT_PRESET, PRESETS
 from mdvio.text_files import read_text
 from mdvio.tunables import Tunables, describe, section, tunable
 
