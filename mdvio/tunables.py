@@ -132,13 +132,28 @@ def _problem(value: Any, hint: Any, limits: Limits | None) -> str | None:
     return None
 
 
+def _section_path(config: Any, name: str) -> str | None:
+    """`section.name` when one of `config`'s sections has a field `name` (a field that moved into it), else None."""
+    for f in dataclasses.fields(config):
+        sub = getattr(config, f.name, None)  # None: not set yet (in `__init__`)
+        if dataclasses.is_dataclass(sub) and name in {g.name for g in dataclasses.fields(sub)}:
+            return f"{f.name}.{name}"
+    return None
+
+
 class Tunables:
-    """Base of a config dataclass: a field's value is checked against its type and limits whenever it is set."""
+    """Base of a config dataclass: a field's value is checked against its type and limits whenever it is set, and
+    a name that is no field is refused."""
 
     def __setattr__(self, name: str, value: Any) -> None:
-        f = getattr(self, "__dataclass_fields__", {}).get(name)
+        fields = getattr(self, "__dataclass_fields__", None)
+        f = None if fields is None else fields.get(name)
         if f is not None:
             problem = _problem(value, _hints(type(self))[name], limits_of(f))
             if problem is not None:
                 raise InvalidValueError(f"{name}: {problem}")
+        elif fields is not None:
+            # set, a misspelt name or one that moved into a section would be a value nothing reads
+            moved = _section_path(self, name)
+            raise AttributeError(f"{type(self).__name__} has no field {name!r}" + (f": it is {moved}" if moved else ""))
         object.__setattr__(self, name, value)
