@@ -227,7 +227,7 @@ class BackendConfig(Tunables):
     stillness: StillnessConfig = section(StillnessConfig, "zero-velocity priors, static start")
     moving_start: MovingStartConfig = section(MovingStartConfig, "visual-inertial alignment of a moving start")
     health: HealthConfig = section(HealthConfig, "divergence checks, reset priors")
-    motion: MotionConfig = section(MotionConfig, "per-track motion belief (frontend.motion_evidence on)")
+    motion: MotionConfig = section(MotionConfig, "per-track motion belief (frontend.filter.motion_evidence on)")
 
     def __post_init__(self) -> None:
         if self.moving_start.init_window_s >= self.window.lag_s:

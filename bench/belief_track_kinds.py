@@ -87,7 +87,7 @@ def main() -> None:
 
     config = load_config(None)
     config.run.progress, config.run.max_frames, config.run.backend_process = False, args.frames, False
-    config.frontend.motion_evidence = True
+    config.frontend.filter.motion_evidence = True
     overrides: dict = {}
     for item in args.set:
         key, value = item.split("=", 1)

@@ -43,14 +43,18 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[21, 22, 23, 24])
     parser.add_argument("--duration", type=float, default=4.0, help="seconds of each street")
     parser.add_argument("--variants", default="orb-on,orb-off")
-    parser.add_argument("--classifier", default="oracle", help="run.classifier of every pair (mdnet: time MD-Net too)")
+    parser.add_argument(
+        "--classifier",
+        default="oracle",
+        help="frontend.classification.classifier of every pair (mdnet: time MD-Net too)",
+    )
     parser.add_argument("--config", default=None)
     parser.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "mdvio_bench_cache"))
     args = parser.parse_args()
     sequences = discover_sequences(streets(Path(args.cache), args.seeds, args.duration))
     variants = parse_variants(args.variants)
     config = load_config(args.config)
-    config.run.classifier = args.classifier
+    config.frontend.classification.classifier = args.classifier
     results = []
     for workers in args.workers:
         executor = LocalExecutor(workers)

@@ -22,7 +22,7 @@ import torch
 from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
-from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.config import FrontendConfig, replaced
 from mdvio.frontend.frontend import build_frontend, summarize
 from mdvio.frontend.mdnet import PRESETS, MDNet
 from mdvio.shared_data import shared_data
@@ -93,9 +93,14 @@ def bench_frontend(sequence: Path | None) -> dict:
         runs += [("oracle_filter_on", "oracle", "orb", True), ("oracle_filter_off", "oracle", "orb", False)]
     for name, classifier, descriptor, motion_filter in runs:
         # random MD-Net weights call everything non-static: time it with the filter off so tracks exist
-        config = FrontendConfig(descriptor=descriptor, motion_filter=motion_filter and classifier != "mdnet")
+        config = replaced(
+            FrontendConfig(),
+            classification={"classifier": classifier},
+            verification={"descriptor": descriptor},
+            filter={"motion_filter": motion_filter and classifier != "mdnet"},
+        )
         seed = 0 if classifier == "mdnet" else None
-        frontend = build_frontend(camera, config, classifier, labels_dir=labels, random_init_seed=seed)
+        frontend = build_frontend(camera, config, labels_dir=labels, random_init_seed=seed)
         stats = [frontend.process(t_ns, image)[1] for t_ns, image in frames]
         summary = summarize(stats)
         out[f"frontend_{name}"] = {

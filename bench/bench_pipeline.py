@@ -29,7 +29,8 @@ REAL_EXCERPT = Path(shared_data("euroc_v101_micro"))
 
 def _run(sequence: Path, out: Path, classifier: str, descriptor: str) -> dict:
     config = PipelineConfig()
-    config.run.classifier, config.frontend.descriptor, config.run.progress = classifier, descriptor, True
+    config.frontend.classification.classifier, config.frontend.verification.descriptor = classifier, descriptor
+    config.run.progress = True
     report = run_sequence(sequence, out, config)
     report["score"] = score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)
     return report

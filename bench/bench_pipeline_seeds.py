@@ -39,9 +39,9 @@ def bench_config(args: argparse.Namespace) -> PipelineConfig:
     config = load_config(args.config)
     config.run.progress = False
     if args.weights is not None:  # else the config file's, or the packaged default
-        config.run.weights = args.weights
-    config.frontend.descriptor = args.descriptor
-    config.frontend.motion_filter = args.motion_filter == "on"
+        config.frontend.classification.weights = args.weights
+    config.frontend.verification.descriptor = args.descriptor
+    config.frontend.filter.motion_filter = args.motion_filter == "on"
     return config
 
 
@@ -82,7 +82,7 @@ def main() -> int:
             print(json.dumps({"seed": seed} | row), flush=True)
     summary = {"mean_ate_se3_m": round(float(np.mean(ate)), 4), "median_ate_se3_m": round(float(np.median(ate)), 4)}
     summary["smoothed_mean_ate_se3_m"] = round(float(np.mean(smoothed)), 4)
-    weights = config.run.weights or "default"
+    weights = config.frontend.classification.weights or "default"
     print(json.dumps(summary | {"weights": weights, "config": args.config, "seeds": args.seeds}))
     return 0
 

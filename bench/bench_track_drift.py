@@ -20,7 +20,7 @@ from scipy.stats import rankdata
 
 from mdvio.datasets.synthetic.scene import SyntheticScene
 from mdvio.datasets.synthetic.sequence import SynthConfig, camera_stamps_ns, make_scene
-from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.config import FrontendConfig, replaced
 from mdvio.frontend.frontend import Frontend, build_frontend
 
 STATIC_LABEL = 2
@@ -123,7 +123,8 @@ def main() -> int:
     synth = SynthConfig("dynamic", seed=args.seed, duration_s=args.duration, static_start_s=1.0, cityscapes_every=0)
     scene = make_scene(synth)
     net = {"preset": args.preset} if args.preset else {}
-    frontend = build_frontend(scene.camera, FrontendConfig(), "mdnet", args.weights, input_scale=args.scale, **net)
+    classification = {"classifier": "mdnet", "weights": args.weights, "input_scale": args.scale, **net}
+    frontend = build_frontend(scene.camera, replaced(FrontendConfig(), classification=classification))
     probe = DriftProbe(frontend, scene)
     previous = None
     for t_ns in camera_stamps_ns(synth.resolved_duration_s(), synth.camera_rate_hz, synth.t0_ns):

@@ -1,5 +1,5 @@
 """Score MD-Net weights at several input scales: the network is fully convolutional, so the scale it runs at is a
-deployment choice (`vio run` config `run.mdnet_input_scale`), not fixed by training.
+deployment choice (`vio run` config `frontend.classification.input_scale`), not fixed by training.
 
 Usage: python bench/train_input_scale.py WEIGHTS TEACHER [--config fine] [--scales 0.5 0.75]
 At each scale: held-out IoU (per class and mean, percent) and the student-teacher cosine on the training config's

@@ -14,16 +14,17 @@ def config_corners(
     image: np.ndarray, config: FrontendConfig, max_features: int | None = None, mask: np.ndarray | None = None
 ) -> np.ndarray:
     """FAST corners of `image` as the frontend detects them under `config` (`max_features` None: the config's)."""
-    cap = config.max_features if max_features is None else max_features
-    return detect_fast(image, config.fast_threshold, cap, (config.grid_rows, config.grid_cols), config.border_px, mask)
+    det = config.detection
+    cap = det.max_features if max_features is None else max_features
+    return detect_fast(image, det.fast_threshold, cap, (det.grid_rows, det.grid_cols), det.border_px, mask)
 
 
 def detect_fast(
     image: np.ndarray,
-    threshold: int = _DEFAULT.fast_threshold,
-    max_features: int = _DEFAULT.max_features,
-    grid: tuple[int, int] = (_DEFAULT.grid_rows, _DEFAULT.grid_cols),
-    border_px: int = _DEFAULT.border_px,
+    threshold: int = _DEFAULT.detection.fast_threshold,
+    max_features: int = _DEFAULT.detection.max_features,
+    grid: tuple[int, int] = (_DEFAULT.detection.grid_rows, _DEFAULT.detection.grid_cols),
+    border_px: int = _DEFAULT.detection.border_px,
     mask: np.ndarray | None = None,
 ) -> np.ndarray:
     """FAST-9 corners with non-maximum suppression, spread over a `grid` (rows, cols) and capped.

@@ -22,7 +22,7 @@ import torch
 from mdvio.classes import MOVING
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.classifiers import Classifier, ImageAnalysis, LabelOracle, MDNetClassifier
-from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.config import FrontendConfig, InferenceConfig
 from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
 from mdvio.frontend.fast import config_corners
 from mdvio.frontend.mdnet import MDNet
@@ -121,9 +121,9 @@ class Frontend:
         needs_net = descriptor is not None and descriptor.name == "mdnet"
         if needs_net and not isinstance(classifier, MDNetClassifier) and descriptor_net is None:
             raise MdvioError("--descriptor mdnet needs MD-Net: use the mdnet classifier or give descriptor_net")
-        self.drop_rule = self.config.drop_rule if classifier is not None and classifier.probabilistic else None
-        if self.config.belief_decides:
-            self.drop_rule = self.config.unstable_only_rule
+        self.drop_rule = self.config.filter.drop_rule if classifier is not None and classifier.probabilistic else None
+        if self.config.filter.belief_decides:
+            self.drop_rule = self.config.filter.unstable_only_rule
         self.tracks = _Tracks()
         self.next_id = 0
         self.frame_index = 0
@@ -152,7 +152,7 @@ class Frontend:
         if self.prev_image is not None and len(self.tracks):
             self._track(image, R_Ccur_Cprev, stats, times_ms)
         need_detect = self._needs_detection()
-        every_n = self.config.classify_every_n
+        every_n = self.config.classification.classify_every_n
         due = every_n > 0 and self.frame_index - self.last_classified >= every_n
         if need_detect or (due and self.classifier is not None):
             self._classified_frame(t_ns, image, need_detect, stats, times_ms)
@@ -168,10 +168,10 @@ class Frontend:
                     self.tracks.uv,
                     xy,
                     self.stereo,
-                    cfg.stereo_win_px,
-                    cfg.klt_levels,
-                    cfg.stereo_fb_max_px,
-                    cfg.stereo_max_epipolar_px,
+                    cfg.stereo.stereo_win_px,
+                    cfg.tracking.klt_levels,
+                    cfg.stereo.stereo_fb_max_px,
+                    cfg.stereo.stereo_max_epipolar_px,
                 )
             stats.stereo_matched = int(np.isfinite(xy_right).all(axis=1).sum())
         self.tracks.age += 1
@@ -193,20 +193,20 @@ class Frontend:
         In a busy street the motion filter keeps the live count below the re-detect mark for long stretches;
         without the interval every frame would detect and so run MD-Net.
         """
-        cfg, n = self.config, self._budgeted_tracks()
-        if n < cfg.starved_ratio * cfg.max_features:
+        det, n = self.config.detection, self._budgeted_tracks()
+        if n < det.starved_ratio * det.max_features:
             return True
-        waited = self.frame_index - self.last_detected >= cfg.detect_interval_frames
-        return n < cfg.redetect_ratio * cfg.max_features and waited
+        waited = self.frame_index - self.last_detected >= det.detect_interval_frames
+        return n < det.redetect_ratio * det.max_features and waited
 
     def _budgeted_tracks(self) -> int:
         """The live tracks that count against `max_features`: with `motion_evidence`, those that look static (the
         appearance filter would keep them); the ones that look moving wait for the belief on top, so they never
         take the place of static corners."""
         cfg, probs = self.config, self.tracks.probs
-        if not cfg.belief_decides or probs is None or cfg.drop_moving_at is None:
+        if not cfg.filter.belief_decides or probs is None or cfg.filter.drop_moving_at is None:
             return len(self.tracks)
-        return int((probs[:, MOVING] < cfg.drop_moving_at).sum())
+        return int((probs[:, MOVING] < cfg.filter.drop_moving_at).sum())
 
     def _undistort(self, uv: np.ndarray) -> np.ndarray:
         """`(N, 2)` pixels -> `(N, 2)` normalised, also for N = 0."""
@@ -220,7 +220,7 @@ class Frontend:
         """KLT from the previous frame, then two-view RANSAC on the undistorted tracks."""
         cfg = self.config
         assert self.prev_image is not None, "_track runs from the second frame on"
-        prior = R_Ccur_Cprev if cfg.use_rotation_prior else None
+        prior = R_Ccur_Cprev if cfg.ransac.use_rotation_prior else None
         with timed(times_ms, "klt"):
             prev_xy = self._undistort(self.tracks.uv)
             predicted = self._predict(prev_xy, prior)
@@ -229,10 +229,10 @@ class Frontend:
                 image,
                 self.tracks.uv,
                 predicted,
-                cfg.klt_win_px,
-                cfg.klt_levels,
-                cfg.fb_max_px,
-                cfg.border_px / 2,
+                cfg.tracking.klt_win_px,
+                cfg.tracking.klt_levels,
+                cfg.tracking.fb_max_px,
+                cfg.detection.border_px / 2,
             )
         stats.klt_lost = int((~ok).sum())
         stats.tracked = int(ok.sum())
@@ -244,9 +244,9 @@ class Frontend:
             result = ransac_essential(
                 prev_xy,
                 cur_xy,
-                cfg.ransac_threshold_px / self.focal,
+                cfg.ransac.ransac_threshold_px / self.focal,
                 prior,
-                cfg.ransac_confidence,
+                cfg.ransac.ransac_confidence,
                 seed=self.frame_index,
             )
         if result.E is not None:
@@ -303,9 +303,9 @@ class Frontend:
         """Smooth the class probabilities of live tracks, re-apply the filter, verify descriptors."""
         cfg = self.config
         if analysis is not None and self.tracks.probs is not None:
-            a = cfg.prob_smoothing
+            a = cfg.classification.prob_smoothing
             self.tracks.probs = (1 - a) * self.tracks.probs + a * analysis.class_probs_at(self.tracks.uv)
-            keep, counts = apply_motion_filter(self.tracks.probs, cfg.motion_filter, self.drop_rule)
+            keep, counts = apply_motion_filter(self.tracks.probs, cfg.filter.motion_filter, self.drop_rule)
             stats.filter.add(counts)
             self.tracks.select(keep)
         if self.descriptor is None or not len(self.tracks):
@@ -314,11 +314,14 @@ class Frontend:
         assert self.tracks.desc is not None and self.tracks.desc_valid is not None
         desc, valid = self.descriptor.compute(image, self.tracks.uv, desc_analysis)
         both = valid & self.tracks.desc_valid
-        bound = self.descriptor.max_distance if cfg.descriptor_max_distance is None else cfg.descriptor_max_distance
+        verify = cfg.verification
+        bound = (
+            self.descriptor.max_distance if verify.descriptor_max_distance is None else verify.descriptor_max_distance
+        )
         bad = both & (self.descriptor.distance(desc, self.tracks.desc) > bound)
         stats.desc_rejected = int(bad.sum())
         # the first valid descriptor stays the reference unless told to follow the track
-        keep_old = self.tracks.desc_valid if cfg.verify_reference == "first" else ~valid
+        keep_old = self.tracks.desc_valid if verify.verify_reference == "first" else ~valid
         self.tracks.desc = np.where(keep_old[:, None], self.tracks.desc, desc)
         self.tracks.desc_valid = valid | self.tracks.desc_valid
         self.tracks.select(~bad)
@@ -330,14 +333,14 @@ class Frontend:
         cfg = self.config
         mask = np.full(image.shape, 255, np.uint8)
         for u, v in np.rint(self.tracks.uv).astype(int):
-            cv2.circle(mask, (int(u), int(v)), cfg.min_distance_px, 0, -1)
-        room = cfg.max_features - self._budgeted_tracks()
+            cv2.circle(mask, (int(u), int(v)), cfg.detection.min_distance_px, 0, -1)
+        room = cfg.detection.max_features - self._budgeted_tracks()
         uv = config_corners(image, cfg, room, mask)
         stats.detected = len(uv)
         new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64))
         if analysis is not None:
             new.probs = analysis.class_probs_at(uv)
-            keep, counts = apply_motion_filter(new.probs, cfg.motion_filter, self.drop_rule)
+            keep, counts = apply_motion_filter(new.probs, cfg.filter.motion_filter, self.drop_rule)
             stats.filter.add(counts)
             new.uv, new.probs, new.age = uv[keep], new.probs[keep], new.age[keep]
         if self.descriptor is not None:
@@ -356,7 +359,7 @@ def make_classifier(
     weights: str | Path | None = None,
     preset: str = DEFAULT_PRESET,
     labels_dir: str | Path | None = None,
-    torch_threads: int = FrontendConfig().torch_threads,
+    torch_threads: int = InferenceConfig().torch_threads,
     random_init_seed: int | None = None,
     input_scale: float | None = None,
 ) -> Classifier | None:
@@ -394,21 +397,22 @@ def make_classifier(
 def build_frontend(
     camera: PointUndistorter,
     config: FrontendConfig | None = None,
-    classifier: str = "mdnet",
-    weights: str | Path | None = None,
-    preset: str = DEFAULT_PRESET,
     labels_dir: str | Path | None = None,
     random_init_seed: int | None = None,
-    input_scale: float | None = None,
 ) -> Frontend:
-    """A frontend from names, as the CLI spells them (`--classifier`, `--descriptor`, `--weights`, ...)."""
+    """The frontend `config` describes: its classifier (`classification`: name, weights, preset, input scale) and
+    its descriptor (`verification.descriptor`) made from their names, as the CLI spells them.
+
+    `labels_dir` is the label oracles' folder; `random_init_seed` gives MD-Net seeded random weights instead of
+    trained ones (tests, timing)."""
     config = config or FrontendConfig()
-    threads = config.torch_threads
-    clf = make_classifier(classifier, weights, preset, labels_dir, threads, random_init_seed, input_scale)
-    descriptor = make_descriptor(config.descriptor)
+    threads = config.inference.torch_threads
+    c = config.classification
+    clf = make_classifier(c.classifier, c.weights, c.preset, labels_dir, threads, random_init_seed, c.input_scale)
+    descriptor = make_descriptor(config.verification.descriptor)
     descriptor_net: MDNetClassifier | None = None
     if descriptor is not None and descriptor.name == "mdnet" and not isinstance(clf, MDNetClassifier):
-        net_clf = make_classifier("mdnet", weights, preset, None, threads, random_init_seed, input_scale)
+        net_clf = make_classifier("mdnet", c.weights, c.preset, None, threads, random_init_seed, c.input_scale)
         assert isinstance(net_clf, MDNetClassifier)
         descriptor_net = net_clf
     return Frontend(camera, config, clf, descriptor, descriptor_net)

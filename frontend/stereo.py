@@ -61,10 +61,10 @@ def match_stereo(
     uv_left: np.ndarray,
     xy_left: np.ndarray,
     rig: StereoRig,
-    win_px: int = _DEFAULT.stereo_win_px,
-    levels: int = _DEFAULT.klt_levels,
-    fb_max_px: float = _DEFAULT.stereo_fb_max_px,
-    max_epipolar_px: float = _DEFAULT.stereo_max_epipolar_px,
+    win_px: int = _DEFAULT.stereo.stereo_win_px,
+    levels: int = _DEFAULT.tracking.klt_levels,
+    fb_max_px: float = _DEFAULT.stereo.stereo_fb_max_px,
+    max_epipolar_px: float = _DEFAULT.stereo.stereo_max_epipolar_px,
 ) -> np.ndarray:
     """The right camera's normalised coordinates `(N, 2)` of the left tracks (pixels `uv_left`, normalised
     `xy_left`), NaN where unmatched.

@@ -15,10 +15,10 @@ def track_klt(
     cur_image: np.ndarray,
     prev_uv: np.ndarray,
     predicted_uv: np.ndarray | None = None,
-    win_px: int = _DEFAULT.klt_win_px,
-    levels: int = _DEFAULT.klt_levels,
-    fb_max_px: float = _DEFAULT.fb_max_px,
-    border_px: float = _DEFAULT.border_px / 2,
+    win_px: int = _DEFAULT.tracking.klt_win_px,
+    levels: int = _DEFAULT.tracking.klt_levels,
+    fb_max_px: float = _DEFAULT.tracking.fb_max_px,
+    border_px: float = _DEFAULT.detection.border_px / 2,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Track `prev_uv` from `prev_image` into `cur_image`.
 

@@ -47,7 +47,7 @@ def frame_features(
         if analysis is None:
             raise ValueError(f"method {method!r} needs the MD-Net analysis of the frame")
         if method == "mdnet-on":
-            uv = uv[static_mask(analysis.class_probs_at(uv), config.drop_rule)]
+            uv = uv[static_mask(analysis.class_probs_at(uv), config.filter.drop_rule)]
         return FrameFeatures(uv, analysis.descriptors_at(uv))
     extractor = extractor or make_descriptor(method)
     if extractor is None:
@@ -66,7 +66,9 @@ def inlier_ratio(a: FrameFeatures, b: FrameFeatures, binary: bool) -> tuple[floa
         return None, len(matches)
     pa = np.array([a.uv[m.queryIdx] for m in matches], np.float64)
     pb = np.array([b.uv[m.trainIdx] for m in matches], np.float64)
-    _, mask = cv2.findFundamentalMat(pa, pb, cv2.FM_RANSAC, _PIPELINE.ransac_threshold_px, _PIPELINE.ransac_confidence)
+    _, mask = cv2.findFundamentalMat(
+        pa, pb, cv2.FM_RANSAC, _PIPELINE.ransac.ransac_threshold_px, _PIPELINE.ransac.ransac_confidence
+    )
     return (float(mask.mean()) if mask is not None else 0.0), len(matches)
 
 

@@ -25,7 +25,7 @@ from mdvio.training.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 
 THRESHOLDS_PX = (1, 3, 5)
 N_CORNERS = 500
-FAST_THRESHOLD = FrontendConfig().fast_threshold  # the pipeline's detector setting
+FAST_THRESHOLD = FrontendConfig().detection.fast_threshold  # the pipeline's detector setting
 BORDER_PX = 20  # ORB drops keypoints closer than ~16 px to the border; keep one corner set for all methods
 METHODS = ("mdnet", "teacher", "orb", "sift")
 

@@ -1,15 +1,20 @@
 """The one built-in pipeline configuration: frontend + backend + run tunables, printable and overridable by YAML.
 
 `vio config --show` prints it as YAML with each tunable's meaning and unit (field metadata: `mdvio.tunables`);
-`vio run --config FILE` overrides any subset of it, nested as printed (the backend's tunables
-by section: `backend: {imu: {imu_noise_scale: 4.0}}`). Unknown keys are user errors, and so is a backend key of the
-old flat layout (it names its section), which would otherwise change nothing. Values are checked once, when
-the sections are built: a type, a bound or a mode the field refuses is an error naming the file and the key.
+`vio run --config FILE` overrides any subset of it, nested as printed (the frontend's and the backend's tunables
+by section: `frontend: {detection: {fast_threshold: 25}}`, `backend: {imu: {imu_noise_scale: 4.0}}`). Unknown keys
+are user errors, and so is a backend key of the old flat layout (it names its section), which would otherwise
+change nothing. A key of the frontend's old flat layout, or a classifier setting of the old `run` section
+(`MOVED_KEYS`), is still read, into its new place, with one warning line naming the new key. Values are checked
+once, when the sections are built: a type, a bound or a mode the field refuses is an error naming the file and
+the key.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,26 +23,17 @@ import yaml
 
 from mdvio.backend.config import BackendConfig
 from mdvio.errors import InputError, InvalidValueError
-from mdvio.frontend.config import ClassifierName, FrontendConfig
-from mdvio.frontend.mdnet_presets import DEFAULT_PRESET, PRESETS
+from mdvio.frontend.config import FrontendConfig
 from mdvio.text_files import read_text
 from mdvio.tunables import Tunables, describe, section, tunable
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
 class RunConfig(Tunables):
     """Tunables of the `vio run` pipeline itself."""
 
-    classifier: ClassifierName = tunable(
-        "mdnet", "corner classifier: mdnet | oracle (synthetic label images) | motion-oracle (their motion) | none"
-    )
-    weights: str | None = tunable(None, "MD-Net weights file; null: the packaged default")
-    preset: str = tunable(
-        DEFAULT_PRESET, f"MD-Net preset of the packaged weights: {' | '.join(PRESETS)}", choices=tuple(PRESETS)
-    )
-    mdnet_input_scale: float | None = tunable(
-        None, "image scale MD-Net runs at; null: its weights' own", ge=0.1, le=2.0
-    )
     stereo: bool = tunable(False, "also track into cam1 (EuRoC stereo): the right rays give tracks their depth")
     max_frames: int | None = tunable(None, "stop after this many camera frames; null: the whole sequence", gt=0)
     progress: bool = tunable(True, "show a progress bar on stderr")
@@ -54,8 +50,41 @@ class PipelineConfig(Tunables):
     """Everything `vio run` can be told, in three sections."""
 
     run: RunConfig = section(RunConfig, "the run itself")
-    frontend: FrontendConfig = section(FrontendConfig, "corners, classification, tracking, verification")
+    frontend: FrontendConfig = section(FrontendConfig, "corners, tracking, classifier, motion filter, verification")
     backend: BackendConfig = section(BackendConfig, "the sliding-window estimator")
+
+
+# The frontend's flat keys before its sections, by the section each went to (the field kept its name)
+_FLAT_FRONTEND_KEYS: dict[str, tuple[str, ...]] = {
+    "detection": (
+        "fast_threshold",
+        "max_features",
+        "grid_rows",
+        "grid_cols",
+        "min_distance_px",
+        "border_px",
+        "redetect_ratio",
+        "detect_interval_frames",
+        "starved_ratio",
+    ),
+    "tracking": ("klt_win_px", "klt_levels", "fb_max_px"),
+    "stereo": ("stereo_win_px", "stereo_max_epipolar_px", "stereo_fb_max_px"),
+    "ransac": ("ransac_threshold_px", "ransac_confidence", "use_rotation_prior"),
+    "classification": ("classify_every_n", "prob_smoothing"),
+    "filter": ("motion_filter", "drop_unstable_at", "drop_moving_at", "motion_evidence"),
+    "verification": ("descriptor", "verify_reference", "descriptor_max_distance"),
+    "inference": ("torch_threads",),
+}
+# Old key -> new key, dotted from the top of a config file: what a file written before the frontend's sections
+# (when the classifier's settings were the run's) said still means what it meant. Frozen: a key that moves
+# later is added, none is taken out.
+MOVED_KEYS: dict[str, str] = {
+    "run.classifier": "frontend.classification.classifier",
+    "run.weights": "frontend.classification.weights",
+    "run.preset": "frontend.classification.preset",
+    "run.mdnet_input_scale": "frontend.classification.input_scale",
+    **{f"frontend.{key}": f"frontend.{name}.{key}" for name, keys in _FLAT_FRONTEND_KEYS.items() for key in keys},
+}
 
 
 def _section_yaml(section: Any, indent: str) -> list[str]:
@@ -117,11 +146,38 @@ def _apply(section: Any, values: dict, where: str) -> Any:
         raise InvalidValueError(f"{where}.{err}") from None
 
 
+def _with_moved_keys(overrides: dict, source: str) -> dict:
+    """A copy of `overrides` with each key of an old layout (`MOVED_KEYS`) at its new place, each said in one
+    warning line; InputError for a key given under both its old and its new name."""
+    overrides = copy.deepcopy(overrides)
+    for old, new in MOVED_KEYS.items():
+        *old_sections, old_key = old.split(".")
+        node: Any = overrides
+        for name in old_sections:
+            node = node.get(name) if isinstance(node, dict) else None
+        if not isinstance(node, dict) or old_key not in node:
+            continue
+        value = node.pop(old_key)
+        *new_sections, new_key = new.split(".")
+        node = overrides
+        for depth, name in enumerate(new_sections):
+            node = node.setdefault(name, {})
+            if not isinstance(node, dict):
+                raise InputError(f"{source}: {'.'.join(new_sections[: depth + 1])}: section {name!r} must be a mapping")
+        if new_key in node:
+            raise InputError(f"{source}: {old} is the old name of {new}, and both are given: keep {new}")
+        node[new_key] = value
+        log.warning("%s: old key %s read as %s (write that instead to silence this warning)", source, old, new)
+    return overrides
+
+
 def apply_overrides(config: PipelineConfig, overrides: dict, source: str = "config") -> PipelineConfig:
-    """Set the keys of `overrides` (`{"frontend": {"fast_threshold": 15}, "backend": {"window": {"lag_s": 4}}}`)
-    on `config` in place (each section it names is replaced by a validated copy)."""
+    """Set the keys of `overrides` (`{"frontend": {"detection": {"fast_threshold": 15}}, "backend": {"window":
+    {"lag_s": 4}}}`) on `config` in place (each section it names is replaced by a validated copy); a key of an old
+    layout (`MOVED_KEYS`) is read into its new place, with a warning."""
     if not isinstance(overrides, dict):
         raise InputError(f"{source}: expected a mapping of sections (run, frontend, backend)")
+    overrides = _with_moved_keys(overrides, source)
     sections = {f.name for f in dataclasses.fields(config)}
     for name, values in overrides.items():
         if name not in sections:

@@ -14,8 +14,8 @@ from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
 from mdvio.errors import InputError, MdvioError
-from mdvio.frontend.config import FrontendConfig
-from mdvio.frontend.frontend import build_frontend, summarize
+from mdvio.frontend.config import FrontendConfig, replaced
+from mdvio.frontend.frontend import build_frontend, make_classifier, summarize
 from mdvio.frontend.undistort import OpenCvRadtan
 from mdvio.vio.cli import main as vio_main
 from tests.helpers import shared_path
@@ -34,8 +34,14 @@ def _euroc_camera():
 @pytest.mark.parametrize("descriptor", ["mdnet", "freak"])
 def test_random_init_mdnet_frontend_tracks_real_frames(descriptor):
     camera = _euroc_camera()
-    config = FrontendConfig(motion_filter=False, descriptor=descriptor, max_features=150)
-    frontend = build_frontend(camera, config, "mdnet", preset="cpu", random_init_seed=0)
+    config = replaced(
+        FrontendConfig(),
+        filter={"motion_filter": False},
+        verification={"descriptor": descriptor},
+        detection={"max_features": 150},
+        classification={"classifier": "mdnet", "preset": "cpu"},
+    )
+    frontend = build_frontend(camera, config, random_init_seed=0)
     first_ids, stats = None, []
     for t_ns, image in _euroc_frames(12):
         obs, s = frontend.process(t_ns, image)
@@ -61,13 +67,17 @@ def test_opencv_stand_in_undistortion_agrees_with_the_calib_camera(rng):
 
 def test_bad_inputs_raise_project_errors():
     camera = _euroc_camera()
-    frontend = build_frontend(camera, FrontendConfig(descriptor="none"), "none")
+    frontend = build_frontend(
+        camera, replaced(FrontendConfig(), classification={"classifier": "none"}, verification={"descriptor": "none"})
+    )
     with pytest.raises(InputError, match="uint8"):
         frontend.process(0, np.zeros((10, 10), np.float32))
     with pytest.raises(MdvioError, match="labels folder"):
-        build_frontend(camera, FrontendConfig(), "oracle")
+        build_frontend(camera, replaced(FrontendConfig(), classification={"classifier": "oracle"}))
     with pytest.raises(MdvioError, match="unknown classifier"):
-        build_frontend(camera, FrontendConfig(), "segformer")
+        make_classifier("segformer")
+    with pytest.raises(MdvioError, match="'segformer' is not one of"):  # a config refuses the name when it is built
+        replaced(FrontendConfig(), classification={"classifier": "segformer"})
 
 
 @pytest.fixture(scope="module")
@@ -85,8 +95,13 @@ def dynamic_sequence(tmp_path_factory) -> Path:
 def _run_oracle(cam0: Path, motion_filter: bool) -> tuple[float, dict]:
     """Share of kept corners lying on moving/unstable pixels over all frames, and the run summary."""
     camera = read_euroc_camera_yaml(cam0 / "sensor.yaml").camera
-    config = FrontendConfig(motion_filter=motion_filter, descriptor="orb")
-    frontend = build_frontend(camera, config, "oracle", labels_dir=cam0 / "labels")
+    config = replaced(
+        FrontendConfig(),
+        filter={"motion_filter": motion_filter},
+        verification={"descriptor": "orb"},
+        classification={"classifier": "oracle"},
+    )
+    frontend = build_frontend(camera, config, labels_dir=cam0 / "labels")
     on_bad = kept = 0
     stats = []
     stamps = [int(line.split(",")[0]) for line in (cam0 / "data.csv").read_text().splitlines() if line[:1].isdigit()]

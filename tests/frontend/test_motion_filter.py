@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.config import FilterConfig
 from mdvio.frontend.motion_filter import DropRule, apply_motion_filter, predicted_class
 
 PROBS = np.array(
@@ -33,8 +33,8 @@ def test_drop_rule_keeps_unsure_unstable_and_drops_likely_moving():
 
 
 def test_config_without_bounds_is_the_argmax_rule_and_one_bound_never_drops_its_class():
-    assert FrontendConfig(drop_unstable_at=None, drop_moving_at=None).drop_rule is None
-    rule = FrontendConfig(drop_unstable_at=None, drop_moving_at=0.5).drop_rule
+    assert FilterConfig(drop_unstable_at=None, drop_moving_at=None).drop_rule is None
+    rule = FilterConfig(drop_unstable_at=None, drop_moving_at=0.5).drop_rule
     assert apply_motion_filter(np.array([[1.0, 0.0, 0.0]]), rule=rule)[0].tolist() == [True]
 
 

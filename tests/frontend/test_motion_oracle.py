@@ -13,7 +13,7 @@ from mdvio.classes import MOVING, STATIC, UNSTABLE, VOID
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.classifiers import LabelOracle, MotionOracle
-from mdvio.frontend.config import CLASSIFIERS, FrontendConfig
+from mdvio.frontend.config import CLASSIFIERS, FrontendConfig, replaced
 from mdvio.frontend.frontend import build_frontend, make_classifier
 from mdvio.vio.cli import main
 
@@ -124,7 +124,10 @@ def test_on_a_hard_frame_parked_is_static_and_the_billboard_truck_moving(hard_ca
 def test_a_frontend_classifies_with_it(hard_cam0) -> None:
     cam = hard_cam0 / "mav0" / "cam0"
     camera = read_euroc_camera_yaml(cam / "sensor.yaml").camera
-    frontend = build_frontend(camera, FrontendConfig(descriptor="orb"), "motion-oracle", labels_dir=cam / "labels")
+    config = replaced(
+        FrontendConfig(), classification={"classifier": "motion-oracle"}, verification={"descriptor": "orb"}
+    )
+    frontend = build_frontend(camera, config, labels_dir=cam / "labels")
     assert isinstance(frontend.classifier, MotionOracle)
 
 

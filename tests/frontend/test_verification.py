@@ -11,7 +11,7 @@ import pytest
 from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
 from mdvio.errors import InvalidValueError
-from mdvio.frontend.config import FrontendConfig
+from mdvio.frontend.config import FrontendConfig, VerificationConfig, replaced
 from mdvio.frontend.frontend import build_frontend
 
 DRIFT_PX_PER_FRAME = 2.0
@@ -27,10 +27,13 @@ def _survivors(image: np.ndarray, reference: str) -> tuple[float, float]:
 
     Every other track is pushed `DRIFT_PX_PER_FRAME` to the right after each frame, as a KLT track sliding along
     an edge; KLT on the identical next image keeps the pushed position, so only verification can catch it."""
-    config = FrontendConfig(
-        motion_filter=False, classify_every_n=1, verify_reference=reference, descriptor_max_distance=0.7
+    config = replaced(
+        FrontendConfig(),
+        filter={"motion_filter": False},
+        classification={"classify_every_n": 1},  # classifier mdnet, the shipped default weights
+        verification={"verify_reference": reference, "descriptor_max_distance": 0.7},
     )
-    frontend = build_frontend(_camera(), config, "mdnet")  # the shipped default weights
+    frontend = build_frontend(_camera(), config)
     frontend.process(0, image)
     inside = (frontend.tracks.uv[:, 0] > 60) & (frontend.tracks.uv[:, 0] < image.shape[1] - 60)
     drifting = set(frontend.tracks.ids[inside][::2].tolist())
@@ -58,4 +61,4 @@ def test_verification_against_the_first_descriptor_drops_drifting_tracks(synthet
 
 def test_an_unknown_verification_reference_is_refused_when_the_config_is_built():
     with pytest.raises(InvalidValueError, match="verify_reference: 'birth' is not one of last, first"):
-        FrontendConfig(verify_reference="birth")
+        VerificationConfig(verify_reference="birth")

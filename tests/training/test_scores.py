@@ -55,6 +55,6 @@ def test_corner_confusion_counts_the_fast_corners_only_not_the_pixels():
     pred = np.full(gray.shape, 2, np.uint8)  # "static" everywhere: right on the pixels' half, wrong at every corner
     conf = corner_confusion(pred, labels, corner_pixels(gray))
     n = conf.sum()
-    assert 20 < n <= FrontendConfig().max_features
+    assert 20 < n <= FrontendConfig().detection.max_features
     assert conf[0, 2] == n  # every counted corner is an unstable one called static
     assert iou_from_confusion(confusion(pred, labels))["static"] == pytest.approx(100 * 80 / 160, abs=0.1)

@@ -23,8 +23,9 @@ def _run(tmp_path: Path, synth: SynthConfig, classifier: str = "none", motion_fi
     if not (sequence / "mav0").exists():
         generate_sequence(synth, sequence, progress=False)
     config = PipelineConfig()
-    config.run.classifier, config.frontend.descriptor, config.run.progress = classifier, "orb", False
-    config.frontend.motion_filter = motion_filter
+    config.frontend.classification.classifier, config.frontend.verification.descriptor = classifier, "orb"
+    config.run.progress = False
+    config.frontend.filter.motion_filter = motion_filter
     out = tmp_path / f"run_{classifier}_{motion_filter}"
     report = run_sequence(sequence, out, config)
     return report, score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)

@@ -45,9 +45,9 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_config(args.config)
     if args.classifier:
-        config.run.classifier = args.classifier
+        config.frontend.classification.classifier = args.classifier
     if args.weights:
-        config.run.weights = args.weights
+        config.frontend.classification.weights = args.weights
     config.run.progress = not args.no_progress
     variants = (
         tuple(parse_variant(k.strip()) for k in args.variants.split(","))

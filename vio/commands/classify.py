@@ -84,11 +84,11 @@ def _run_belief(args: argparse.Namespace, out: Path) -> int:
     if not args.sequence:
         raise InputError("--belief needs --sequence (a recording with its IMU)")
     config = load_config(args.config)
-    config.frontend.motion_evidence = True
-    config.frontend.torch_threads = args.threads
+    config.frontend.filter.motion_evidence = True
+    config.frontend.inference.torch_threads = args.threads
     config.run.progress = not args.no_progress
     if args.weights:
-        config.run.weights = args.weights
+        config.frontend.classification.weights = args.weights
     seq = open_sequence(args.sequence)
     overlays = BeliefOverlays(out, seq.frames(0))
     try:

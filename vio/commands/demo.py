@@ -23,10 +23,10 @@ def _use_packaged_or_oracle(config) -> None:
     from mdvio.frontend.weights import default_weights_path
 
     try:
-        default_weights_path(config.run.preset)
+        default_weights_path(config.frontend.classification.preset)
     except MdvioError:
         print("note: no packaged MD-Net weights yet; the synthetic label oracle classifies corners, ORB verifies")
-        config.run.classifier, config.frontend.descriptor = "oracle", "orb"
+        config.frontend.classification.classifier, config.frontend.verification.descriptor = "oracle", "orb"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"\nsequence: {sequence} ({report['frames']} frames, dynamic street, seed {args.seed})")
     print(
         f"vio run:  {report['poses_written']} poses, real-time factor {report['realtime_factor']}, "
-        f"classifier {config.run.classifier}, init {report['backend']['init_mode']}"
+        f"classifier {config.frontend.classification.classifier}, init {report['backend']['init_mode']}"
     )
     print(f"ATE RMSE (posyaw): {cmp.summary['ate']['rmse']:.3f} m over {cmp.summary['path_length_m']:.1f} m")
     smoothed = compare(gt, read_trajectory(out / "run" / "trajectory_smoothed.txt", "tum"), "posyaw", max_dt=0.005)

@@ -68,15 +68,15 @@ def _config(args: argparse.Namespace):
 
     config = load_config(args.config)
     if args.motion_filter is not None:
-        config.frontend.motion_filter = args.motion_filter == "on"
+        config.frontend.filter.motion_filter = args.motion_filter == "on"
     if args.motion_evidence is not None:
-        config.frontend.motion_evidence = args.motion_evidence == "on"
+        config.frontend.filter.motion_evidence = args.motion_evidence == "on"
     if args.descriptor is not None:
-        config.frontend.descriptor = args.descriptor
+        config.frontend.verification.descriptor = args.descriptor
     for key in ("classifier", "weights", "max_frames"):
         if getattr(args, key) is not None:
             try:
-                setattr(config.run, key, getattr(args, key))
+                setattr(config.run if key == "max_frames" else config.frontend.classification, key, getattr(args, key))
             except InvalidValueError as err:  # the config's own check, worded for the flag
                 raise InvalidValueError(f"--{key.replace('_', '-')}: {str(err).partition(': ')[2]}") from None
     config.run.stereo = config.run.stereo or args.stereo

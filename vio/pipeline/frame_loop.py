@@ -57,20 +57,10 @@ _INTERRUPTED_WAIT_S = 15.0  # after Ctrl-C, how long a silent backend may keep t
 
 
 def _make_frontend(seq: Sequence, config: PipelineConfig) -> Frontend:
-    run = config.run
     # a folder without labels gets the oracle's own "not found" error; a bag has no label images at all
-    oracle = run.classifier in ("oracle", "motion-oracle")
-    labels = seq.labels_path if oracle else None
-    frontend = build_frontend(
-        seq.cam0.camera,
-        config.frontend,
-        run.classifier,
-        run.weights,
-        run.preset,
-        labels,
-        input_scale=run.mdnet_input_scale,
-    )
-    if run.stereo:
+    oracle = config.frontend.classification.classifier in ("oracle", "motion-oracle")
+    frontend = build_frontend(seq.cam0.camera, config.frontend, seq.labels_path if oracle else None)
+    if config.run.stereo:
         assert seq.cam1 is not None  # _frame_pairs refuses stereo without a cam1
         frontend.stereo = StereoRig(seq.cam1.camera, np.linalg.inv(seq.cam1.T_B_C) @ seq.cam0.T_B_C)
     return frontend
@@ -118,7 +108,7 @@ class _Loop:
             seq.imu,
             separate_process=config.run.backend_process,
             T_B_C1=seq.cam1.T_B_C if config.run.stereo and seq.cam1 is not None else None,
-            motion_evidence=config.frontend.belief_decides,
+            motion_evidence=config.frontend.filter.belief_decides,
         )
         self.frontend = _make_frontend(seq, config)
         self.times = StageTimes()
@@ -292,9 +282,9 @@ def run_sequence(
         "sequence": str(sequence),
         "frames": len(frames),
         "sequence_duration_s": round(duration, 3),
-        "classifier": config.run.classifier,
-        "motion_filter": config.frontend.motion_filter,
-        "descriptor": config.frontend.descriptor,
+        "classifier": config.frontend.classification.classifier,
+        "motion_filter": config.frontend.filter.motion_filter,
+        "descriptor": config.frontend.verification.descriptor,
         "stereo": config.run.stereo,
         "reader_warnings": dict(seq.warnings),
         "timeshift_cam_imu_s": seq.cam0.timeshift_cam_imu_s,  # t_imu = t_cam + shift; trajectories are on the IMU clock

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mdvio.errors import MdvioError
+from mdvio.frontend.config import replaced
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.report.output import write_json_atomic
 from mdvio.vio.studies.sequences import Sequence
@@ -86,7 +87,7 @@ def run_job(job: Job, threads: int | None = None, folder: Path | None = None) ->
     set_threads(threads)
     config = job.config
     if threads:  # MD-Net sets its own thread count when it loads: the worker's share
-        config = dataclasses.replace(config, frontend=dataclasses.replace(config.frontend, torch_threads=threads))
+        config = dataclasses.replace(config, frontend=replaced(config.frontend, inference={"torch_threads": threads}))
     try:
         if folder.exists():
             shutil.rmtree(folder)  # an unfinished or outdated result: the pair starts afresh

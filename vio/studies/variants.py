@@ -69,10 +69,10 @@ def parse_variants(text: str | None, default: tuple[str, ...] = DEFAULT_VARIANTS
 def variant_config(base: PipelineConfig, variant: Variant) -> PipelineConfig:
     """A copy of `base` with the variant's frontend switches set."""
     config = copy.deepcopy(base)
-    config.frontend.motion_filter = variant.motion_filter
-    config.frontend.descriptor = variant.descriptor
+    config.frontend.filter.motion_filter = variant.motion_filter
+    config.frontend.verification.descriptor = variant.descriptor
     if variant.motion_evidence is not None:
-        config.frontend.motion_evidence = variant.motion_evidence
+        config.frontend.filter.motion_evidence = variant.motion_evidence
     if variant.classifier is not None:
-        config.run.classifier = variant.classifier
+        config.frontend.classification.classifier = variant.classifier
     return config

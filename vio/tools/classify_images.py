@@ -133,9 +133,9 @@ def classify_images(
             totals.skipped.append(name)
             continue
         analysis = classifier.analyse(gray)
-        classes, argmax = class_images(analysis, gray.shape, config.drop_rule)
+        classes, argmax = class_images(analysis, gray.shape, config.filter.drop_rule)
         uv = config_corners(gray, config)
-        keep, _ = apply_motion_filter(analysis.class_probs_at(uv), True, config.drop_rule)
+        keep, _ = apply_motion_filter(analysis.class_probs_at(uv), True, config.filter.drop_rule)
         cv2.imwrite(str(out_dir / f"{name}.png"), classes)
         cv2.imwrite(str(out_dir / f"{name}_overlay.png"), overlay(gray, classes, uv[keep]))
         counts = np.bincount(classes.ravel(), minlength=3)

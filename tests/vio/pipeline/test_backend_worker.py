@@ -21,7 +21,8 @@ from mdvio.vio.pipeline.frame_loop import run_sequence
 
 def _config(backend_process: bool) -> PipelineConfig:
     config = PipelineConfig()
-    config.run.classifier, config.frontend.descriptor, config.run.progress = "oracle", "orb", False
+    config.frontend.classification.classifier, config.frontend.verification.descriptor = "oracle", "orb"
+    config.run.progress = False
     config.run.backend_process = backend_process
     return config
 

@@ -18,9 +18,9 @@ def dynamic_seq(synthetic_dynamic_3s):
 
 def _config(**run) -> PipelineConfig:
     config = PipelineConfig()
-    config.run.classifier = "oracle"
+    config.frontend.classification.classifier = "oracle"
     config.run.progress = False
-    config.frontend.descriptor = "orb"
+    config.frontend.verification.descriptor = "orb"
     for key, value in run.items():
         setattr(config.run, key, value)
     return config
@@ -46,7 +46,7 @@ def test_run_writes_poses_and_a_full_report(dynamic_seq, tmp_path):
 
 def test_with_motion_evidence_the_belief_decides_what_moves(dynamic_seq, tmp_path):
     config = _config()
-    config.frontend.motion_evidence = True
+    config.frontend.filter.motion_evidence = True
     saved = run_sequence(dynamic_seq, tmp_path, config)
     # the frontend drops no corner as moving; the belief holds out the ones that look moving (parked cars too)
     # until their geometry lets them in, and evicts those whose geometry moves

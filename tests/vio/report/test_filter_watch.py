@@ -35,7 +35,7 @@ def test_a_busy_but_plausible_street_does_not_warn():
 
 def _real_room(tmp_path, weights: str | None) -> dict:
     config = PipelineConfig()
-    config.run.progress, config.run.weights = False, weights
+    config.run.progress, config.frontend.classification.weights = False, weights
     return run_sequence(shared_path("euroc_v101_micro"), tmp_path, config)
 
 

@@ -23,9 +23,9 @@ from mdvio.vio.studies.variants import parse_variant, variant_config
 )
 def test_a_key_sets_the_filter_the_belief_and_the_classifier(key, filter_on, evidence, classifier) -> None:
     config = variant_config(PipelineConfig(), parse_variant(key))
-    assert config.frontend.descriptor == key.split("-")[0]
-    assert (config.frontend.motion_filter, config.frontend.motion_evidence) == (filter_on, evidence)
-    assert config.run.classifier == classifier
+    assert config.frontend.verification.descriptor == key.split("-")[0]
+    assert (config.frontend.filter.motion_filter, config.frontend.filter.motion_evidence) == (filter_on, evidence)
+    assert config.frontend.classification.classifier == classifier
 
 
 def test_unknown_keys_are_one_line_errors() -> None:

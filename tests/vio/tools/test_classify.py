@@ -52,7 +52,9 @@ def test_writes_class_ids_and_overlays_at_full_size_and_scores_labels(tmp_path, 
     gray = cv2.imread(str(images / f"{NAMES[0]}.png"), cv2.IMREAD_GRAYSCALE)
     cfg = FrontendConfig()
     uv = config_corners(gray, cfg)
-    kept = uv[static_mask(MDNetClassifier(load_mdnet()).analyse(gray).class_probs_at(uv), FrontendConfig().drop_rule)]
+    kept = uv[
+        static_mask(MDNetClassifier(load_mdnet()).analyse(gray).class_probs_at(uv), FrontendConfig().filter.drop_rule)
+    ]
     classes = cv2.imread(str(out / f"{NAMES[0]}.png"), cv2.IMREAD_UNCHANGED)
     cols, rows = np.rint(kept).astype(int).T
     assert len(kept) == summary["per_image"][NAMES[0]]["kept"] and np.all(classes[rows, cols] == 2)
