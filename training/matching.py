@@ -17,14 +17,15 @@ import torch
 from mdvio.errors import InputError
 from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.fast import detect_fast
-from mdvio.frontend.mdnet import STRIDE, MDNet, cell_offset_px
+from mdvio.frontend.mdnet import MDNet, cell_offset_px
+from mdvio.frontend.mdnet_presets import STRIDE
 from mdvio.frontend.sampling import sample_descriptors
 from mdvio.training.data import to_tensor
 from mdvio.training.hardnet import DENSE_OFFSET_PX, DENSE_STRIDE, HardNetDense
 
 THRESHOLDS_PX = (1, 3, 5)
 N_CORNERS = 500
-FAST_THRESHOLD = FrontendConfig().fast_threshold  # the pipeline's detector setting
+FAST_THRESHOLD = FrontendConfig().detection.fast_threshold  # the pipeline's detector setting
 BORDER_PX = 20  # ORB drops keypoints closer than ~16 px to the border; keep one corner set for all methods
 METHODS = ("mdnet", "teacher", "orb", "sift")
 
