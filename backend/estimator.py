@@ -23,6 +23,7 @@ import numpy as np
 from gtsam.symbol_shorthand import B, V, X
 
 from mdvio.backend.config import BackendConfig
+from mdvio.backend.consistency import ConsistencyWatch
 from mdvio.backend.estimator_stats import EstimatorStats
 from mdvio.backend.imu_gaps import imu_gap_between
 from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
@@ -104,6 +105,7 @@ class VioEstimator:
         self.priors = WindowPriors(self.cfg.priors, self.cfg.health)
         self.output = SmoothedOutput()
         self.stats = EstimatorStats()
+        self.consistency = ConsistencyWatch(self.cfg.health)
         self.anchor_T_W_B: np.ndarray | None = None  # last trusted pose; a re-initialization continues from it
         self.t0_ns: int | None = None
         self.kf = -1
@@ -205,6 +207,10 @@ class VioEstimator:
             resets=self.failures.n_resets,
             frames_in_imu_gap=self.frames_in_imu_gap,
             initialized_at_end=self.initialized,
+            rotation_innovation_deg_median=self.consistency.median_deg,
+            inconsistent=[list(span) for span in self.consistency.intervals],
+            inconsistent_s=self.consistency.inconsistent_s,
+            inconsistent_at_end=self.consistency.inconsistent,
             motion_belief=None if self.belief is None else self.belief.summary(),
         )
 
@@ -288,6 +294,7 @@ class VioEstimator:
             self._reinitialize(init.frames[-1], detail, kind="solver")
             return []
         self.stats.record_start(init.mode, self._rel_s(init.frames[-1].t_ns))
+        self.consistency.restart(self._rel_s(init.frames[-1].t_ns))
         if not static:
             self._refine_start(range(first_kf, self.kf + 1), init.frames[-1].t_ns)
         self.last_kf_obs = init.frames[-1]
@@ -315,6 +322,7 @@ class VioEstimator:
     def _reset(self, obs: FrameObservations, nav: gtsam.NavState, kind: str, detail: str) -> StateEstimate:
         """Restart the smoother at keyframe `self.kf` from `nav` and the last good bias."""
         self.failures.record(self._rel_s(obs.t_ns), kind, detail, "reset")
+        self.consistency.restart(self._rel_s(obs.t_ns))
         bias = self.good_bias
         self.output.release_all(self.estimate)  # the failed update left the last good estimate in place
         self._new_smoother()
@@ -340,6 +348,7 @@ class VioEstimator:
         diverges again and again): drop the smoother and its factors, and initialise anew from the next frames,
         continuing from the last trusted pose (`anchor_T_W_B`). Frames until then get no pose."""
         self.failures.record(self._rel_s(obs.t_ns), kind, reason, "reinitialize")
+        self.consistency.restart(self._rel_s(obs.t_ns))
         self.smoother = None
         self.kf_t_s.clear()
         self.output.forget()
@@ -422,6 +431,8 @@ class VioEstimator:
             self._reinitialize(obs, reason)
             return None
         self.anchor_T_W_B = self.nav.pose().matrix()
+        correction = predicted.pose().rotation().between(self.nav.pose().rotation())
+        self.consistency.add(self.kf_t_s[k], float(np.degrees(np.linalg.norm(gtsam.Rot3.Logmap(correction)))))
         self.last_kf_obs = obs
         self._reset_pim(obs.t_ns)
         self.stats.record_keyframe((time.perf_counter() - tic) * 1e3, len(window), self.book.n_factors)

@@ -39,6 +39,14 @@ class BackendReport:
     resets: int = field(metadata=doc("restarts and re-initialisations"))
     frames_in_imu_gap: int = field(metadata=doc("frames inside an IMU gap (no pose)"))
     initialized_at_end: bool = field(metadata=doc("whether the estimator was running at the end"))
+    rotation_innovation_deg_median: float | None = field(
+        metadata=doc("median rotation an update adds to the IMU's prediction (consistent: hundredths of a degree)")
+    )
+    inconsistent: list[list[float]] = field(
+        metadata=doc("[start_s, end_s] of each stretch where vision and the IMU disagreed (its poses are suspect)")
+    )
+    inconsistent_s: float = field(metadata=doc("time spent inconsistent, s"))
+    inconsistent_at_end: bool = field(metadata=doc("still inconsistent at the end: the run did not recover"))
     motion_belief: dict[str, Any] | None = field(
         default=None, metadata=omitted("the motion belief's counts (when it is on)")
     )

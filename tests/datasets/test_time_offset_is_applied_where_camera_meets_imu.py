@@ -1,5 +1,6 @@
 """A camera stamped 15 ms behind the IMU (`vio synth --time-offset 0.015`) tracks as well as an offset-free one when
-the calibration states the offset, and clearly worse when it does not; report.json states the offset used."""
+the calibration states the offset, and clearly worse when it does not, and that run says so (vision and IMU
+disagree: it ends `diverged`, exit 3); report.json states the offset used."""
 
 from __future__ import annotations
 
@@ -8,16 +9,19 @@ import json
 import numpy as np
 import pytest
 
+from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.vio.cli import main
+from mdvio.vio.report.scoring import score_run
 
 ORACLE = ["--classifier", "oracle", "--descriptor", "orb", "--quiet"]
 SYNTH = ["synth", "--duration", "8", "--seed", "3", "--cityscapes-every", "0", "--no-progress"]
 
 
-def _ate(sequence, out, *flags) -> tuple[float, dict]:
-    assert main(["run", "--sequence", str(sequence), "--out", str(out), *ORACLE, *flags]) == 0
+def _ate(sequence, out, *flags, exit_code: int = 0) -> tuple[float, dict]:
+    assert main(["run", "--sequence", str(sequence), "--out", str(out), *ORACLE, *flags]) == exit_code
     report = json.loads((out / "report.json").read_text())
-    return report["eval"]["se3"]["ate_rmse_m"], report
+    score = score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)  # a diverged run's too
+    return score.se3.ate_rmse_m, report
 
 
 @pytest.mark.slow
@@ -36,6 +40,12 @@ def test_time_offset_in_the_calibration_recovers_the_offset_free_accuracy(tmp_pa
     assert main(["calib", "--from", "euroc", str(tmp_path / "s15"), "--to", "kalibr", str(tmp_path / "k")]) == 0
     camchain = tmp_path / "k" / "camchain-imucam.yaml"
     camchain.write_text(camchain.read_text().replace("timeshift_cam_imu: 0.015", "timeshift_cam_imu: 0.0"))
-    unknown, report = _ate(tmp_path / "s15", tmp_path / "r15_unknown", "--calib", str(camchain))
+    unknown, report = _ate(tmp_path / "s15", tmp_path / "r15_unknown", "--calib", str(camchain), exit_code=3)
     assert report["timeshift_cam_imu_s"] == 0.0
     assert unknown > 2 * free
+    # the run said so within seconds of its start, and to its end; the right calibration's runs were never flagged
+    assert report["status"] == "diverged" and "time offset" in report["failure_reason"]
+    assert report["backend"]["inconsistent"][0][0] < 4.0 and report["backend"]["inconsistent_at_end"]
+    for consistent in ("r0", "r15"):
+        backend = json.loads((tmp_path / consistent / "report.json").read_text())["backend"]
+        assert backend["inconsistent"] == [] and backend["rotation_innovation_deg_median"] < 0.1

@@ -1,5 +1,6 @@
-"""Whether a finished run estimated anything usable: a run with no pose, or one whose estimate diverged and never
-recovered, is not "ok" (`EstimateFailedError`, status `failed` / `diverged`)."""
+"""Whether a finished run estimated anything usable: a run with no pose, or one whose estimate diverged (or whose
+vision and IMU disagreed, `backend/consistency.py`) and never recovered, is not "ok" (`EstimateFailedError`, status
+`failed` / `diverged`)."""
 
 from __future__ import annotations
 
@@ -28,5 +29,13 @@ def run_verdict(report: RunReport) -> EstimateFailedError | None:
         last = failures[-1]
         return EstimateFailedError(
             "diverged", f"the estimate diverged at t={last.t_s} s ({last.detail}) and never recovered"
+        )
+    if backend is not None and backend.inconsistent_at_end:
+        since = backend.inconsistent[-1][0]
+        return EstimateFailedError(
+            "diverged",
+            f"vision and the IMU disagree from t={since} s to the end (the updates correct the IMU's rotation by "
+            f"{backend.rotation_innovation_deg_median} deg a keyframe, a consistent run by hundredths): check the "
+            "camera-IMU time offset (timeshift_cam_imu) and extrinsics",
         )
     return None
