@@ -171,14 +171,19 @@ class HealthConfig(Tunables):
     reset_pose_sigma_rad: float = tunable(0.01, "prior on the pose a reset restarts from: rotation", unit="rad", gt=0)
     reset_pose_sigma_m: float = tunable(0.01, "... and position", unit="m", gt=0)
     reset_velocity_sigma_mps: float = tunable(0.2, "... and velocity", unit="m/s", gt=0)
-    # a consistent window moves its newest rotation by ~0.03 deg from the IMU's prediction (90 %: 0.07) on the
-    # streets; a camera-IMU offset of 20 ms nobody stated moves it by 0.3-0.6 (bench/bench_consistency.py)
+    # between what consistent windows correct and what an unstated camera-IMU offset makes them correct, with a
+    # margin both ways (bench/bench_consistency.py; docs/results.md)
     max_rotation_innovation_deg: float = tunable(
         0.2, "vision and IMU disagree when the median rotation the update adds to the IMU's prediction exceeds this",
         unit="deg", gt=0,
     )  # fmt: skip
     consistency_window_s: float = tunable(1.0, "... over this much of the run", unit="s", gt=0)
     consistency_settle_s: float = tunable(2.0, "... not judged this soon after a (re)start", unit="s", ge=0)
+    # consistent streets have had short stretches (crowds); a wrong calibration lasts the whole run
+    consistency_verdict_s: float = tunable(
+        3.0, "a stretch still open at the end and this long means the run never recovered (it ends diverged)",
+        unit="s", gt=0,
+    )  # fmt: skip
 
 
 @dataclass

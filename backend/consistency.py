@@ -5,8 +5,8 @@ Each keyframe's update moves the newest rotation away from what the IMU predicte
 consistent window that correction is the gyro's noise and the vision's (hundredths of a degree); when the camera
 and the IMU disagree (a time offset or extrinsic rotation the calibration does not state, a broken clock) vision
 pulls the rotation by tenths of a degree every keyframe. The median correction over the last second, above
-`HealthConfig.max_rotation_innovation_deg`, marks the stretch inconsistent; the report lists the stretches and a
-run still inconsistent at its end did not recover (`vio/report/verdict.py`).
+`HealthConfig.max_rotation_innovation_deg`, marks the stretch inconsistent; the report lists the stretches, and a
+run still inconsistent at its end, for `consistency_verdict_s` or longer, did not recover (`vio/report/verdict.py`).
 """
 
 from __future__ import annotations
@@ -64,6 +64,11 @@ class ConsistencyWatch:
         if self.inconsistent:
             log.warning("t=%.2f s: vision and IMU agree again", t_s)
         self.inconsistent = False
+
+    @property
+    def unrecovered(self) -> bool:
+        """Inconsistent at the end of what was seen, for `consistency_verdict_s` or longer."""
+        return self.inconsistent and self.intervals[-1][1] - self.intervals[-1][0] >= self.cfg.consistency_verdict_s
 
     @property
     def inconsistent_s(self) -> float:

@@ -46,7 +46,9 @@ class BackendReport:
         metadata=doc("[start_s, end_s] of each stretch where vision and the IMU disagreed (its poses are suspect)")
     )
     inconsistent_s: float = field(metadata=doc("time spent inconsistent, s"))
-    inconsistent_at_end: bool = field(metadata=doc("still inconsistent at the end: the run did not recover"))
+    inconsistent_at_end: bool = field(
+        metadata=doc("still inconsistent at the end, for health.consistency_verdict_s or longer: it did not recover")
+    )
     motion_belief: dict[str, Any] | None = field(
         default=None, metadata=omitted("the motion belief's counts (when it is on)")
     )

@@ -25,8 +25,11 @@ def test_a_stretch_of_disagreement_is_marked_within_a_second_and_closed_after_it
     watch = ConsistencyWatch(HealthConfig())
     watch.restart(0.0)
     _feed(watch, 0.1, 10.0, 0.03, rng)
-    _feed(watch, 10.0, 15.0, 0.5, rng)
+    _feed(watch, 10.0, 12.0, 0.5, rng)
     assert watch.inconsistent and 10.0 <= watch.intervals[0][0] <= 11.0
+    assert not watch.unrecovered  # too short to call the run lost
+    _feed(watch, 12.0, 15.0, 0.5, rng)
+    assert watch.unrecovered
     _feed(watch, 15.0, 20.0, 0.03, rng)
     (stretch,) = watch.intervals
     assert not watch.inconsistent and 14.5 <= stretch[1] <= 16.0 and 3.5 <= watch.inconsistent_s <= 6.0
