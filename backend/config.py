@@ -6,7 +6,7 @@ comes from the sequence's calibration, as the estimator's `focal_px` argument.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -255,10 +255,3 @@ class BackendConfig(Tunables):
             )
         if self.motion.max_keyframes < self.motion.min_keyframes:
             raise InvalidValueError("motion.max_keyframes must be at least motion.min_keyframes")
-
-
-def replaced(config: BackendConfig, **sections: dict[str, object]) -> BackendConfig:
-    """A copy of `config` with fields of the named sections changed (and validated again):
-    `replaced(config, window={"lag_s": 4.0})`."""
-    changes = {name: replace(getattr(config, name), **values) for name, values in sections.items()}
-    return replace(config, **changes)

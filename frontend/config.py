@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal, get_args
 
 from mdvio.frontend.mdnet_presets import DEFAULT_PRESET, PRESETS
@@ -159,10 +159,3 @@ class FrontendConfig(Tunables):
     filter: FilterConfig = section(FilterConfig, "motion filter, motion belief")
     verification: VerificationConfig = section(VerificationConfig, "descriptors verifying tracks")
     inference: InferenceConfig = section(InferenceConfig, "MD-Net inference")
-
-
-def replaced(config: FrontendConfig, **sections: dict[str, object]) -> FrontendConfig:
-    """A copy of `config` with fields of the named sections changed (and validated again):
-    `replaced(config, detection={"fast_threshold": 25})`."""
-    changes = {name: replace(getattr(config, name), **values) for name, values in sections.items()}
-    return replace(config, **changes)

@@ -14,7 +14,7 @@ import math
 import types
 import typing
 from dataclasses import dataclass
-from typing import Any, Literal, Union
+from typing import Any, Literal, TypeVar, Union
 
 from mdvio.errors import InvalidValueError
 
@@ -157,3 +157,13 @@ class Tunables:
             moved = _section_path(self, name)
             raise AttributeError(f"{type(self).__name__} has no field {name!r}" + (f": it is {moved}" if moved else ""))
         object.__setattr__(self, name, value)
+
+
+Config = TypeVar("Config", bound=Tunables)  # a dataclass subclass (mypy cannot see that from the bound)
+
+
+def replaced(config: Config, **sections: dict[str, object]) -> Config:
+    """A copy of the sectioned `config` with fields of the named sections changed (and validated again):
+    `replaced(backend_config, window={"lag_s": 4.0})`."""
+    changes = {name: dataclasses.replace(getattr(config, name), **values) for name, values in sections.items()}
+    return dataclasses.replace(config, **changes)  # type: ignore[type-var]

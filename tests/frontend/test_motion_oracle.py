@@ -13,8 +13,9 @@ from mdvio.classes import MOVING, STATIC, UNSTABLE, VOID
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.classifiers import LabelOracle, MotionOracle
-from mdvio.frontend.config import CLASSIFIERS, FrontendConfig, replaced
+from mdvio.frontend.config import CLASSIFIERS, FrontendConfig
 from mdvio.frontend.frontend import build_frontend, make_classifier
+from mdvio.tunables import replaced
 from mdvio.vio.cli import main
 
 T_NS = 100

@@ -11,8 +11,9 @@ import pytest
 from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
 from mdvio.errors import InvalidValueError
-from mdvio.frontend.config import FrontendConfig, VerificationConfig, replaced
+from mdvio.frontend.config import FrontendConfig, VerificationConfig
 from mdvio.frontend.frontend import build_frontend
+from mdvio.tunables import replaced
 
 DRIFT_PX_PER_FRAME = 2.0
 FRAMES = 12

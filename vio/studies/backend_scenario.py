@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mdvio.backend.config import BackendConfig, ImuConfig, StillnessConfig, VisionConfig, replaced
+from mdvio.backend.config import BackendConfig, ImuConfig, StillnessConfig, VisionConfig
 from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0, EUROC_T_B_C1
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
@@ -19,6 +19,7 @@ from mdvio.datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
 from mdvio.datasets.synthetic.world import make_world
 from mdvio.eval.evaluate import evaluate
 from mdvio.eval.trajectory import Trajectory
+from mdvio.tunables import replaced
 from mdvio.types import FrameObservations, StateEstimate
 
 # The simulation's noise is known exactly: 1 px per axis on every observation (also frame to frame, unlike a

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mdvio.errors import MdvioError
-from mdvio.frontend.config import replaced
+from mdvio.tunables import replaced
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.report.output import write_json_atomic
 from mdvio.vio.report.run_report import RunReport, ScoreError, read_report
