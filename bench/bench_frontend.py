@@ -22,11 +22,12 @@ import torch
 from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
-from mdvio.frontend.config import FrontendConfig, replaced
+from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.frontend import build_frontend, summarize
 from mdvio.frontend.mdnet import PRESETS, MDNet
 from mdvio.shared_data import shared_data
 from mdvio.training.hardnet import HardNetDense, HardNetPatch
+from mdvio.tunables import replaced
 
 SIZES = ((752, 480), (376, 240))
 EUROC_MICRO = Path(shared_data("euroc_v101_micro", "mav0", "cam0"))

@@ -20,8 +20,9 @@ from scipy.stats import rankdata
 
 from mdvio.datasets.synthetic.scene import SyntheticScene
 from mdvio.datasets.synthetic.sequence import SynthConfig, camera_stamps_ns, make_scene
-from mdvio.frontend.config import FrontendConfig, replaced
+from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.frontend import Frontend, build_frontend
+from mdvio.tunables import replaced
 
 STATIC_LABEL = 2
 BAD_ERROR_PX = 2.0

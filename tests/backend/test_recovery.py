@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mdvio.backend.config import BackendConfig, replaced
+from mdvio.backend.config import BackendConfig
 from mdvio.backend.estimator import NOMINAL_FOCAL_PX, VioEstimator
 from mdvio.backend.initialization import WARN_EVERY_ATTEMPTS
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
@@ -12,6 +12,7 @@ from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.tracks import TrackSimConfig, simulate_tracks
 from mdvio.datasets.synthetic.world import make_world
 from mdvio.errors import InvalidValueError
+from mdvio.tunables import replaced
 from mdvio.vio.studies.backend_scenario import DEFAULT_TRACKS, SYNTHETIC_CONFIG, run_frames
 
 

@@ -8,12 +8,12 @@ import gtsam
 import numpy as np
 import pytest
 
-from mdvio.backend.config import replaced
 from mdvio.backend.imu_preintegration import integrate, make_pim, preintegration_params
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.tracks import TrackSimConfig
+from mdvio.tunables import replaced
 from mdvio.types import ImuBatch
 from mdvio.vio.studies.backend_scenario import (
     DEFAULT_TRACKS,

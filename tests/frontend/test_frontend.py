@@ -14,9 +14,10 @@ from mdvio.calib.camera import make_camera
 from mdvio.calib.euroc_defaults import EUROC_CAM0_INTRINSICS, EUROC_CAM0_RADTAN, EUROC_CAM0_RESOLUTION
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
 from mdvio.errors import InputError, MdvioError
-from mdvio.frontend.config import FrontendConfig, replaced
+from mdvio.frontend.config import FrontendConfig
 from mdvio.frontend.frontend import build_frontend, make_classifier, summarize
 from mdvio.frontend.undistort import OpenCvRadtan
+from mdvio.tunables import replaced
 from mdvio.vio.cli import main as vio_main
 from tests.helpers import shared_path
 
