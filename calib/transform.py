@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from mdvio.errors import InputError
 
@@ -21,6 +24,22 @@ def inv_T(T: np.ndarray) -> np.ndarray:
     """The inverse of a rigid transform: `inv_T(T_a_b) = T_b_a`, exact (no general matrix inverse)."""
     R = T[:3, :3]
     return make_T(R.T, -R.T @ T[:3, 3])
+
+
+def extrinsic_error_T(error: Sequence[float]) -> np.ndarray:
+    """The 4x4 error `T_err` of `(roll, pitch, yaw[, x, y, z])` (degrees, metres), meant to right-multiply a
+    camera extrinsic: `T_B_C_stated = T_B_C_true @ T_err`, so the error is expressed in the camera frame.
+
+    Rotation `Rz(yaw) @ Ry(pitch) @ Rx(roll)` about the camera's axes (x right, y down, z forward), translation
+    `(x, y, z)` in the camera frame (zero when only the three angles are given). A ValueError unless 3 or 6 numbers.
+    """
+    values = [float(v) for v in error]
+    if len(values) not in (3, 6):
+        raise ValueError(f"extrinsic error: expected 3 or 6 numbers (roll, pitch, yaw[, x, y, z]), got {len(values)}")
+    roll, pitch, yaw = values[:3]
+    # extrinsic "xyz" (axes fixed while turning) is the product Rz(yaw) @ Ry(pitch) @ Rx(roll)
+    R_err = Rotation.from_euler("xyz", [roll, pitch, yaw], degrees=True).as_matrix()
+    return make_T(R_err, values[3:] if len(values) == 6 else np.zeros(3))
 
 
 def transform_points(T_a_b: np.ndarray, p_b: np.ndarray) -> np.ndarray:

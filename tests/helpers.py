@@ -44,3 +44,13 @@ def evo_ape(gt_path: Path, est_path: Path, sim3: bool, max_dt: float = 0.01) -> 
     ape = evo_metrics.APE(evo_metrics.PoseRelation.translation_part)
     ape.process_data((ref, est))
     return ape.get_statistic(evo_metrics.StatisticsType.rmse)
+
+
+def axis_rotation(axis: str, deg: float) -> np.ndarray:
+    """The 3x3 rotation by `deg` degrees about `axis` ("x", "y" or "z"), written out (not via scipy)."""
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return {
+        "x": np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]),
+        "y": np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]),
+        "z": np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
+    }[axis]

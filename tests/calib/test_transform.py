@@ -7,8 +7,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mdvio.calib.euroc_defaults import EUROC_T_B_C0
-from mdvio.calib.transform import inv_T, make_T, transform_points, validate_T
+from mdvio.calib.transform import extrinsic_error_T, inv_T, make_T, transform_points, validate_T
 from mdvio.errors import InputError
+from tests.helpers import axis_rotation
 
 
 def test_inverse_and_points(rng):
@@ -43,3 +44,18 @@ def test_validate_rejects(T, message):
 def test_validate_accepts_six_printed_digits():
     R = np.round(Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix(), 6)
     assert validate_T(make_T(R, [0.1, 0.2, 0.3]), "x").shape == (4, 4)
+
+
+def test_extrinsic_error_is_yaw_pitch_roll_about_the_camera_axes_then_a_camera_frame_shift():
+    roll, pitch, yaw = 10.0, -20.0, 30.0
+    R = axis_rotation("z", yaw) @ axis_rotation("y", pitch) @ axis_rotation("x", roll)
+    np.testing.assert_allclose(extrinsic_error_T((roll, pitch, yaw)), make_T(R, np.zeros(3)), atol=1e-12)
+    reversed_order = axis_rotation("x", roll) @ axis_rotation("y", pitch) @ axis_rotation("z", yaw)
+    assert np.abs(R - reversed_order).max() > 0.1  # the angles are large enough that the order shows
+    T_err = extrinsic_error_T((roll, pitch, yaw, 0.01, -0.02, 0.5))
+    np.testing.assert_allclose(T_err, make_T(R, [0.01, -0.02, 0.5]), atol=1e-12)
+    # right-multiplied, the shift moves the stated camera along the true camera's own axes (here its z, forward)
+    T_B_C_stated = EUROC_T_B_C0 @ extrinsic_error_T((0.0, 0.0, 0.0, 0.0, 0.0, 0.5))
+    np.testing.assert_allclose(T_B_C_stated[:3, 3], EUROC_T_B_C0[:3, 3] + 0.5 * EUROC_T_B_C0[:3, 2], atol=1e-12)
+    with pytest.raises(ValueError, match="3 or 6 numbers"):
+        extrinsic_error_T((1.0, 2.0, 3.0, 4.0))
