@@ -6,10 +6,12 @@ Layout under `out_dir`:
     mav0/imu0/{sensor.yaml, data.csv}
     mav0/state_groundtruth_estimate0/data.csv     (IMU rate, with velocity and the true biases)
     groundtruth.txt                               (TUM, T_W_B at each frame's time on the IMU clock)
+    cityscapes/{leftImg8bit,gtFine}/train/<city>/<city>_000000_<k>_{leftImg8bit,gtFine_labelIds}.png
 
 With `time_offset_s` (Kalibr's `timeshift_cam_imu`, t_imu = t_cam + shift), the images are those of the offset-free
 sequence, stamped by a camera clock that is `time_offset_s` behind the IMU's; `cam0/sensor.yaml` states the offset.
-    cityscapes/{leftImg8bit,gtFine}/train/<city>/<city>_000000_<k>_{leftImg8bit,gtFine_labelIds}.png
+`stated_time_offset_s` and `extrinsic_error` make only `cam0/sensor.yaml` wrong by a known amount: the images, stamps,
+IMU and ground truth are those of the true calibration (to test how a run copes with a wrong calibration file).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from mdvio.calib.euroc_defaults import (
 from mdvio.calib.euroc_yaml import write_euroc_camera_yaml, write_euroc_imu_yaml
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.calib.sensors import CameraSensor, ImuSensor
+from mdvio.calib.transform import extrinsic_error_T
 from mdvio.datasets.euroc.writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
@@ -61,6 +64,9 @@ class SynthConfig:
     t0_ns: int = DEFAULT_T0_NS
     cityscapes_every: int = 1  # write every k-th frame into cityscapes/ (0: none)
     time_offset_s: float = 0.0  # camera-IMU offset, t_imu = t_cam + time_offset_s
+    stated_time_offset_s: float | None = None  # the offset cam0/sensor.yaml states (None: the true time_offset_s)
+    # (roll,pitch,yaw[,x,y,z]) deg,m: sensor.yaml T_BS = T_B_C_true @ T_err, T_err camera-frame Rz(yaw)Ry(pitch)Rx(roll)
+    extrinsic_error: tuple[float, ...] | None = None
 
     def resolved_duration_s(self) -> float:
         """The duration, the preset's default when unset."""
@@ -104,9 +110,7 @@ def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = 
     scene = make_scene(config, world)
     traj, camera = scene.trajectory, scene.camera
     assert traj is not None  # make_scene always gives the scene a trajectory
-    sensor = CameraSensor(
-        camera, EUROC_T_B_C0, config.camera_rate_hz, timeshift_cam_imu_s=config.time_offset_s, name="cam0"
-    )
+    sensor = stated_camera_sensor(config, camera)
     imu = simulate_imu(traj, config.imu_noise, config.seed, t0_ns=config.t0_ns)
     mav0 = Path(out_dir) / "mav0"
     _write_imu_and_groundtruth(mav0, traj, imu, config)
@@ -116,6 +120,14 @@ def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = 
     )
     _write_frames(out_dir, sensor, scene, seen_t_ns, config, progress)
     return Path(out_dir)
+
+
+def stated_camera_sensor(config: SynthConfig, camera: CameraModel) -> CameraSensor:
+    """The cam0 calibration `cam0/sensor.yaml` states: the true one, unless `config` asks for a wrong offset or
+    extrinsic (the images are always rendered with the true ones)."""
+    T_B_C = EUROC_T_B_C0 if config.extrinsic_error is None else EUROC_T_B_C0 @ extrinsic_error_T(config.extrinsic_error)
+    shift = config.time_offset_s if config.stated_time_offset_s is None else config.stated_time_offset_s
+    return CameraSensor(camera, T_B_C, config.camera_rate_hz, timeshift_cam_imu_s=shift, name="cam0")
 
 
 def make_scene(config: SynthConfig, world: World | None = None) -> SyntheticScene:

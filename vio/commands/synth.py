@@ -15,6 +15,8 @@ from mdvio.errors import MdvioError
 HELP = "Generate a synthetic street sequence (EuRoC layout, motion labels and truth, Cityscapes ids, ground truth)."
 MAX_TIME_OFFSET_S = 1.0  # camera-IMU offsets are milliseconds; a second is a unit mistake
 MAX_DURATION_S = 3600.0  # an hour of 20 Hz frames is 72,000 PNGs: beyond that a typo, not a sequence
+MAX_EXTRINSIC_ERROR_DEG = 45.0  # a calibration off by more is a different mounting, not an error to recover from
+MAX_EXTRINSIC_ERROR_M = 1.0  # the camera sits centimetres from the IMU: a metre is a unit mistake
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,6 +33,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=0.0,
         help="camera-IMU offset S in seconds, t_imu = t_cam + S (Kalibr's timeshift_cam_imu; default 0)",
+    )
+    parser.add_argument(
+        "--stated-time-offset",
+        type=float,
+        default=None,
+        help="the offset cam0/sensor.yaml states, in seconds (default: the true --time-offset; images unchanged)",
+    )
+    parser.add_argument(
+        "--extrinsic-error",
+        default=None,
+        metavar="ROLL,PITCH,YAW[,X,Y,Z]",
+        help="cam0/sensor.yaml states T_BS = T_B_C_true @ T_err, T_err in the camera frame: Rz(yaw) Ry(pitch) Rx(roll) "
+        "in degrees, (x, y, z) in metres (images unchanged; a leading minus needs --extrinsic-error=-1,0,0)",
     )
     parser.add_argument("--imu-yaml", type=Path, default=None, help="an EuRoC imu0/sensor.yaml for the noise levels")
     parser.add_argument(
@@ -52,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
         raise MdvioError(f"--static-start {args.static_start}: must be >= 0 seconds")
     if not (math.isfinite(args.time_offset) and abs(args.time_offset) <= MAX_TIME_OFFSET_S):
         raise MdvioError(f"--time-offset {args.time_offset}: must be within +-{MAX_TIME_OFFSET_S} seconds")
+    stated = args.stated_time_offset
+    if stated is not None and not (math.isfinite(stated) and abs(stated) <= MAX_TIME_OFFSET_S):
+        raise MdvioError(f"--stated-time-offset {stated}: must be within +-{MAX_TIME_OFFSET_S} seconds")
+    extrinsic_error = None if args.extrinsic_error is None else parse_extrinsic_error(args.extrinsic_error)
     if args.cityscapes_every < 0:
         raise MdvioError(f"--cityscapes-every {args.cityscapes_every}: must be >= 0")
     check_output_dir(args.out, args.overwrite)
@@ -65,9 +84,31 @@ def run(args: argparse.Namespace) -> int:
         static_start_s=args.static_start,
         cityscapes_every=args.cityscapes_every,
         time_offset_s=args.time_offset,
+        stated_time_offset_s=stated,
+        extrinsic_error=extrinsic_error,
     )
     if args.imu_yaml is not None:
         config.imu_noise = read_euroc_imu_yaml(args.imu_yaml).noise
     generate_sequence(config, args.out, progress=not args.no_progress)
     print(f"wrote {args.out}")
     return 0
+
+
+def parse_extrinsic_error(text: str) -> tuple[float, ...]:
+    """`ROLL,PITCH,YAW[,X,Y,Z]` (degrees, metres) as a tuple of 3 or 6 floats; a one-line MdvioError naming
+    `--extrinsic-error` unless each is a finite number, the angles within +-45 deg and the shifts within +-1 m."""
+    flag = f"--extrinsic-error {text!r}"
+    parts = text.split(",")
+    if len(parts) not in (3, 6):
+        raise MdvioError(f"{flag}: expected 3 or 6 comma-separated numbers ROLL,PITCH,YAW[,X,Y,Z], got {len(parts)}")
+    try:
+        values = tuple(float(part) for part in parts)
+    except ValueError:
+        raise MdvioError(f"{flag}: expected numbers ROLL,PITCH,YAW[,X,Y,Z] (degrees, metres)") from None
+    if not all(math.isfinite(v) for v in values):
+        raise MdvioError(f"{flag}: holds NaN or inf")
+    if any(abs(v) > MAX_EXTRINSIC_ERROR_DEG for v in values[:3]):
+        raise MdvioError(f"{flag}: each angle must be within +-{MAX_EXTRINSIC_ERROR_DEG:.0f} degrees")
+    if any(abs(v) > MAX_EXTRINSIC_ERROR_M for v in values[3:]):
+        raise MdvioError(f"{flag}: each of X, Y, Z must be within +-{MAX_EXTRINSIC_ERROR_M:.0f} m")
+    return values
