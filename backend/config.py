@@ -230,6 +230,39 @@ class MotionConfig(Tunables):
 
 
 @dataclass
+class CalibrationConfig(Tunables):
+    """Online camera-IMU calibration (`backend/online_calibration.py`): vision's rotation between frames a short
+    span apart against the gyro's, for the time offset and the extrinsic rotation."""
+
+    time_offset: bool = tunable(False, "estimate the camera-IMU time offset while running")
+    extrinsic_rotation: bool = tunable(False, "estimate the camera-IMU rotation while running (mono only)")
+    time_offset_sigma_s: float = tunable(0.02, "prior sigma of the offset around the calibration's", unit="s", gt=0)
+    extrinsic_rotation_sigma_deg: float = tunable(
+        3.0, "prior sigma of the extrinsic rotation around the calibration's, per axis", unit="deg", gt=0
+    )
+    bias_sigma: float = tunable(0.1, "prior sigma of the gyro bias (estimated with them)", unit="rad/s", gt=0)
+    point_sigma_px: float = tunable(0.7, "noise of one tracked point in the two-view rotation", unit="px", gt=0)
+    # long enough for the angular velocity to change (that is what the offset shows in), short enough for most
+    # tracks to live through it
+    pair_span_s: float = tunable(0.2, "vision's rotations are between frames this far apart", unit="s", gt=0)
+    # the offset shows in the motion's angular acceleration; the samples' white noise must not (a handheld
+    # camera's motion is below 5 Hz, where a 50 ms average changes it by under 1 %)
+    gyro_smoothing_s: float = tunable(0.05, "gyro samples are averaged over this before the comparison", unit="s")
+    excitation_sigmas: float = tunable(
+        5.0, "a pair informs the offset when its angular velocity changes by this many gyro noise sigmas", gt=0
+    )
+    pair_every_frames: int = tunable(2, "a rotation pair every this many frames", ge=1)
+    min_points: int = tunable(20, "a pair needs this many common tracks", ge=8)
+    max_points: int = tunable(200, "... and uses at most this many (the cost of a pair)", ge=8)
+    window_s: float = tunable(20.0, "the solve uses the pairs of the last this many seconds", unit="s", gt=0)
+    solve_every_s: float = tunable(1.0, "solve (and hand the estimate to the smoother) this often", unit="s", gt=0)
+    min_pairs: int = tunable(10, "no solve before this many pairs", ge=1)
+    apply_below_prior_share: float = tunable(
+        0.5, "the smoother gets an estimate once its sigma is below this share of the prior's", gt=0, le=1
+    )
+
+
+@dataclass
 class BackendConfig(Tunables):
     """Tunables of the sliding-window VIO. Defaults fit EuRoC-like data (20 Hz camera, 200 Hz IMU)."""
 
@@ -241,6 +274,7 @@ class BackendConfig(Tunables):
     moving_start: MovingStartConfig = section(MovingStartConfig, "visual-inertial alignment of a moving start")
     health: HealthConfig = section(HealthConfig, "divergence checks, reset priors")
     motion: MotionConfig = section(MotionConfig, "per-track motion belief (frontend.filter.motion_evidence on)")
+    calibration: CalibrationConfig = section(CalibrationConfig, "online camera-IMU time offset and extrinsic rotation")
 
     def __post_init__(self) -> None:
         if self.moving_start.init_window_s >= self.window.lag_s:

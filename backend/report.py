@@ -59,3 +59,35 @@ class BackendUnavailable:
     """The backend gave no report: its process is gone or frames were still pending."""
 
     unavailable: str
+
+
+@dataclass
+class CalibrationSample:
+    """The online calibration's estimate after one solve."""
+
+    t_s: float = field(metadata=doc("camera time of the solve, s"))
+    time_offset_s: float = field(metadata=doc("t_imu = t_cam + offset"))
+    time_offset_sigma_s: float = field(metadata=doc("its posterior sigma (the prior's where the motion says nothing)"))
+    rotation_correction_deg: list[float] = field(
+        metadata=doc("extrinsic rotation correction, rotation vector in the camera frame, deg (zeros: not estimated)")
+    )
+
+
+@dataclass
+class CalibrationReport:
+    """The online camera-IMU calibration (`backend/online_calibration.py`): the final estimate, its sigmas, the
+    estimate over time, and what moved beyond 3 sigma of the calibration (a calibration that is wrong)."""
+
+    time_offset_estimated: bool = field(metadata=doc("whether the offset was estimated"))
+    extrinsic_rotation_estimated: bool = field(metadata=doc("whether the extrinsic rotation was estimated"))
+    prior_time_offset_s: float = field(metadata=doc("the calibration's offset (the prior's mean)"))
+    time_offset_s: float = field(metadata=doc("the final estimate"))
+    time_offset_sigma_s: float = field(metadata=doc("its sigma"))
+    rotation_correction_deg: list[float] = field(metadata=doc("final extrinsic rotation correction, deg"))
+    rotation_sigma_deg: list[float] = field(metadata=doc("its sigma per axis, deg"))
+    T_B_C: list[list[float]] = field(metadata=doc("the camera in the body frame with the correction applied"))
+    rotation_pairs: int = field(metadata=doc("vision-gyro rotation pairs in the last solve"))
+    beyond_prior: list[str] = field(
+        metadata=doc("estimates more than 3 sigma of the prior away from the calibration: it was wrong")
+    )
+    history: list[CalibrationSample] = field(metadata=doc("the estimate after each solve"))

@@ -6,6 +6,8 @@ EuRoC has no camera-IMU time offset; the writer adds Kalibr's `timeshift_cam_imu
 
 from __future__ import annotations
 
+import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -59,12 +61,17 @@ def _format_number(value: float) -> str:
     return str(int(value)) if float(value).is_integer() else fmt_float(value)
 
 
+def _yaml_text(text: str) -> str:
+    """A one-line YAML scalar: plain where that reads back as the same text, double-quoted otherwise."""
+    return text if re.fullmatch(r"[A-Za-z0-9_. /()+-]*", text) and text.strip() == text else json.dumps(text)
+
+
 def write_euroc_camera_yaml(path: str | Path, sensor: CameraSensor, comment: str = "") -> None:
     """Write `sensor` as an EuRoC `camN/sensor.yaml` (the same layout and header as the real files)."""
     camera = sensor.camera
     text = (
         "%YAML:1.0\n# General sensor definitions.\nsensor_type: camera\n"
-        f"comment: {comment or sensor.name}\n\n# Sensor extrinsics wrt. the body-frame.\n"
+        f"comment: {_yaml_text(comment or sensor.name)}\n\n# Sensor extrinsics wrt. the body-frame.\n"
         + _format_T_BS(sensor.T_B_C)
         + "\n# Camera specific definitions.\n"
         f"rate_hz: {_format_number(sensor.rate_hz)}\n"
@@ -93,7 +100,7 @@ def write_euroc_imu_yaml(path: str | Path, sensor: ImuSensor, comment: str = "")
     noise = sensor.noise
     text = (
         "%YAML:1.0\n#Default imu sensor yaml file\nsensor_type: imu\n"
-        f"comment: {comment or sensor.name}\n\n# Sensor extrinsics wrt. the body-frame.\n"
+        f"comment: {_yaml_text(comment or sensor.name)}\n\n# Sensor extrinsics wrt. the body-frame.\n"
         + _format_T_BS(sensor.T_B_I)
         + f"rate_hz: {_format_number(noise.rate_hz)}\n\n"
         "# inertial sensor noise model parameters (static)\n"

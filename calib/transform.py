@@ -39,7 +39,7 @@ def extrinsic_error_T(error: Sequence[float]) -> np.ndarray:
     roll, pitch, yaw = values[:3]
     # extrinsic "xyz" (axes fixed while turning) is the product Rz(yaw) @ Ry(pitch) @ Rx(roll)
     R_err = Rotation.from_euler("xyz", [roll, pitch, yaw], degrees=True).as_matrix()
-    return make_T(R_err, values[3:] if len(values) == 6 else np.zeros(3))
+    return make_T(R_err, np.asarray(values[3:]) if len(values) == 6 else np.zeros(3))
 
 
 def transform_points(T_a_b: np.ndarray, p_b: np.ndarray) -> np.ndarray:
@@ -68,3 +68,18 @@ def validate_T(T: object, where: str, tol: float = ROTATION_TOL) -> np.ndarray:
     if ortho_err > tol or abs(np.linalg.det(R) - 1.0) > tol:
         raise InputError(f"{where}: rotation block is not a rotation (|R^T R - I| = {ortho_err:.2e})")
     return T
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """`(..., 3) -> (..., 3, 3)` cross-product matrices."""
+    if v.ndim == 1:  # the common single vector, without the stacking's overhead
+        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    z = np.zeros(v.shape[:-1])
+    return np.stack(
+        [
+            np.stack([z, -v[..., 2], v[..., 1]], -1),
+            np.stack([v[..., 2], z, -v[..., 0]], -1),
+            np.stack([-v[..., 1], v[..., 0], z], -1),
+        ],
+        -2,
+    )

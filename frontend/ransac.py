@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from mdvio.calib.transform import skew
+
 MIN_POINTS_5PT = 5
 ROTATION_ONLY_FACTOR = 2.0  # rotation-only residual bound, in units of the RANSAC threshold
 ROTATION_ONLY_SHARE = 0.9  # rotation-only model wins if it explains this share of the epipolar inliers
@@ -36,19 +38,6 @@ class RansacResult:
     inliers: np.ndarray
     E: np.ndarray | None
     inlier_ratio: float
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """`(..., 3) -> (..., 3, 3)` cross-product matrices."""
-    z = np.zeros(v.shape[:-1])
-    return np.stack(
-        [
-            np.stack([z, -v[..., 2], v[..., 1]], -1),
-            np.stack([v[..., 2], z, -v[..., 0]], -1),
-            np.stack([-v[..., 1], v[..., 0], z], -1),
-        ],
-        -2,
-    )
 
 
 def sampson_distance(E: np.ndarray, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:

@@ -1,6 +1,7 @@
 """A camera stamped 15 ms behind the IMU (`vio synth --time-offset 0.015`) tracks as well as an offset-free one when
 the calibration states the offset, and clearly worse when it does not, and that run says so (vision and IMU
-disagree: it ends `diverged`, exit 3); report.json states the offset used."""
+disagree: it ends `diverged`, exit 3); report.json states the offset used. With the online estimate on, the run
+finds the offset itself, and `vio calib --estimate` writes it into a calibration that `vio run` reads back."""
 
 from __future__ import annotations
 
@@ -24,10 +25,22 @@ def _ate(sequence, out, *flags, exit_code: int = 0) -> tuple[float, dict]:
     return score.se3.ate_rmse_m, report
 
 
+@pytest.fixture(scope="module")
+def sequences(tmp_path_factory):
+    """An offset-free sequence `s0`, the same with a 15 ms offset its calibration states (`s15`), and with a
+    calibration that says 0 (`s15_blind`)."""
+    root = tmp_path_factory.mktemp("offset")
+    assert main([*SYNTH, "--out", str(root / "s0")]) == 0
+    assert main([*SYNTH, "--out", str(root / "s15"), "--time-offset", "0.015"]) == 0
+    blind = ["--time-offset", "0.015", "--stated-time-offset", "0"]
+    assert main([*SYNTH, "--out", str(root / "s15_blind"), *blind]) == 0
+    return root
+
+
 @pytest.mark.slow
-def test_time_offset_in_the_calibration_recovers_the_offset_free_accuracy(tmp_path):
-    assert main([*SYNTH, "--out", str(tmp_path / "s0")]) == 0
-    assert main([*SYNTH, "--out", str(tmp_path / "s15"), "--time-offset", "0.015"]) == 0
+def test_time_offset_in_the_calibration_recovers_the_offset_free_accuracy(sequences, tmp_path):
+    for name in ("s0", "s15"):
+        (tmp_path / name).symlink_to(sequences / name)
     stamps0 = np.loadtxt(tmp_path / "s0/mav0/cam0/data.csv", delimiter=",", usecols=0, dtype=np.int64)
     stamps15 = np.loadtxt(tmp_path / "s15/mav0/cam0/data.csv", delimiter=",", usecols=0, dtype=np.int64)
     np.testing.assert_array_equal(stamps0 - stamps15, 15_000_000)  # the camera clock is behind: t_imu = t_cam + S
@@ -49,3 +62,26 @@ def test_time_offset_in_the_calibration_recovers_the_offset_free_accuracy(tmp_pa
     for consistent in ("r0", "r15"):
         backend = json.loads((tmp_path / consistent / "report.json").read_text())["backend"]
         assert backend["inconsistent"] == [] and backend["rotation_innovation_deg_median"] < 0.1
+
+
+@pytest.mark.slow
+def test_the_online_estimate_finds_the_offset_and_vio_calib_writes_it_back(sequences, tmp_path):
+    known, _ = _ate(sequences / "s15", tmp_path / "known")
+    found, report = _ate(sequences / "s15_blind", tmp_path / "online", "--estimate-time-offset", "on")
+    cal = report["calibration"]
+    assert report["timeshift_cam_imu_s"] == 0.0 and cal["prior_time_offset_s"] == 0.0
+    assert cal["time_offset_s"] == pytest.approx(0.015, abs=1e-3)
+    assert cal["time_offset_sigma_s"] < 1e-3
+    assert report["status"] == "ok" and found < 1.2 * known
+    # the estimate written into Kalibr files, and a run with them uses it (and finds nothing more to correct)
+    estimate = ["--estimate", str(tmp_path / "online" / "report.json")]
+    assert (
+        main(
+            ["calib", "--from", "euroc", str(sequences / "s15_blind"), "--to", "kalibr", str(tmp_path / "k"), *estimate]
+        )
+        == 0
+    )
+    _, rerun = _ate(
+        sequences / "s15_blind", tmp_path / "rerun", "--calib", str(tmp_path / "k" / "camchain-imucam.yaml")
+    )
+    assert rerun["timeshift_cam_imu_s"] == pytest.approx(cal["time_offset_s"], abs=1e-9)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mdvio.frontend.ransac import _iterations_needed, ransac_essential, sampson_distance, skew
+from mdvio.calib.transform import skew
+from mdvio.frontend.ransac import _iterations_needed, ransac_essential, sampson_distance
 
 
 def _two_views(rng, n=200, outlier_share=0.3, translation=(0.3, 0.05, 0.1), noise=0.5 / 460):

@@ -1,12 +1,15 @@
-"""`vio calib`: convert a rig's calibration between the EuRoC layout and Kalibr's files (both ways)."""
+"""`vio calib`: convert a rig's calibration between the EuRoC layout and Kalibr's files (both ways), optionally with
+the camera-IMU time offset and extrinsic rotation a `vio run` estimated online (`--estimate report.json`)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from mdvio.calib.convert import FORMATS, calibration_files, read_calibration, write_calibration
-from mdvio.errors import MdvioError
+import numpy as np
+
+from mdvio.calib.convert import FORMATS, Calibration, calibration_files, read_calibration, write_calibration
+from mdvio.errors import InputError, MdvioError
 
 HELP = "Convert calibration: EuRoC sensor.yaml files <-> Kalibr camchain-imucam.yaml + imu.yaml."
 
@@ -29,7 +32,44 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         required=True,
         help="kalibr OUTDIR (camchain-imucam.yaml, imu.yaml) or euroc OUTDIR (mav0/camN, imu0 sensor.yaml)",
     )
+    parser.add_argument(
+        "--estimate",
+        type=Path,
+        default=None,
+        metavar="REPORT",
+        help="a run's report.json: write its online estimates (time offset, cam0 extrinsic rotation) into the files",
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace calibration files already in OUTDIR")
+
+
+def apply_estimate(calib: Calibration, report_path: Path) -> list[str]:
+    """Put the online calibration of the run whose `report.json` is `report_path` into `calib`: the time offset
+    into every camera (one clock for the rig), cam0's estimated `T_B_C`, and the other cameras moved with cam0 so
+    the rig's own geometry stays. Returns what changed, a line each."""
+    from mdvio.vio.report.run_report import read_report
+
+    if not report_path.is_file():
+        raise InputError(f"--estimate {report_path}: no such file")
+    try:
+        report = read_report(report_path.read_text())
+    except ValueError as err:
+        raise InputError(f"--estimate {report_path}: not a vio run report ({err})") from None
+    cal = report.calibration
+    if cal is None:
+        raise InputError(f"--estimate {report_path}: the run estimated no calibration (--estimate-time-offset on)")
+    changed = []
+    if cal.time_offset_estimated:
+        for camera in calib.cameras:
+            camera.timeshift_cam_imu_s = cal.time_offset_s
+        changed.append(f"timeshift_cam_imu {cal.time_offset_s:+.6f} s (sigma {cal.time_offset_sigma_s * 1e3:.2f} ms)")
+    if cal.extrinsic_rotation_estimated:
+        old = calib.cameras[0].T_B_C
+        new = np.array(cal.T_B_C, float)
+        for camera in calib.cameras:
+            camera.T_B_C = new @ np.linalg.inv(old) @ camera.T_B_C
+        changed.append("cam0 T_B_C rotation corrected by " + ", ".join(f"{d:+.3f}" for d in cal.rotation_correction_deg)
+                       + " deg (rotation vector, camera frame)")  # fmt: skip
+    return changed
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,6 +79,9 @@ def run(args: argparse.Namespace) -> int:
         if fmt not in FORMATS:
             raise MdvioError(f"{flag} {fmt!r}: the format is one of {', '.join(FORMATS)}")
     calib = read_calibration(src_fmt, Path(src))
+    if args.estimate is not None:
+        for line in apply_estimate(calib, args.estimate):
+            print(line)
     out = Path(dst)
     if out.exists() and not out.is_dir():
         raise MdvioError(f"--to {out}: exists and is not a folder")

@@ -33,6 +33,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="each track's geometry decides with its looks whether it moves (default: off, looks alone)",
     )
     parser.add_argument(
+        "--estimate-time-offset",
+        choices=("on", "off"),
+        default=None,
+        help="estimate the camera-IMU time offset while running, from the calibration's value (default: off)",
+    )
+    parser.add_argument(
+        "--estimate-extrinsics",
+        choices=("on", "off"),
+        default=None,
+        help="estimate the camera-IMU rotation while running, from the calibration's (mono; default: off)",
+    )
+    parser.add_argument(
         "--descriptor",
         choices=DESCRIPTORS,
         default=None,
@@ -71,6 +83,10 @@ def _config(args: argparse.Namespace):
         config.frontend.filter.motion_filter = args.motion_filter == "on"
     if args.motion_evidence is not None:
         config.frontend.filter.motion_evidence = args.motion_evidence == "on"
+    if args.estimate_time_offset is not None:
+        config.backend.calibration.time_offset = args.estimate_time_offset == "on"
+    if args.estimate_extrinsics is not None:
+        config.backend.calibration.extrinsic_rotation = args.estimate_extrinsics == "on"
     if args.descriptor is not None:
         config.frontend.verification.descriptor = args.descriptor
     for key in ("classifier", "weights", "max_frames"):

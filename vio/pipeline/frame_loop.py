@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mdvio.backend.imu_gaps import imu_gap_between
+from mdvio.backend.online_calibration import OnlineCalibration
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.sequence import Sequence
 from mdvio.errors import InputError, MdvioError
@@ -67,6 +68,24 @@ def _make_frontend(seq: Sequence, config: PipelineConfig) -> Frontend:
     return frontend
 
 
+def _online_calibration(seq: Sequence, config: PipelineConfig) -> OnlineCalibration | None:
+    """The online calibration the config asks for, or None."""
+    cfg = config.backend.calibration
+    if not (cfg.time_offset or cfg.extrinsic_rotation):
+        return None
+    if cfg.extrinsic_rotation and config.run.stereo:
+        # the correction rotates the left camera's bearings; the rig's right camera would need its own
+        raise InputError("backend.calibration.extrinsic_rotation: online extrinsics are mono only (drop --stereo)")
+    return OnlineCalibration(
+        cfg,
+        seq.imu,
+        seq.cam0.T_B_C[:3, :3],
+        float(seq.cam0.camera.fx),
+        seq.imu_sensor.noise.gyro_noise_density,
+        seq.cam0.timeshift_cam_imu_s,
+    )
+
+
 def _frame_pairs(seq: Sequence, config: PipelineConfig) -> list[tuple[Frame, Frame | None]]:
     """`(cam0 frame, cam1 frame of the same stamp, or None in mono)` pairs."""
     left = seq.frames(0)[: config.run.max_frames]
@@ -112,6 +131,7 @@ class _Loop:
             motion_evidence=config.frontend.filter.belief_decides,
         )
         self.frontend = _make_frontend(seq, config)
+        self.calibration = _online_calibration(seq, config)
         self.times = StageTimes()
         self.frame_stats: list[FrameStats] = []
         self.track_lengths = TrackLengths()
@@ -151,14 +171,25 @@ class _Loop:
             )  # fmt: skip
             return
         t_ns = frame.t_ns + self.shift_ns
+        T_B_C = self.T_B_C
+        if self.calibration is not None:  # its estimate, the calibration's until the first solve
+            t_ns = frame.t_ns + round(self.calibration.time_offset_s() * 1e9)
+            if self.prev_t_ns is not None:  # a change of the estimate never reorders frames
+                t_ns = max(t_ns, self.prev_t_ns + 1)
+            T_B_C = self.calibration.T_B_C(self.T_B_C)
         prior = None
         if self.prev_t_ns is not None and not self._imu_gap_since_previous(t_ns):
             R_B0_B1 = body_rotation(self.seq.imu, self.prev_t_ns, t_ns, self._bias_for_frontend())
-            prior = camera_rotation(R_B0_B1, self.T_B_C)
+            prior = camera_rotation(R_B0_B1, T_B_C)
         self.times.current = "frontend"
         # the frontend keys per-image data (label files) by the camera's stamp; the backend works on the IMU clock
         obs, stats = self.frontend.process(frame.t_ns, image, prior, right)
         obs.t_ns = t_ns
+        if self.calibration is not None:
+            started = time.perf_counter()
+            self.calibration.add_frame(frame.t_ns * 1e-9, obs.track_ids, obs.xy)
+            obs.xy = self.calibration.corrected_bearings(obs.xy)
+            self.times.add("calibration", (time.perf_counter() - started) * 1e3)
         for name, ms in stats.times_ms.items():
             self.times.add(_STAGE_NAMES.get(name, name), ms)
         self.frame_stats.append(stats)
@@ -261,6 +292,27 @@ class _Loop:
         )
         report.backend = backend
         report.health = run_health(self.seq, self.counts, backend)
+        if self.calibration is not None:
+            report.calibration = self.calibration.report(self.T_B_C)
+
+
+def _warn_if_calibration_wrong(report: RunReport, out_dir: str | Path) -> None:
+    """One line when the online estimate moved beyond 3 sigma of the calibration's prior: the file is wrong."""
+    cal = report.calibration
+    if cal is None or not cal.beyond_prior:
+        return
+    moved = []
+    if "time_offset" in cal.beyond_prior:
+        moved.append(
+            f"time offset {cal.time_offset_s * 1e3:+.1f} ms (the file says {cal.prior_time_offset_s * 1e3:+.1f})"
+        )
+    if "extrinsic_rotation" in cal.beyond_prior:
+        moved.append("extrinsic rotation by " + ", ".join(f"{d:+.2f}" for d in cal.rotation_correction_deg) + " deg")
+    log.warning(
+        "the calibration is wrong: the run estimated %s, beyond 3 sigma of the calibration; "
+        "`vio calib --estimate %s` writes the estimate into a calibration file",
+        " and ".join(moved), Path(out_dir) / "report.json",
+    )  # fmt: skip
 
 
 def _sequence_duration_s(frames: list) -> float:
@@ -316,6 +368,7 @@ def run_sequence(
                 loop.measure(out.report, duration)
                 loop.backend.close()
         out.report.poses_written = out.writer.count
+        _warn_if_calibration_wrong(out.report, out_dir)
         failure = run_verdict(out.report)
         if failure is not None:  # the report says why (status, failure_reason); the CLI prints it and exits 3
             raise failure

@@ -12,7 +12,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-from mdvio.backend.report import BackendReport, BackendUnavailable
+from mdvio.backend.report import BackendReport, BackendUnavailable, CalibrationReport
 from mdvio.json_record import doc, from_json, json_schema, omitted
 
 
@@ -145,6 +145,9 @@ class RunReport:
     frontend: FrontendReport | None = field(default=None, metadata=omitted())
     backend: BackendReport | BackendUnavailable | None = field(default=None, metadata=omitted())
     health: Health | None = field(default=None, metadata=omitted())
+    calibration: CalibrationReport | None = field(
+        default=None, metadata=omitted("the online camera-IMU calibration (backend.calibration on)")
+    )
     config: dict[str, Any] | None = field(default=None, metadata=omitted("a replay's backend configuration"))
     eval: Score | ScoreError | None = field(
         default=None, metadata=doc("trajectory.txt against the ground truth; null: unscored")

@@ -3,6 +3,8 @@ a run with the Kalibr files (`--calib`, `--imu-calib`) is the folder's own run."
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -57,3 +59,56 @@ def test_run_with_the_kalibr_files_is_the_folders_run(tmp_path):
     kalibr = read_trajectory(tmp_path / "kalibr" / "trajectory.txt", "tum")
     np.testing.assert_array_equal(plain.t_s, kalibr.t_s)
     np.testing.assert_allclose(kalibr.p, plain.p, atol=1e-6, rtol=0)
+
+
+def _report_with(tmp_path, calibration) -> str:
+    from mdvio.json_record import to_json
+    from mdvio.vio.report.run_report import RunReport
+
+    path = tmp_path / "report.json"
+    path.write_text(json.dumps(to_json(RunReport(sequence="s", frames=1, calibration=calibration))))
+    return str(path)
+
+
+def test_calib_writes_an_online_estimate_and_keeps_the_rig(tmp_path, capsys):
+    from mdvio.backend.report import CalibrationReport
+    from mdvio.calib.transform import extrinsic_error_T
+
+    folder = shared_path("euroc_v101_micro")
+    original = read_euroc_calibration(folder)
+    T_new = original.cameras[0].T_B_C @ extrinsic_error_T((0.5, -0.3, 0.2))
+    estimate = CalibrationReport(
+        time_offset_estimated=True,
+        extrinsic_rotation_estimated=True,
+        prior_time_offset_s=0.0,
+        time_offset_s=-0.0123,
+        time_offset_sigma_s=0.0004,
+        rotation_correction_deg=[0.5, -0.3, 0.2],
+        rotation_sigma_deg=[0.1, 0.1, 0.1],
+        T_B_C=T_new.tolist(),
+        rotation_pairs=100,
+        beyond_prior=[],
+        history=[],
+    )
+    report = _report_with(tmp_path, estimate)
+    assert (
+        main(["calib", "--from", "euroc", str(folder), "--to", "kalibr", str(tmp_path / "k"), "--estimate", report])
+        == 0
+    )
+    assert "timeshift_cam_imu -0.012300 s" in capsys.readouterr().out
+    written = read_kalibr_calibration(tmp_path / "k")
+    assert [c.timeshift_cam_imu_s for c in written.cameras] == [-0.0123, -0.0123]
+    np.testing.assert_allclose(written.cameras[0].T_B_C, T_new, atol=1e-12)
+    # the right camera moved with the left: the stereo baseline is the original's
+    baseline = np.linalg.inv(original.cameras[0].T_B_C) @ original.cameras[1].T_B_C
+    np.testing.assert_allclose(np.linalg.inv(written.cameras[0].T_B_C) @ written.cameras[1].T_B_C, baseline, atol=1e-12)
+
+
+def test_calib_refuses_a_report_without_an_estimate(tmp_path, capsys):
+    folder = str(shared_path("euroc_v101_micro"))
+    report = _report_with(tmp_path, None)
+    assert main(["calib", "--from", "euroc", folder, "--to", "kalibr", str(tmp_path / "k"), "--estimate", report]) == 2
+    assert "estimated no calibration" in capsys.readouterr().err
+    missing = str(tmp_path / "nope.json")
+    assert main(["calib", "--from", "euroc", folder, "--to", "kalibr", str(tmp_path / "k"), "--estimate", missing]) == 2
+    assert not (tmp_path / "k").exists()
