@@ -184,6 +184,11 @@ class HealthConfig(Tunables):
         3.0, "a stretch still open at the end and this long means the run never recovered (it ends diverged)",
         unit="s", gt=0,
     )  # fmt: skip
+    # consistent streets, crowds and all, have spent at most a few percent of a run inconsistent; unstated
+    # offsets of 15-30 ms, 60-90 % (docs/results.md, "A run that goes wrong says so")
+    consistency_max_share: float = tunable(
+        0.3, "... and so does a run inconsistent for more than this share of the time judged", gt=0, le=1
+    )
 
 
 @dataclass
@@ -257,8 +262,12 @@ class CalibrationConfig(Tunables):
     window_s: float = tunable(20.0, "the solve uses the pairs of the last this many seconds", unit="s", gt=0)
     solve_every_s: float = tunable(1.0, "solve (and hand the estimate to the smoother) this often", unit="s", gt=0)
     min_pairs: int = tunable(10, "no solve before this many pairs", ge=1)
-    apply_below_prior_share: float = tunable(
-        0.5, "the smoother gets an estimate once its sigma is below this share of the prior's", gt=0, le=1
+    # a weakly excited estimate wanders within its prior (the real EuRoC excerpt's standing MAV: -5 +- 3 ms)
+    apply_time_offset_sigma_s: float = tunable(
+        0.002, "the smoother gets the offset estimate once its sigma is below this", unit="s", gt=0
+    )
+    apply_rotation_sigma_deg: float = tunable(
+        0.5, "... and the extrinsic rotation once its sigma is below this on every axis", unit="deg", gt=0
     )
 
 

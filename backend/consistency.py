@@ -6,7 +6,9 @@ consistent window that correction is the gyro's noise and the vision's (hundredt
 and the IMU disagree (a time offset or extrinsic rotation the calibration does not state, a broken clock) vision
 pulls the rotation by tenths of a degree every keyframe. The median correction over the last second, above
 `HealthConfig.max_rotation_innovation_deg`, marks the stretch inconsistent; the report lists the stretches, and a
-run still inconsistent at its end, for `consistency_verdict_s` or longer, did not recover (`vio/report/verdict.py`).
+run still inconsistent at its end, for `consistency_verdict_s` or longer, did not recover, and neither did one
+inconsistent for more than `consistency_max_share` of the time judged (an unstated offset makes the watch flicker:
+minutes of disagreement cut by moments of agreement) (`vio/report/verdict.py`).
 """
 
 from __future__ import annotations
@@ -31,11 +33,14 @@ class ConsistencyWatch:
         self.started_s: float | None = None
         self.intervals: list[list[float]] = []  # [start_s, end_s] of each inconsistent stretch; open: end = last seen
         self.inconsistent = False
+        self.judged_s = 0.0  # sequence time the watch judged (from the settle time on, restarts excluded)
+        self.last_judged_s: float | None = None
 
     def restart(self, t_s: float) -> None:
         """The estimator (re)started at `t_s`: the first seconds converge and are not judged."""
         self.started_s = t_s
         self.recent.clear()
+        self.last_judged_s = None
         self._close(t_s)
 
     def add(self, t_s: float, rotation_innovation_deg: float) -> None:
@@ -43,6 +48,9 @@ class ConsistencyWatch:
         if self.started_s is None or t_s - self.started_s < self.cfg.consistency_settle_s:
             return
         self.all_deg.append(rotation_innovation_deg)
+        if self.last_judged_s is not None:
+            self.judged_s += t_s - self.last_judged_s
+        self.last_judged_s = t_s
         self.recent.append((t_s, rotation_innovation_deg))
         while self.recent and self.recent[0][0] <= t_s - self.cfg.consistency_window_s:
             self.recent.popleft()
@@ -69,6 +77,18 @@ class ConsistencyWatch:
     def unrecovered(self) -> bool:
         """Inconsistent at the end of what was seen, for `consistency_verdict_s` or longer."""
         return self.inconsistent and self.intervals[-1][1] - self.intervals[-1][0] >= self.cfg.consistency_verdict_s
+
+    @property
+    def inconsistent_share(self) -> float:
+        """Share of the judged time spent inconsistent (0 before any)."""
+        return round(min(self.inconsistent_s / self.judged_s, 1.0), 3) if self.judged_s > 0 else 0.0
+
+    @property
+    def mostly_inconsistent(self) -> bool:
+        """Inconsistent for more than `consistency_max_share` of `consistency_verdict_s` or more of judged time:
+        a run that flickers between agreeing and disagreeing never settled, whatever its last seconds did."""
+        cfg = self.cfg
+        return self.judged_s >= cfg.consistency_verdict_s and self.inconsistent_share > cfg.consistency_max_share
 
     @property
     def inconsistent_s(self) -> float:

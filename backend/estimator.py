@@ -210,6 +210,8 @@ class VioEstimator:
             rotation_innovation_deg_median=self.consistency.median_deg,
             inconsistent=[list(span) for span in self.consistency.intervals],
             inconsistent_s=self.consistency.inconsistent_s,
+            inconsistent_share=self.consistency.inconsistent_share,
+            mostly_inconsistent=self.consistency.mostly_inconsistent,
             inconsistent_at_end=self.consistency.unrecovered,
             motion_belief=None if self.belief is None else self.belief.summary(),
         )

@@ -310,11 +310,10 @@ class OnlineCalibration:
         n = self._n_rot
         rot_sigma = np.sqrt(np.diag(cov)[1 : 1 + n]) if n else np.zeros(3)
         # a weakly determined estimate wanders within its prior (a standing camera): the smoother keeps the
-        # calibration until the posterior is much tighter than the prior
-        shrink = self.cfg.apply_below_prior_share
-        if self.cfg.time_offset and np.sqrt(cov[0, 0]) < shrink * self.cfg.time_offset_sigma_s:
+        # calibration until the estimate is known well
+        if self.cfg.time_offset and np.sqrt(cov[0, 0]) < self.cfg.apply_time_offset_sigma_s:
             self.applied[0] = tau
-        if n and np.all(rot_sigma < shrink * np.radians(self.cfg.extrinsic_rotation_sigma_deg)):
+        if n and np.all(rot_sigma < np.radians(self.cfg.apply_rotation_sigma_deg)):
             self.applied[1 : 1 + n] = corr
         assert self.t0_s is not None  # set by the first frame
         self.estimate = CalibrationEstimate(

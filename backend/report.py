@@ -46,6 +46,10 @@ class BackendReport:
         metadata=doc("[start_s, end_s] of each stretch where vision and the IMU disagreed (its poses are suspect)")
     )
     inconsistent_s: float = field(metadata=doc("time spent inconsistent, s"))
+    inconsistent_share: float = field(metadata=doc("its share of the time the watch judged"))
+    mostly_inconsistent: bool = field(
+        metadata=doc("inconsistent for more than health.consistency_max_share of it: it never settled")
+    )
     inconsistent_at_end: bool = field(
         metadata=doc("still inconsistent at the end, for health.consistency_verdict_s or longer: it did not recover")
     )

@@ -4,6 +4,7 @@ for a second is a stretch where vision and the IMU disagree; the seconds after a
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from mdvio.backend.config import HealthConfig
 from mdvio.backend.consistency import ConsistencyWatch
@@ -44,3 +45,24 @@ def test_the_seconds_after_a_start_are_not_judged(rng):
     assert watch.inconsistent
     watch.restart(9.0)  # a re-initialisation ends the stretch: what follows is judged afresh
     assert not watch.inconsistent and len(watch.intervals) == 1
+
+
+def test_a_watch_flickering_most_of_the_run_never_settled(rng):
+    watch = ConsistencyWatch(HealthConfig())
+    watch.restart(0.0)
+    _feed(watch, 0.1, 3.0, 0.03, rng)
+    for t in np.arange(3.0, 18.0, 3.0):  # 2 s of disagreement, then a second of agreement, over and over
+        _feed(watch, t, t + 2.0, 0.5, rng)
+        _feed(watch, t + 2.0, t + 3.0, 0.01, rng)
+    assert len(watch.intervals) == 5 and not watch.inconsistent and not watch.unrecovered
+    assert watch.inconsistent_share > 0.5 and watch.mostly_inconsistent
+    assert watch.judged_s == pytest.approx(18.0 - 2.0, abs=0.2)  # from the settle time on
+
+
+def test_a_short_stretch_is_a_small_share(rng):
+    watch = ConsistencyWatch(HealthConfig())
+    watch.restart(0.0)
+    _feed(watch, 0.1, 20.0, 0.03, rng)
+    _feed(watch, 20.0, 21.0, 0.5, rng)
+    _feed(watch, 21.0, 40.0, 0.03, rng)
+    assert len(watch.intervals) == 1 and watch.inconsistent_share < 0.05 and not watch.mostly_inconsistent

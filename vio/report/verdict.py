@@ -30,12 +30,17 @@ def run_verdict(report: RunReport) -> EstimateFailedError | None:
         return EstimateFailedError(
             "diverged", f"the estimate diverged at t={last.t_s} s ({last.detail}) and never recovered"
         )
-    if backend is not None and backend.inconsistent_at_end:
-        since = backend.inconsistent[-1][0]
+    if backend is not None and (backend.inconsistent_at_end or backend.mostly_inconsistent):
+        when = (
+            f"from t={backend.inconsistent[-1][0]} s to the end"
+            if backend.inconsistent_at_end
+            else f"for {backend.inconsistent_share:.0%} of the run"
+        )
         return EstimateFailedError(
             "diverged",
-            f"vision and the IMU disagree from t={since} s to the end (the updates correct the IMU's rotation by "
+            f"vision and the IMU disagree {when} (the updates correct the IMU's rotation by "
             f"{backend.rotation_innovation_deg_median} deg a keyframe, a consistent run by hundredths): check the "
-            "camera-IMU time offset (timeshift_cam_imu) and extrinsics",
+            "camera-IMU time offset (timeshift_cam_imu) and extrinsics, or let the run estimate them "
+            "(--estimate-time-offset on, --estimate-extrinsics on)",
         )
     return None
