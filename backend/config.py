@@ -262,6 +262,12 @@ class CalibrationConfig(Tunables):
     window_s: float = tunable(20.0, "the solve uses the pairs of the last this many seconds", unit="s", gt=0)
     solve_every_s: float = tunable(1.0, "solve (and hand the estimate to the smoother) this often", unit="s", gt=0)
     min_pairs: int = tunable(10, "no solve before this many pairs", ge=1)
+    hold_s: float = tunable(
+        3.0, "the smoother waits at most this long for the offset's first estimate (it starts from it)", unit="s"
+    )
+    stale_offset_s: float = tunable(
+        0.002, "pairs tracked while the applied offset was this far from today's are left out", unit="s", gt=0
+    )
     # a weakly excited estimate wanders within its prior (the real EuRoC excerpt's standing MAV: -5 +- 3 ms)
     apply_time_offset_sigma_s: float = tunable(
         0.002, "the smoother gets the offset estimate once its sigma is below this", unit="s", gt=0

@@ -35,7 +35,7 @@ from mdvio.types import ImuBatch
 
 log = logging.getLogger(__name__)
 
-_GN_ITERATIONS = 5
+_GN_ITERATIONS = 15  # from a prior far off (30 ms) the Huber weights need a dozen; a warm start needs 2-3
 _HUBER = 2.0  # whitened units
 _DROP_SIGMAS = 6.0  # a pair this far off (a frame of movers, a track set swap) is left out of the solve
 _STEP_S = 1e-4  # numeric derivative steps: offset (s), rotation (rad), bias (rad/s)
@@ -140,6 +140,7 @@ class _Pair:
     tb: float
     R_b_a: np.ndarray  # vision: x_b ~ R_b_a x_a
     W: np.ndarray  # 3x3 whitening of the rotation residual (vision and gyro noise)
+    tau_then: float  # the offset the frames were stamped with when tracked
 
 
 class OnlineCalibration:
@@ -168,6 +169,8 @@ class OnlineCalibration:
         self.excited_share = 0.0  # of the last solve's pairs, those whose angular velocity changed enough
         self.params = self._prior_mean()
         self.applied = self._prior_mean()  # what the smoother gets: the estimates the data determine
+        self.offset_applied = False
+        self.hold_over = False
         self.estimate: CalibrationEstimate | None = None
         self.history: list[CalibrationEstimate] = []
 
@@ -197,6 +200,18 @@ class OnlineCalibration:
         """`Exp(correction)` turns a bearing of the true camera into the calibrated camera's: `R_B_C(cal) @ f'`
         with `f' = Exp(c) f` is the body direction of `f`. Identity while extrinsics are off."""
         return Rotation.from_rotvec(self._unpack(self.applied)[1]).as_matrix()
+
+    def holding(self, t_cam_s: float) -> bool:
+        """Whether the smoother should wait for the offset's first estimate: the offset is estimated, none has
+        been applied, and the first frame is less than `hold_s` ago."""
+        if not self.cfg.time_offset or self.offset_applied or self.t0_s is None:
+            return False
+        self.hold_over = self.hold_over or t_cam_s - self.t0_s >= self.cfg.hold_s
+        return not self.hold_over
+
+    def stop_holding(self) -> None:
+        """No more waiting (the sequence ended)."""
+        self.hold_over = True
 
     def corrected_bearings(self, xy: np.ndarray) -> np.ndarray:
         """Normalised points `xy (N, 2)` of the true camera as the calibrated camera's (unchanged while
@@ -247,7 +262,7 @@ class OnlineCalibration:
         gyro_var = self.gyro_density**2 * (tb - ta)
         cov = vis.cov + gyro_var * np.eye(3)
         W = np.linalg.cholesky(np.linalg.inv(cov)).T  # W^T W = cov^-1
-        self.pairs.append(_Pair(ta, tb, vis.R_1_0, W))
+        self.pairs.append(_Pair(ta, tb, vis.R_1_0, W, float(self.applied[0])))
 
     # ------------------------------------------------------------------ solve
 
@@ -261,10 +276,16 @@ class OnlineCalibration:
         return np.einsum("nij,nj->ni", W, r)
 
     def _solve(self, t_s: float) -> None:
-        ta = np.array([q.ta for q in self.pairs])
-        tb = np.array([q.tb for q in self.pairs])
-        R_b_a = np.stack([q.R_b_a for q in self.pairs])
-        W = np.stack([q.W for q in self.pairs])
+        # The frontend tracked the frames with the gyro's rotation at the offset it had then (KLT's prediction,
+        # the two-view RANSAC): tracks kept under an offset far from today's agree with that offset's rotation
+        # more than with the truth, and pull the estimate back to it. Those pairs leave once enough newer ones exist.
+        now = float(self.applied[0])
+        fresh = [q for q in self.pairs if abs(q.tau_then - now) <= self.cfg.stale_offset_s]
+        pairs = fresh if len(fresh) >= self.cfg.min_pairs else list(self.pairs)
+        ta = np.array([q.ta for q in pairs])
+        tb = np.array([q.tb for q in pairs])
+        R_b_a = np.stack([q.R_b_a for q in pairs])
+        W = np.stack([q.W for q in pairs])
         mean, sig = self._prior_mean(), self._prior_sigmas()
         # the offset is a parameter only when estimated; otherwise it stays the calibration's
         free = np.flatnonzero(np.r_[self.cfg.time_offset, np.ones(len(mean) - 1, bool)])
@@ -313,6 +334,7 @@ class OnlineCalibration:
         # calibration until the estimate is known well
         if self.cfg.time_offset and np.sqrt(cov[0, 0]) < self.cfg.apply_time_offset_sigma_s:
             self.applied[0] = tau
+            self.offset_applied = True
         if n and np.all(rot_sigma < np.radians(self.cfg.apply_rotation_sigma_deg)):
             self.applied[1 : 1 + n] = corr
         assert self.t0_s is not None  # set by the first frame

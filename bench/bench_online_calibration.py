@@ -25,7 +25,9 @@ from scipy.spatial.transform import Rotation
 
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml, write_euroc_camera_yaml
 from mdvio.calib.transform import extrinsic_error_T
-from mdvio.vio.report.run_report import read_report
+from mdvio.datasets.euroc.reader import open_euroc
+from mdvio.vio.report.run_report import Score, read_report
+from mdvio.vio.report.scoring import score_run
 
 
 def _vio(*args: str) -> int:
@@ -48,10 +50,17 @@ def _wrong_copy(sequence: Path, out: Path, offset_s: float | None, error: tuple[
     return out
 
 
-def _run(name: str, sequence: Path, out: Path, online: list[str], truth: dict) -> dict:
-    code = _vio("run", "--sequence", str(sequence), "--out", str(out), "--overwrite", "--quiet", *online)
-    report = read_report((out / "report.json").read_text())
+def _run(name: str, sequence: Path, out: Path, online: list[str], truth: dict, reuse: bool) -> dict:
+    done = out / "report.json"
+    if reuse and not online and done.is_file() and read_report(done.read_text()).status != "running":
+        code = 3 if read_report(done.read_text()).status in ("failed", "diverged") else 0  # the earlier run's
+    else:
+        code = _vio("run", "--sequence", str(sequence), "--out", str(out), "--overwrite", "--quiet", *online)
+    report = read_report(done.read_text())
     score = report.score()
+    if score is None and (out / "trajectory.txt").is_file():  # a diverged run is not scored by vio run
+        scored = score_run(out / "trajectory.txt", open_euroc(sequence).groundtruth)
+        score = scored if isinstance(scored, Score) else None
     row = {
         "run": name,
         "exit": code,
@@ -83,6 +92,9 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--jobs", type=int, default=2, help="runs at once")
     parser.add_argument("--work", type=Path, default=Path("runs/bench_online_calibration"))
+    parser.add_argument(
+        "--reuse", action="store_true", help="keep finished runs without the online estimate (their code is unchanged)"
+    )
     args = parser.parse_args()
     offset = args.case == "offset"
     flag = "--estimate-time-offset" if offset else "--estimate-extrinsics"
@@ -118,7 +130,7 @@ def main() -> None:
             (f"seed {seed}: wrong, estimate on", wrong, Path(f"{base}_wrong_on"), [flag, "on"], truth),
         ]
     with ThreadPoolExecutor(args.jobs) as pool:
-        for row in pool.map(lambda job: _run(*job), jobs):
+        for row in pool.map(lambda job: _run(*job, reuse=args.reuse), jobs):
             print(json.dumps(row), flush=True)
 
 

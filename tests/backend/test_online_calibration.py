@@ -20,14 +20,20 @@ RATE_HZ = 20.0
 
 
 def _feed(
-    calibration: OnlineCalibration, traj, T_B_C_true: np.ndarray, offset_s: float, seed: int, duration_s: float
+    calibration: OnlineCalibration,
+    traj,
+    T_B_C_true: np.ndarray,
+    offset_s: float,
+    seed: int,
+    duration_s: float,
+    first_frame: int = 0,
 ) -> None:
     """Project a cloud of points around the path into the true camera at IMU time `t_cam + offset_s`, and feed
     each frame's visible points (0.5 px noise) with its camera stamp."""
     rng = np.random.default_rng(seed)
     centre = traj.sample(np.linspace(0, duration_s, 50)).p_W
     points = centre[rng.integers(0, len(centre), 4000)] + rng.uniform(-12, 12, (4000, 3))
-    for k in range(int(duration_s * RATE_HZ)):
+    for k in range(first_frame, int(duration_s * RATE_HZ)):
         t_cam = 0.05 + k / RATE_HZ
         t_imu = float(np.clip(t_cam + offset_s, 0.0, duration_s))
         T_W_C = traj.sample(np.array([t_imu])).T_W_B()[0] @ T_B_C_true
@@ -55,6 +61,7 @@ def test_offset_found_within_a_millisecond(offset_s):
     assert at_10s.time_offset_sigma_s < 1e-3
     assert calibration.beyond_prior() == ["time_offset"]  # the file's 0 contradicted
     assert calibration.time_offset_s() == calibration.estimate.time_offset_s  # and the smoother has the estimate
+    assert not calibration.holding(12.0)
 
 
 def test_extrinsic_rotation_found_within_a_third_of_a_degree():
@@ -82,7 +89,24 @@ def test_a_standing_camera_keeps_the_prior():
     assert np.all(est.rotation_sigma > 0.9 * np.radians(cfg.extrinsic_rotation_sigma_deg))
     assert calibration.time_offset_s() == 0.0
     assert np.array_equal(calibration.rotation_correction(), np.eye(3))
+    # the smoother waited for an estimate the first hold_s, then started without one
+    assert not calibration.holding(0.05 + cfg.hold_s)
+    assert not calibration.holding(1.0)  # the hold is over once, for good
+    assert not calibration.offset_applied
     assert calibration.beyond_prior() == []
+
+
+def test_the_smoother_waits_for_the_first_offset_estimate():
+    cfg = CalibrationConfig(time_offset=True)
+    traj = make_trajectory("handheld", 4.0, seed=3)
+    imu = simulate_imu(traj, EUROC_IMU_NOISE, seed=3).imu
+    calibration = OnlineCalibration(cfg, imu, EUROC_T_B_C0[:3, :3], FOCAL, EUROC_IMU_NOISE.gyro_noise_density, 0.0)
+    assert not calibration.holding(0.0)  # no frame yet: nothing to wait for
+    _feed(calibration, traj, EUROC_T_B_C0, 0.02, seed=4, duration_s=0.5)
+    assert calibration.holding(0.55) and calibration.time_offset_s() == 0.0
+    _feed(calibration, traj, EUROC_T_B_C0, 0.02, seed=4, duration_s=2.8, first_frame=10)
+    assert calibration.offset_applied and not calibration.holding(2.85)  # before hold_s: the estimate ended it
+    assert abs(calibration.time_offset_s() - 0.02) < 2e-3
 
 
 def test_gyro_integral_matches_the_trajectory():

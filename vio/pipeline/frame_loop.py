@@ -26,7 +26,7 @@ from mdvio.frontend.frontend import FrameStats, Frontend, build_frontend, summar
 from mdvio.frontend.stereo import StereoRig
 from mdvio.frontend.track_lengths import TrackLengths
 from mdvio.stream_limits import IMU_SPLIT_GAP_S
-from mdvio.types import Frame
+from mdvio.types import Frame, FrameObservations
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline.backend_worker import REPLY_TIMEOUT_S, BackendResult, BackendWorker
 from mdvio.vio.pipeline.gyro_prior import body_rotation, camera_rotation
@@ -132,6 +132,8 @@ class _Loop:
         )
         self.frontend = _make_frontend(seq, config)
         self.calibration = _online_calibration(seq, config)
+        self.held: list[tuple[int, FrameObservations]] = []  # (camera t_ns, observations) until the first estimate
+        self.last_submitted_ns = np.iinfo(np.int64).min
         self.times = StageTimes()
         self.frame_stats: list[FrameStats] = []
         self.track_lengths = TrackLengths()
@@ -174,7 +176,7 @@ class _Loop:
         T_B_C = self.T_B_C
         if self.calibration is not None:  # its estimate, the calibration's until the first solve
             t_ns = frame.t_ns + round(self.calibration.time_offset_s() * 1e9)
-            if self.prev_t_ns is not None:  # a change of the estimate never reorders frames
+            if self.prev_t_ns is not None:  # the gyro prior's interval is never negative
                 t_ns = max(t_ns, self.prev_t_ns + 1)
             T_B_C = self.calibration.T_B_C(self.T_B_C)
         prior = None
@@ -188,7 +190,6 @@ class _Loop:
         if self.calibration is not None:
             started = time.perf_counter()
             self.calibration.add_frame(frame.t_ns * 1e-9, obs.track_ids, obs.xy)
-            obs.xy = self.calibration.corrected_bearings(obs.xy)
             self.times.add("calibration", (time.perf_counter() - started) * 1e3)
         for name, ms in stats.times_ms.items():
             self.times.add(_STAGE_NAMES.get(name, name), ms)
@@ -203,8 +204,7 @@ class _Loop:
         if warning:
             log.warning(warning)
         self.times.current = "backend"
-        self.backend.submit(obs)
-        self.n_submitted += 1
+        self._submit(frame.t_ns, obs)
         while self.backend.n_pending > self.config.run.backend_lag_frames:
             self._write(self.backend.collect(self.wait_s))
         if time.perf_counter() - self.last_save > _REPORT_EVERY_S:
@@ -214,6 +214,28 @@ class _Loop:
             self.last_save = time.perf_counter()
         self.prev_t_ns = t_ns
         self.counts["frames_processed"] += 1
+
+    def _submit(self, t_cam_ns: int, obs: FrameObservations) -> None:
+        """Hand a frame to the backend; with the online calibration on, stamped and corrected by its estimate.
+
+        Until the offset's first estimate the frames are held, not submitted: a start (initialisation) from
+        frames stamped with a wrong offset leaves an error the rest of the run keeps. The hold ends with that
+        estimate, or after `backend.calibration.hold_s` (a camera too still to say: its start is a static one)."""
+        if self.calibration is None:
+            self.backend.submit(obs)
+            self.n_submitted += 1
+            return
+        self.held.append((t_cam_ns, obs))
+        if self.calibration.holding(t_cam_ns * 1e-9):
+            return
+        offset_ns = round(self.calibration.time_offset_s() * 1e9)
+        for cam_ns, held in self.held:
+            held.t_ns = max(cam_ns + offset_ns, self.last_submitted_ns + 1)  # a new estimate never reorders frames
+            held.xy = self.calibration.corrected_bearings(held.xy)
+            self.backend.submit(held)
+            self.n_submitted += 1
+            self.last_submitted_ns = held.t_ns
+        self.held.clear()
 
     def _imu_gap_since_previous(self, t_ns: int) -> bool:
         """Whether the IMU has a hole since the previous frame: its rotation is then no prior for the tracker."""
@@ -233,6 +255,9 @@ class _Loop:
         """
         if interrupted:
             self.wait_s = _INTERRUPTED_WAIT_S
+        if self.held and self.calibration is not None:  # a sequence shorter than the hold
+            self.calibration.stop_holding()
+            self._submit(*self.held.pop())
         try:
             self.drain()
             self.out.write_smoothed(self.backend.finish(self.wait_s))
