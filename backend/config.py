@@ -265,6 +265,12 @@ class CalibrationConfig(Tunables):
     hold_s: float = tunable(
         3.0, "the smoother waits at most this long for the offset's first estimate (it starts from it)", unit="s"
     )
+    wrong_offset_s: float = tunable(
+        0.002, "the run says the file's offset is wrong when the estimate is this far off (and 3 sigma)", unit="s"
+    )
+    wrong_rotation_deg: float = tunable(
+        0.5, "... and its extrinsic rotation when the correction exceeds this on an axis (and 3 sigma)", unit="deg"
+    )
     stale_offset_s: float = tunable(
         0.002, "pairs tracked while the applied offset was this far from today's are left out", unit="s", gt=0
     )

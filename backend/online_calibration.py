@@ -358,8 +358,10 @@ class OnlineCalibration:
         return out
 
     def beyond_prior(self) -> list[str]:
-        """The estimates that contradict the calibration, by name: determined (handed to the smoother) and more
-        than 3 of their own sigmas from the calibration's value.
+        """The estimates that contradict the calibration, by name: determined (handed to the smoother), more than
+        3 of their own sigmas from the calibration's value, and by more than `wrong_offset_s` /
+        `wrong_rotation_deg` (the sigmas are a few times too small: on right calibrations the offset's error is
+        0.2-0.5 ms at a sigma of 0.1).
 
         Not 3 sigmas of the prior: that would miss every error smaller than three prior widths (a 20 ms prior
         would let a 50 ms offset pass)."""
@@ -367,12 +369,14 @@ class OnlineCalibration:
         if est is None:
             return []
         out = []
+        moved_s = abs(est.time_offset_s - self.prior_tau)
         tau_applied = self.cfg.time_offset and self.applied[0] == est.time_offset_s
-        if tau_applied and abs(est.time_offset_s - self.prior_tau) > 3 * est.time_offset_sigma_s:
+        if tau_applied and moved_s > max(3 * est.time_offset_sigma_s, self.cfg.wrong_offset_s):
             out.append("time_offset")
         n = self._n_rot
         rotation_applied = n and np.array_equal(self.applied[1 : 1 + n], est.rotation_correction)
-        if rotation_applied and np.any(np.abs(est.rotation_correction) > 3 * est.rotation_sigma):
+        bound = np.maximum(3 * est.rotation_sigma, np.radians(self.cfg.wrong_rotation_deg))
+        if rotation_applied and np.any(np.abs(est.rotation_correction) > bound):
             out.append("extrinsic_rotation")
         return out
 

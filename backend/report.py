@@ -46,15 +46,16 @@ class BackendReport:
         metadata=doc("[start_s, end_s] of each stretch where vision and the IMU disagreed (its poses are suspect)")
     )
     inconsistent_s: float = field(metadata=doc("time spent inconsistent, s"))
-    inconsistent_share: float = field(metadata=doc("its share of the time the watch judged"))
-    mostly_inconsistent: bool = field(
-        metadata=doc("inconsistent for more than health.consistency_max_share of it: it never settled")
-    )
     inconsistent_at_end: bool = field(
         metadata=doc("still inconsistent at the end, for health.consistency_verdict_s or longer: it did not recover")
     )
     motion_belief: dict[str, Any] | None = field(
         default=None, metadata=omitted("the motion belief's counts (when it is on)")
+    )
+    # defaults: reports written before these fields existed still read (vio batch resumes from them)
+    inconsistent_share: float = field(default=0.0, metadata=doc("the inconsistent share of the time the watch judged"))
+    mostly_inconsistent: bool = field(
+        default=False, metadata=doc("inconsistent for more than health.consistency_max_share of it: it never settled")
     )
 
 
@@ -80,7 +81,7 @@ class CalibrationSample:
 @dataclass
 class CalibrationReport:
     """The online camera-IMU calibration (`backend/online_calibration.py`): the final estimate, its sigmas, the
-    estimate over time, and what moved beyond 3 sigma of the calibration (a calibration that is wrong)."""
+    estimate over time, and what contradicts the calibration file (a calibration that is wrong)."""
 
     time_offset_estimated: bool = field(metadata=doc("whether the offset was estimated"))
     extrinsic_rotation_estimated: bool = field(metadata=doc("whether the extrinsic rotation was estimated"))
@@ -92,6 +93,8 @@ class CalibrationReport:
     T_B_C: list[list[float]] = field(metadata=doc("the camera in the body frame with the correction applied"))
     rotation_pairs: int = field(metadata=doc("vision-gyro rotation pairs in the last solve"))
     beyond_prior: list[str] = field(
-        metadata=doc("estimates more than 3 sigma of the prior away from the calibration: it was wrong")
+        metadata=doc(
+            "estimates that contradict the calibration (beyond 3 sigma and backend.calibration.wrong_*): it was wrong"
+        )
     )
     history: list[CalibrationSample] = field(metadata=doc("the estimate after each solve"))

@@ -72,7 +72,9 @@ def test_the_online_estimate_finds_the_offset_and_vio_calib_writes_it_back(seque
     assert report["timeshift_cam_imu_s"] == 0.0 and cal["prior_time_offset_s"] == 0.0
     assert cal["time_offset_s"] == pytest.approx(0.015, abs=1e-3)
     assert cal["time_offset_sigma_s"] < 1e-3
-    assert report["status"] == "ok" and found < 1.2 * known
+    # a run's ATE moves by tens of percent with a 0.2 ms change of its stamps (docs/results.md): the bound says
+    # "about the known offset's accuracy", where leaving the offset out costs 10x
+    assert report["status"] == "ok" and found < 2.0 * known
     # the estimate written into Kalibr files, and a run with them uses it (and finds nothing more to correct)
     estimate = ["--estimate", str(tmp_path / "online" / "report.json")]
     assert (
