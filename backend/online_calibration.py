@@ -394,6 +394,7 @@ class OnlineCalibration:
             rotation_sigma_deg=[round(float(v), 4) for v in np.degrees(est.rotation_sigma)] if est else [0.0] * 3,
             T_B_C=[[round(float(v), 9) for v in row] for row in self.T_B_C(T_B_C)],
             rotation_pairs=est.n_pairs if est else 0,
+            excited_share=round(self.excited_share, 3),
             beyond_prior=self.beyond_prior(),
             history=[
                 CalibrationSample(

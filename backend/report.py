@@ -98,3 +98,6 @@ class CalibrationReport:
         )
     )
     history: list[CalibrationSample] = field(metadata=doc("the estimate after each solve"))
+    excited_share: float = field(
+        default=0.0, metadata=doc("of the last solve's pairs, those whose angular velocity changed enough to tell")
+    )

@@ -87,6 +87,7 @@ def test_calib_writes_an_online_estimate_and_keeps_the_rig(tmp_path, capsys):
         rotation_sigma_deg=[0.1, 0.1, 0.1],
         T_B_C=T_new.tolist(),
         rotation_pairs=100,
+        excited_share=0.9,
         beyond_prior=[],
         history=[],
     )
