@@ -263,7 +263,7 @@ class CalibrationConfig(Tunables):
     solve_every_s: float = tunable(1.0, "solve (and hand the estimate to the smoother) this often", unit="s", gt=0)
     min_pairs: int = tunable(10, "no solve before this many pairs", ge=1)
     hold_s: float = tunable(
-        3.0, "the smoother waits at most this long for the offset's first estimate (it starts from it)", unit="s"
+        3.0, "the smoother waits at most this long for the first estimates (it starts from them)", unit="s"
     )
     wrong_offset_s: float = tunable(
         0.002, "the run says the file's offset is wrong when the estimate is this far off (and 3 sigma)", unit="s"

@@ -170,6 +170,7 @@ class OnlineCalibration:
         self.params = self._prior_mean()
         self.applied = self._prior_mean()  # what the smoother gets: the estimates the data determine
         self.offset_applied = False
+        self.rotation_applied = False
         self.hold_over = False
         self.estimate: CalibrationEstimate | None = None
         self.history: list[CalibrationEstimate] = []
@@ -202,9 +203,12 @@ class OnlineCalibration:
         return Rotation.from_rotvec(self._unpack(self.applied)[1]).as_matrix()
 
     def holding(self, t_cam_s: float) -> bool:
-        """Whether the smoother should wait for the offset's first estimate: the offset is estimated, none has
-        been applied, and the first frame is less than `hold_s` ago."""
-        if not self.cfg.time_offset or self.offset_applied or self.t0_s is None:
+        """Whether the smoother should wait for the first estimates: the offset or the rotation is estimated and
+        still has none applied, and the first frame is less than `hold_s` ago."""
+        waiting = (self.cfg.time_offset and not self.offset_applied) or (
+            self.cfg.extrinsic_rotation and not self.rotation_applied
+        )
+        if not waiting or self.t0_s is None:
             return False
         self.hold_over = self.hold_over or t_cam_s - self.t0_s >= self.cfg.hold_s
         return not self.hold_over
@@ -337,6 +341,7 @@ class OnlineCalibration:
             self.offset_applied = True
         if n and np.all(rot_sigma < np.radians(self.cfg.apply_rotation_sigma_deg)):
             self.applied[1 : 1 + n] = corr
+            self.rotation_applied = True
         assert self.t0_s is not None  # set by the first frame
         self.estimate = CalibrationEstimate(
             round(t_s - self.t0_s, 3),

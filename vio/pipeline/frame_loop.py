@@ -218,9 +218,10 @@ class _Loop:
     def _submit(self, t_cam_ns: int, obs: FrameObservations) -> None:
         """Hand a frame to the backend; with the online calibration on, stamped and corrected by its estimate.
 
-        Until the offset's first estimate the frames are held, not submitted: a start (initialisation) from
-        frames stamped with a wrong offset leaves an error the rest of the run keeps. The hold ends with that
-        estimate, or after `backend.calibration.hold_s` (a camera too still to say: its start is a static one)."""
+        Until the first estimates (offset, rotation) the frames are held, not submitted: a start (initialisation)
+        from frames stamped with a wrong offset, or seen through a wrong extrinsic, leaves an error the rest of the
+        run keeps. The hold ends with those estimates, or after `backend.calibration.hold_s` (a camera too still
+        to say: its start is a static one)."""
         if self.calibration is None:
             self.backend.submit(obs)
             self.n_submitted += 1
