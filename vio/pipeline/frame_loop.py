@@ -323,7 +323,7 @@ class _Loop:
 
 
 def _warn_if_calibration_wrong(report: RunReport, out_dir: str | Path) -> None:
-    """One line when the online estimate moved beyond 3 sigma of the calibration's prior: the file is wrong."""
+    """One line when the online estimate contradicts the calibration file (`calibration.beyond_prior`)."""
     cal = report.calibration
     if cal is None or not cal.beyond_prior:
         return
@@ -335,7 +335,7 @@ def _warn_if_calibration_wrong(report: RunReport, out_dir: str | Path) -> None:
     if "extrinsic_rotation" in cal.beyond_prior:
         moved.append("extrinsic rotation by " + ", ".join(f"{d:+.2f}" for d in cal.rotation_correction_deg) + " deg")
     log.warning(
-        "the calibration is wrong: the run estimated %s, beyond 3 sigma of the calibration; "
+        "the calibration is wrong: the run estimated %s; "
         "`vio calib --estimate %s` writes the estimate into a calibration file",
         " and ".join(moved), Path(out_dir) / "report.json",
     )  # fmt: skip
