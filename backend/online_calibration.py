@@ -108,8 +108,9 @@ class GyroIntegral:
         slope = (self.gyro[i + 1] - self.gyro[i]) / self.dt[i][:, None]
         return self.R[i] @ Rotation.from_rotvec(self.gyro[i] * u + 0.5 * slope * u**2).as_matrix()
 
-    def relative(self, ta: np.ndarray, tb: np.ndarray, bias: np.ndarray) -> np.ndarray:
-        """`R_Ba_Bb (N, 3, 3)` over `[ta, tb]` at gyro bias `bias`, to first order in the bias."""
+    def span(self, ta: np.ndarray, tb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Over `[ta, tb]`: `R_Ba_Bb (N, 3, 3)` at zero bias and its bias Jacobian `J (N, 3, 3)` (right
+        perturbation: at bias b the rotation is `R_Ba_Bb Exp(-J b)`)."""
         Ra, Rb = self.orientation(ta), self.orientation(tb)
         ia, ib = self._index(ta), self._index(tb)
         span_sum = (
@@ -117,8 +118,17 @@ class GyroIntegral:
             + self.R[ib + 1] * (tb - self.t[ib])[:, None, None]
             - self.R[ia + 1] * (ta - self.t[ia])[:, None, None]
         )  # fmt: skip
-        J = np.swapaxes(Rb, 1, 2) @ span_sum  # d(rotation vector)/d(bias), right perturbation, minus sign below
-        return np.swapaxes(Ra, 1, 2) @ Rb @ Rotation.from_rotvec(-(J @ bias)).as_matrix()
+        return np.swapaxes(Ra, 1, 2) @ Rb, np.swapaxes(Rb, 1, 2) @ span_sum
+
+    @staticmethod
+    def at_bias(span: tuple[np.ndarray, np.ndarray], bias: np.ndarray) -> np.ndarray:
+        """A `span`'s rotations at gyro bias `bias`, to first order in the bias."""
+        R0, J = span
+        return R0 @ Rotation.from_rotvec(-(J @ bias)).as_matrix()
+
+    def relative(self, ta: np.ndarray, tb: np.ndarray, bias: np.ndarray) -> np.ndarray:
+        """`R_Ba_Bb (N, 3, 3)` over `[ta, tb]` at gyro bias `bias`, to first order in the bias."""
+        return self.at_bias(self.span(ta, tb), bias)
 
     def slow_rate(self, t_s: np.ndarray) -> np.ndarray:
         """`(N, 3)` angular velocity averaged over `slow_s` around `t_s`, rad/s."""
@@ -270,12 +280,11 @@ class OnlineCalibration:
 
     # ------------------------------------------------------------------ solve
 
-    def _residuals(self, p: np.ndarray, ta: np.ndarray, tb: np.ndarray, R_b_a: np.ndarray, W: np.ndarray):
-        assert self.gyro is not None
-        tau, corr, bias = self._unpack(p)
+    def _residuals(self, p: np.ndarray, span: tuple[np.ndarray, np.ndarray], R_b_a: np.ndarray, W: np.ndarray):
+        """The whitened rotation residuals at parameters `p`, the gyro `span`s integrated at `p`'s offset."""
+        _, corr, bias = self._unpack(p)
         R_C = self.R_B_C @ Rotation.from_rotvec(corr).as_matrix()
-        R_Ba_Bb = self.gyro.relative(ta + tau, tb + tau, bias)
-        R_Ca_Cb = R_C.T @ R_Ba_Bb @ R_C
+        R_Ca_Cb = R_C.T @ GyroIntegral.at_bias(span, bias) @ R_C
         r = Rotation.from_matrix(R_b_a @ R_Ca_Cb).as_rotvec()
         return np.einsum("nij,nj->ni", W, r)
 
@@ -307,17 +316,18 @@ class OnlineCalibration:
         prior_info = np.diag(sig[free] ** -2)
         H = prior_info
         for _ in range(_GN_ITERATIONS):
-            r = self._residuals(p, ta, tb, R_b_a, W)
+            # the gyro is integrated once per offset: only the offset's derivative needs a second integration
+            span = self.gyro.span(ta + p[0], tb + p[0])
+            r = self._residuals(p, span, R_b_a, W)
             norm = np.linalg.norm(r, axis=1)
             keep = norm < _DROP_SIGMAS * max(1.0, float(np.median(norm)))
             w = np.where(norm <= _HUBER, 1.0, _HUBER / np.maximum(norm, 1e-12)) * keep
-            J = np.stack(
-                [
-                    (self._residuals(p + h * np.eye(len(p))[i], ta, tb, R_b_a, W) - r) / h
-                    for h, i in zip(steps, free, strict=True)
-                ],
-                axis=-1,
-            )  # (pairs, 3, free parameters)
+            columns = []
+            for h, i in zip(steps, free, strict=True):
+                moved = p + h * np.eye(len(p))[i]
+                moved_span = self.gyro.span(ta + moved[0], tb + moved[0]) if i == 0 else span
+                columns.append((self._residuals(moved, moved_span, R_b_a, W) - r) / h)
+            J = np.stack(columns, axis=-1)  # (pairs, 3, free parameters)
             if self.cfg.time_offset:
                 J[~excited, :, 0] = 0.0
             Jf, rf, wf = J.reshape(-1, len(free)), r.reshape(-1), np.repeat(w, 3)
