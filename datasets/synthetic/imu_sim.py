@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mdvio.calib.imu_noise import ImuNoise
-from mdvio.datasets.synthetic.motion import Trajectory
+from mdvio.datasets.synthetic.motion import BodyTrajectory
 from mdvio.types import ImuBatch
 
 # Spread of the constant part of the biases at t = 0 (EuRoC-like magnitudes).
@@ -48,7 +48,7 @@ def _random_walk(rng: np.random.Generator, n: int, start: np.ndarray, step_std: 
 
 
 def simulate_imu(
-    traj: Trajectory,
+    traj: BodyTrajectory,
     noise: ImuNoise,
     seed: int,
     t0_ns: int = 0,

@@ -16,6 +16,7 @@ end pose equals the start pose.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -53,8 +54,22 @@ class MotionSample:
         return T
 
 
+class BodyTrajectory(Protocol):
+    """What the renderer and the IMU simulator need of a trajectory (`Trajectory`, `hard_motion`'s)."""
+
+    duration_s: float
+
+    def sample(self, t_s: np.ndarray) -> MotionSample:
+        """The motion at times `t_s (N,)` seconds."""
+        ...
+
+    def T_W_B(self, t_s: float) -> np.ndarray:
+        """The body pose at one time, 4x4."""
+        ...
+
+
 @dataclass(frozen=True)
-class _Sines:
+class Sines:
     """`f(s) = sum_k A_k (sin(w_k s + phi_k) - sin(phi_k))`: a smooth signal that is zero at s = 0."""
 
     amp: np.ndarray
@@ -71,28 +86,53 @@ class _Sines:
         return f, df, ddf
 
 
+def smoothstep(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The quintic smoothstep `S(u)` on `u` clipped to [0, 1], its integral from 0 to the clipped `u`, and its
+    derivative."""
+    c = np.clip(u, 0.0, 1.0)
+    return 10 * c**3 - 15 * c**4 + 6 * c**5, 2.5 * c**4 - 3 * c**5 + c**6, 30 * c**2 * (1 - c) ** 2
+
+
 @dataclass(frozen=True)
-class _StaticStartWarp:
+class TimeWarp:
     """Path time `sigma(t)`: 0 until `t_start`, then a quintic-smoothstep speed-up to `d sigma/dt = 1`
-    over `ramp_s`, so the motion starts from rest with continuous acceleration."""
+    over `ramp_s`, so the motion starts from rest with continuous acceleration.
+
+    `stops` ((start s, still s) pairs, in sequence time, after the static start) halt the motion mid-run: the rate
+    falls to 0 over `ramp_s` from `start`, stays 0 for `still` seconds and rises back over `ramp_s` (a car at a
+    light, a drone hovering); they are applied before the static start's warp."""
 
     t_start: float
     ramp_s: float
+    stops: tuple[tuple[float, float], ...] = ()
 
     def eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """`sigma, d sigma/dt, d^2 sigma/dt^2` at `t (N,)`."""
+        s, ds, dds = self._stopped(t)
         if self.t_start <= 0.0:
-            return t.astype(float), np.ones_like(t, dtype=float), np.zeros_like(t, dtype=float)
-        u = np.clip((t - self.t_start) / self.ramp_s, 0.0, 1.0)
-        rate = 10 * u**3 - 15 * u**4 + 6 * u**5
-        d_rate = 30 * u**2 * (1 - u) ** 2 / self.ramp_s
-        ramp_part = self.ramp_s * (2.5 * u**4 - 3 * u**5 + u**6)
-        after = np.maximum(t - self.t_start - self.ramp_s, 0.0)
-        return ramp_part + after, rate, d_rate
+            return s, ds, dds
+        rate, integral, d_rate = smoothstep((s - self.t_start) / self.ramp_s)
+        ramp_part = self.ramp_s * integral
+        after = np.maximum(s - self.t_start - self.ramp_s, 0.0)
+        # chain rule: sigma(s(t)); without stops s = t and these are the static start's own values
+        return ramp_part + after, rate * ds, d_rate / self.ramp_s * ds**2 + rate * dds
 
     def path_span(self, duration_s: float) -> float:
         """`sigma(duration_s)`: how much path time the sequence covers."""
         return float(self.eval(np.array([duration_s]))[0][0])
+
+    def _stopped(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The time warp of the stops alone: `t` minus the time spent stopping, and its two derivatives."""
+        t = t.astype(float)
+        s, ds, dds = t.copy(), np.ones_like(t), np.zeros_like(t)
+        r = self.ramp_s
+        for start, still in self.stops:  # each stop: rate 1 - (S(u1) - S(u2))
+            u1, u2 = (t - start) / r, (t - start - r - still) / r
+            (S1, I1, dS1), (S2, I2, dS2) = smoothstep(u1), smoothstep(u2)
+            s -= r * (I1 + np.maximum(u1 - 1.0, 0.0) - I2 - np.maximum(u2 - 1.0, 0.0))
+            ds -= S1 - S2
+            dds -= (dS1 - dS2) / r
+        return s, ds, dds
 
 
 @dataclass(frozen=True)
@@ -118,7 +158,7 @@ _STYLE_PARAMS = {
 _TERMS = 3  # sines per channel
 
 
-def _euler_zyx_matrix(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
+def euler_zyx_matrix(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
     """`Rz(yaw) @ Ry(pitch) @ Rx(roll)` for `(N,)` angles -> `(N, 3, 3)`."""
     cy, sy, cp, sp, cr, sr = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
     R = np.empty((len(yaw), 3, 3))
@@ -128,7 +168,7 @@ def _euler_zyx_matrix(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> n
     return R
 
 
-def _euler_zyx_body_rate(pitch, roll, d_yaw, d_pitch, d_roll) -> np.ndarray:
+def euler_zyx_body_rate(pitch, roll, d_yaw, d_pitch, d_roll) -> np.ndarray:
     """Body angular velocity of `Rz Ry Rx` from the Euler-angle rates -> `(N, 3)`."""
     cp, sp, cr, sr = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
     wx = d_roll - sp * d_yaw
@@ -145,11 +185,11 @@ class Trajectory:
         duration_s: float,
         theta0: float,
         omega_lap: float,
-        theta_sines: _Sines,
-        offset_sines: tuple[_Sines, _Sines, _Sines],
-        angle_sines: tuple[_Sines, _Sines, _Sines],
+        theta_sines: Sines,
+        offset_sines: tuple[Sines, Sines, Sines],
+        angle_sines: tuple[Sines, Sines, Sines],
         height_m: float,
-        warp: _StaticStartWarp,
+        warp: TimeWarp,
         R_V_B: np.ndarray = R_V_B_EUROC,
     ) -> None:
         self.duration_s = float(duration_s)
@@ -166,8 +206,8 @@ class Trajectory:
         v_W = dp * d_sigma[:, None]
         a_W = ddp * d_sigma[:, None] ** 2 + dp * dd_sigma[:, None]
         d_yaw, d_pitch, d_roll = (d * d_sigma for d in d_angles)
-        R_W_V = _euler_zyx_matrix(yaw, pitch, roll)
-        omega_V = _euler_zyx_body_rate(pitch, roll, d_yaw, d_pitch, d_roll)
+        R_W_V = euler_zyx_matrix(yaw, pitch, roll)
+        omega_V = euler_zyx_body_rate(pitch, roll, d_yaw, d_pitch, d_roll)
         R_W_B = R_W_V @ self._R_V_B
         omega_B = omega_V @ self._R_V_B  # R_V_B^T omega_V, row-wise
         return MotionSample(t_s, R_W_B, p, v_W, a_W, omega_B)
@@ -207,13 +247,13 @@ def _draw_omegas(rng: np.random.Generator, lo: float, hi: float, lap_s: float | 
     return base * rng.integers(k_lo, k_hi + 1, _TERMS).astype(float)
 
 
-def _draw_sines(
+def draw_sines(
     rng: np.random.Generator, omega_range: tuple[float, float], target: float, power: int, cap: float, lap_s
-) -> _Sines:
+) -> Sines:
     """Sines whose `power`-th derivative has amplitude `target` per term, each amplitude capped at `cap`."""
     omega = _draw_omegas(rng, *omega_range, lap_s)
     amp = np.minimum(target / omega**power, cap) * rng.uniform(0.6, 1.0, _TERMS) * rng.choice([-1.0, 1.0], _TERMS)
-    return _Sines(amp, omega, rng.uniform(0.0, 2.0 * np.pi, _TERMS))
+    return Sines(amp, omega, rng.uniform(0.0, 2.0 * np.pi, _TERMS))
 
 
 def make_trajectory(
@@ -223,6 +263,7 @@ def make_trajectory(
     loop: bool = False,
     static_start_s: float = 0.0,
     R_V_B: np.ndarray = R_V_B_EUROC,
+    stops: tuple[tuple[float, float], ...] = (),
 ) -> Trajectory:
     """A seeded smooth trajectory along the street ring.
 
@@ -233,6 +274,7 @@ def make_trajectory(
         loop: traverse the ring exactly once, ending at the start pose.
         static_start_s: hold the body still this long at the start (for static initialization).
         R_V_B: body orientation in the vehicle frame (x forward, y left, z up); EuRoC's mount by default.
+        stops: (start s, still s) pairs: the body halts mid-run (`TimeWarp`).
     """
     if style not in STYLES:
         raise MdvioError(f"motion style {style!r} is not one of {', '.join(STYLES)}")
@@ -240,18 +282,18 @@ def make_trajectory(
         raise MdvioError(f"duration ({duration_s} s) must be > 0 and static start ({static_start_s} s) >= 0")
     par = _STYLE_PARAMS[style]
     rng = np.random.default_rng([seed, STYLES.index(style)])
-    warp = _StaticStartWarp(static_start_s, STATIC_START_RAMP_S)
+    warp = TimeWarp(static_start_s, STATIC_START_RAMP_S, tuple(stops))
     lap_s = warp.path_span(duration_s) if loop else None
     if lap_s is not None and lap_s < 1.0:
         raise MdvioError(f"a loop needs at least 1 s of motion after the static start; got {lap_s:.2f} s")
     omega_lap = 2.0 * np.pi / lap_s if lap_s is not None else par.speed_mps / RING_MEAN_RADIUS
-    theta_sines = _draw_sines(rng, par.offset_omega, par.along_accel / RING_MEAN_RADIUS, 2, np.inf, lap_s)
+    theta_sines = draw_sines(rng, par.offset_omega, par.along_accel / RING_MEAN_RADIUS, 2, np.inf, lap_s)
     # Keep the ring parameter increasing: the sines may slow the body down, never reverse it.
     speed_swing = np.sum(np.abs(theta_sines.amp * theta_sines.omega))
     if speed_swing > 0.5 * omega_lap:
-        theta_sines = _Sines(theta_sines.amp * 0.5 * omega_lap / speed_swing, theta_sines.omega, theta_sines.phase)
-    ox, oy, oz = (_draw_sines(rng, par.offset_omega, par.accel_target, 2, cap, lap_s) for cap in par.offset_cap)
-    yaw, pitch, roll = (_draw_sines(rng, par.angle_omega, par.angle_rate_target, 1, c, lap_s) for c in par.angle_cap)
+        theta_sines = Sines(theta_sines.amp * 0.5 * omega_lap / speed_swing, theta_sines.omega, theta_sines.phase)
+    ox, oy, oz = (draw_sines(rng, par.offset_omega, par.accel_target, 2, cap, lap_s) for cap in par.offset_cap)
+    yaw, pitch, roll = (draw_sines(rng, par.angle_omega, par.angle_rate_target, 1, c, lap_s) for c in par.angle_cap)
     offsets = (ox, oy, oz)
     angles = (yaw, pitch, roll)
     theta0 = float(rng.uniform(0.0, 2.0 * np.pi))

@@ -20,7 +20,7 @@ from mdvio.calib.camera import CameraModel
 from mdvio.classes import VOID
 from mdvio.datasets.labelled.motion_labels import MOTION_LUT
 from mdvio.datasets.synthetic import textures
-from mdvio.datasets.synthetic.motion import Trajectory
+from mdvio.datasets.synthetic.motion import BodyTrajectory
 from mdvio.datasets.synthetic.vec3 import cross3
 from mdvio.datasets.synthetic.world import SKY, Quad, World
 from mdvio.errors import MdvioError
@@ -89,7 +89,7 @@ class SyntheticScene:
         world: World,
         camera: CameraModel,
         T_B_C: np.ndarray,
-        trajectory: Trajectory | None = None,
+        trajectory: BodyTrajectory | None = None,
         distort: bool = True,
     ) -> None:
         self.world, self.camera, self.T_B_C, self.trajectory = world, camera, np.asarray(T_B_C, float), trajectory

@@ -12,6 +12,11 @@ With `time_offset_s` (Kalibr's `timeshift_cam_imu`, t_imu = t_cam + shift), the 
 sequence, stamped by a camera clock that is `time_offset_s` behind the IMU's; `cam0/sensor.yaml` states the offset.
 `stated_time_offset_s` and `extrinsic_error` make only `cam0/sensor.yaml` wrong by a known amount: the images, stamps,
 IMU and ground truth are those of the true calibration (to test how a run copes with a wrong calibration file).
+
+Hard motion (issue 40): the motion styles of `hard_motion` (a camera that only rotates, whip pans), `stops` (the
+body halts mid-run), `blackouts` (stretches of black or saturated frames: a covered lens, a tunnel exit; labels void
+there) and `exposure_s` (motion blur: each frame the mean of sub-frames over the exposure, as many as its image
+motion needs).
 """
 
 from __future__ import annotations
@@ -37,16 +42,21 @@ from mdvio.calib.euroc_yaml import write_euroc_camera_yaml, write_euroc_imu_yaml
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.calib.sensors import CameraSensor, ImuSensor
 from mdvio.calib.transform import extrinsic_error_T
+from mdvio.classes import VOID
 from mdvio.datasets.euroc.writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png
+from mdvio.datasets.synthetic.hard_motion import ROTATION_STYLES, make_rotation_trajectory
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import make_trajectory
 from mdvio.datasets.synthetic.presets import get_preset
-from mdvio.datasets.synthetic.scene import SyntheticScene
+from mdvio.datasets.synthetic.scene import RenderedFrame, SyntheticScene
 from mdvio.datasets.synthetic.world import World, make_world
 from mdvio.errors import MdvioError
 from mdvio.eval.trajectory_io import write_tum_exact
 
 DEFAULT_T0_NS = 1_600_000_000_000_000_000  # first stamp; any large epoch-like value
+BLACKOUT_GRAY = {"dark": 0, "white": 255}
+BLUR_STEP_PX = 1.5  # motion blur: one sub-frame per this much image motion over the exposure
+MAX_BLUR_SUBFRAMES = 16
 
 
 @dataclass
@@ -67,6 +77,9 @@ class SynthConfig:
     stated_time_offset_s: float | None = None  # the offset cam0/sensor.yaml states (None: the true time_offset_s)
     # (roll,pitch,yaw[,x,y,z]) deg,m: sensor.yaml T_BS = T_B_C_true @ T_err, T_err camera-frame Rz(yaw)Ry(pitch)Rx(roll)
     extrinsic_error: tuple[float, ...] | None = None
+    stops: tuple[tuple[float, float], ...] = ()  # (start s, still s): the body halts mid-run
+    blackouts: tuple[tuple[float, float, str], ...] = ()  # (start s, length s, "dark" | "white")
+    exposure_s: float = 0.0  # motion blur over this exposure (0: none)
 
     def resolved_duration_s(self) -> float:
         """The duration, the preset's default when unset."""
@@ -133,7 +146,15 @@ def stated_camera_sensor(config: SynthConfig, camera: CameraModel) -> CameraSens
 def make_scene(config: SynthConfig, world: World | None = None) -> SyntheticScene:
     """The renderable scene of `config`: its preset's world (or `world`), trajectory and EuRoC cam0."""
     preset = get_preset(config.preset)
-    traj = make_trajectory(config.motion, config.resolved_duration_s(), config.seed, preset.loop, config.static_start_s)
+    duration_s = config.resolved_duration_s()
+    if config.motion in ROTATION_STYLES:
+        traj = make_rotation_trajectory(
+            config.motion, duration_s, config.seed, EUROC_T_B_C0[:3, 3], config.static_start_s, config.stops
+        )
+    else:
+        traj = make_trajectory(
+            config.motion, duration_s, config.seed, preset.loop, config.static_start_s, stops=config.stops
+        )
     world = make_world(preset.world, config.seed) if world is None else world
     return SyntheticScene(world, euroc_camera(config.distortion), EUROC_T_B_C0, traj)
 
@@ -161,7 +182,7 @@ def _write_frames(out_dir, sensor, scene: SyntheticScene, seen_t_ns: np.ndarray,
             d.mkdir(parents=True, exist_ok=True)
     stamps = tqdm(cam_t_ns, desc="vio synth", unit="frame", disable=not progress)
     for k, (t_ns, seen_ns) in enumerate(zip(stamps, seen_t_ns, strict=True)):
-        frame = scene.render((int(seen_ns) - config.t0_ns) * 1e-9)
+        frame = render_frame(scene, (int(seen_ns) - config.t0_ns) * 1e-9, config)
         write_png(cam_dir / "data" / f"{int(t_ns)}.png", frame.gray)
         write_png(cam_dir / "labels" / f"{int(t_ns)}.png", frame.motion_labels)
         write_png(cam_dir / "moving_now" / f"{int(t_ns)}.png", frame.moving_now)
@@ -169,3 +190,34 @@ def _write_frames(out_dir, sensor, scene: SyntheticScene, seen_t_ns: np.ndarray,
             stem = f"{city}_000000_{k:06d}"
             write_png(cs_dirs[0] / f"{stem}_leftImg8bit.png", frame.gray)
             write_png(cs_dirs[1] / f"{stem}_gtFine_labelIds.png", frame.label_ids)
+
+
+def render_frame(scene: SyntheticScene, t_s: float, config: SynthConfig) -> RenderedFrame:
+    """The frame at `t_s` as the camera records it: blurred over `config.exposure_s`, black or saturated inside a
+    blackout (its labels void)."""
+    frame = scene.render(t_s)
+    for start, length, kind in config.blackouts:
+        if start <= t_s < start + length:
+            frame.gray[:] = BLACKOUT_GRAY[kind]
+            frame.motion_labels[:] = VOID
+            frame.moving_now[:] = VOID
+            return frame
+    if config.exposure_s > 0:
+        frame.gray = _blurred(scene, t_s, config.exposure_s, frame.gray)
+    return frame
+
+
+def _blurred(scene: SyntheticScene, t_s: float, exposure_s: float, gray: np.ndarray) -> np.ndarray:
+    """The mean of sub-frames over `[t_s - exposure_s / 2, t_s + exposure_s / 2]` (`gray` is the one at `t_s`),
+    one per `BLUR_STEP_PX` of image motion the camera's rotation makes over the exposure (its translation moves
+    the image far less)."""
+    assert scene.trajectory is not None, "make_scene gives every scene a trajectory"
+    omega = np.linalg.norm(scene.trajectory.sample(np.array([t_s])).omega_B[0])
+    n = int(min(np.ceil(omega * exposure_s * scene.camera.fx / BLUR_STEP_PX), MAX_BLUR_SUBFRAMES))
+    if n <= 1:
+        return gray
+    offsets = (np.arange(n) + 0.5) / n - 0.5
+    acc = np.zeros(gray.shape, np.float32)
+    for dt in offsets * exposure_s:
+        acc += scene.render(t_s + dt).gray
+    return np.clip(np.round(acc / n), 0, 255).astype(np.uint8)
