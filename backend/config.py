@@ -41,6 +41,21 @@ class VisionConfig(Tunables):
     )
     min_track_keyframes: int = tunable(3, "a track becomes a factor once seen in this many keyframes", ge=2)
     min_parallax_px: float = tunable(3.0, "... and once its observations spread over this many px", unit="px")
+    # a camera that only turns (in place, hovering, at a light) triangulates nothing: without these, its window
+    # holds no visual factor and its rotation is the gyro's, drift and all (`bench/bench_hard_motion.py`)
+    rotation_only_tracks: bool = tunable(
+        True, "in a window without parallax, tracks short of min_parallax_px constrain rotation as points at infinity"
+    )
+    no_parallax_share: float = tunable(
+        0.8, "the window has no parallax when this share of its tracks fit a point at infinity", gt=0, le=1
+    )
+    no_parallax_min_turn_deg: float = tunable(
+        2.0, "... and only while the camera turns this much over the window (a still one needs none)", unit="deg"
+    )
+    # a cap for speed: rotation is well determined by a few dozen bearings
+    max_infinity_tracks: int = tunable(
+        60, "... and at most this many of them (with those living on as landmarks), the longest-lived first", ge=1
+    )
     landmark_max_distance_m: float = tunable(
         40.0, "triangulated points farther than this are degenerate", unit="m", gt=0
     )

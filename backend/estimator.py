@@ -156,6 +156,7 @@ class VioEstimator:
             return self._start(result) if result is not None else []
         integrate(self.pim, self.imu, self.pim_t_ns, obs.t_ns)
         self.pim_t_ns = obs.t_ns
+        self.stats.record_frame(len(obs.track_ids))
         assert self.last_kf_obs is not None, "set by _start with the smoother"
         used = obs if self.belief is None else obs.subset(self.belief.gate(obs.track_ids, obs.class_probs))
         if self.policy.is_keyframe(used, self.last_kf_obs):
@@ -214,6 +215,8 @@ class VioEstimator:
             mostly_inconsistent=self.consistency.mostly_inconsistent,
             inconsistent_at_end=self.consistency.unrecovered,
             motion_belief=None if self.belief is None else self.belief.summary(),
+            no_parallax_s=round(self.stats.no_parallax_s, 3),
+            frames_without_vision=self.stats.frames_without_vision,
         )
 
     # ------------------------------------------------------------------ start / reset
@@ -387,7 +390,7 @@ class VioEstimator:
         stamps: Stamps = {}
         graph.add(gtsam.CombinedImuFactor(X(k_prev), V(k_prev), X(k), V(k), B(k_prev), B(k), self.pim))
         assert self.last_kf_obs is not None, "set by _start before any keyframe is added"
-        self.stillness.add_zero_velocity(graph, k, obs, self.last_kf_obs, self.imu, self._rel_s(obs.t_ns))
+        still = self.stillness.add_zero_velocity(graph, k, obs, self.last_kf_obs, self.imu, self._rel_s(obs.t_ns))
         values.insert(X(k), predicted.pose())
         values.insert(V(k), predicted.velocity())
         values.insert(B(k), self.bias)
@@ -412,7 +415,7 @@ class VioEstimator:
         # The landmarks made just now are not in the estimate yet: `landmarks.values` holds them.
         seen = self.book.extend_landmarks(k, poses[k], self.estimate, landmarks.values, self.kf_t_s[k])
         remove = _apply_edits([landmarks, seen], graph, values, stamps)
-        plan = self.book.plan(poses)
+        plan = self.book.plan(poses, moving=not still)
         remove += plan.remove_indices
         prior_added = self.priors.add_oldest_pose(graph, k_oldest, self.estimate, remove)
         n_fixed = graph.size()
@@ -428,6 +431,8 @@ class VioEstimator:
             self.priors.oldest_added(k_oldest, int(new_indices[n_fixed - 1]))
         self.book.commit(plan, new_indices[n_fixed:])
         self._refresh_estimate()
+        if self.book.no_parallax:
+            self.stats.record_no_parallax(self.kf_t_s[k] - self.kf_t_s.get(k_prev, self.kf_t_s[k]))
         reason = divergence_reason(self.nav.velocity(), self.bias.gyroscope(), self.bias.accelerometer(), cfg.health)
         if reason:
             self._reinitialize(obs, reason)

@@ -1,9 +1,12 @@
-"""Run statistics the estimator gathers for its `report()`: how and when it started, and per keyframe the
-update time, window length and smart-factor count."""
+"""Run statistics the estimator gathers for its `report()`: how and when it started, per keyframe the
+update time, window length and smart-factor count, and the time without parallax and the frames without vision."""
 
 from __future__ import annotations
 
 import numpy as np
+
+# fewer tracks than this and a frame says nothing about the motion (the stillness test's minimum too)
+MIN_VISION_TRACKS = 5
 
 
 class EstimatorStats:
@@ -15,6 +18,8 @@ class EstimatorStats:
         self.timings_ms: list[float] = []
         self.window_sizes: list[int] = []
         self.factor_counts: list[int] = []
+        self.no_parallax_s = 0.0
+        self.frames_without_vision = 0
 
     def record_start(self, mode: str, t_s: float) -> None:
         """A start was made in `mode` at sequence time `t_s`; only the first is kept."""
@@ -26,6 +31,14 @@ class EstimatorStats:
         self.timings_ms.append(ms)
         self.window_sizes.append(window_size)
         self.factor_counts.append(n_factors)
+
+    def record_frame(self, n_tracks: int) -> None:
+        """A frame after the start held `n_tracks` tracks."""
+        self.frames_without_vision += n_tracks < MIN_VISION_TRACKS
+
+    def record_no_parallax(self, dt_s: float) -> None:
+        """The window had no parallax over the last `dt_s` seconds."""
+        self.no_parallax_s += dt_s
 
     def keyframe_summary(self) -> dict[str, float]:
         """Medians of window size and smart-factor count, median and 95th percentile of the update time."""

@@ -57,6 +57,12 @@ class BackendReport:
     mostly_inconsistent: bool = field(
         default=False, metadata=doc("inconsistent for more than health.consistency_max_share of it: it never settled")
     )
+    no_parallax_s: float = field(
+        default=0.0, metadata=doc("time the window had no parallax while moving (a camera turning in place), s")
+    )
+    frames_without_vision: int = field(
+        default=0, metadata=doc("frames after the start with under 5 tracks (covered, dark, blurred): the IMU alone")
+    )
 
 
 @dataclass

@@ -23,6 +23,15 @@ changed track is re-gated at each keyframe against the DLT point at the current 
 exceeds 3x that. Both are needed: without the in-solver rejection, runs with outliers diverge
 (`bench/bench_backend_seeds.py --outliers 0.05`). The landmarks' projection factors and the start's bundle
 adjustment (`backend.init_structure`) use Huber.
+
+A camera that only turns has no parallax: no track triangulates, and the window would hold no visual factor at
+all. When at least `no_parallax_share` of the tracks fit a point at infinity (every observation within the outlier
+threshold of the track's mean world bearing: `no_parallax`), those and the ones short of `min_parallax_px` become
+smart factors with GTSAM's HANDLE_INFINITY degeneracy mode instead: a point at infinity, which constrains the
+cameras' rotations only. They are gated like the rest, against their mean world bearing instead of a DLT point,
+and leave the window as landmarks far out (`_far_landmarks`). Only while the camera turns (`no_parallax_min_turn_deg`
+over the window) and the body is not known to stand still: a zero-velocity prior holds a still body, and a still
+camera's tracks all fit a point at infinity.
 """
 
 from __future__ import annotations
@@ -35,10 +44,30 @@ import numpy as np
 from gtsam.symbol_shorthand import L, X
 
 from mdvio.backend.config import VisionConfig
-from mdvio.backend.triangulation import parallax_rad, reprojection_errors, triangulate_dlt
+from mdvio.backend.triangulation import (
+    bearings_W,
+    direction_errors,
+    parallax_rad,
+    reprojection_errors,
+    triangulate_dlt,
+)
 
 Slot = tuple[int, int]  # (keyframe index, camera: 0 left / mono, 1 right)
 Stamps = dict[SupportsInt | SupportsIndex, float]  # key -> time (s), as gtsam's FixedLagSmoother.update takes them
+# a track at infinity that leaves the window lives on as a landmark this far out: the lever arm between the IMU
+# and a camera turning about its centre moves the camera by centimetres, well under a pixel of parallax there
+FAR_LANDMARK_M = 1000.0
+# a young track fits a point at infinity whatever the motion (right after a start, every track is young), and a
+# handful of tracks says little about the window
+NO_PARALLAX_MIN_KEYFRAMES = 5
+NO_PARALLAX_MIN_TRACKS = 10
+
+
+def _turn_deg(T_C_W: dict[Slot, np.ndarray]) -> float:
+    """The largest rotation (deg) between the first camera pose of `T_C_W` and the others."""
+    R = np.stack([T[:3, :3] for T in T_C_W.values()])
+    cos = (np.einsum("ij,kij->k", R[0], R) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max())
 
 
 @dataclass
@@ -52,6 +81,7 @@ class TrackRecord:
     factor_slots: tuple[Slot, ...] = ()  # sorted: the first slot is the oldest keyframe's camera 0
     dirty: bool = True  # observations changed since the last plan
     landmark: bool = False  # the track lives on as landmark variable L(track id) with projection factors
+    at_infinity: bool = False  # its factor treats the point as at infinity (a window without parallax)
 
     def xy(self, slot: Slot) -> np.ndarray:
         """The observation of `slot`."""
@@ -101,17 +131,21 @@ class SmartFactorBook:
         self.noise = gtsam.noiseModel.Isotropic.Sigma(2, config.pixel_sigma_px / focal_px)
         huber = gtsam.noiseModel.mEstimator.Huber.Create(config.outlier_threshold_px / config.pixel_sigma_px)
         self.robust_noise = gtsam.noiseModel.Robust.Create(huber, self.noise)
-        self.params = self._smart_params(config, focal_px)
+        self.params = self._smart_params(config, focal_px, gtsam.DegeneracyMode.ZERO_ON_DEGENERACY)
+        self.params_infinity = self._smart_params(config, focal_px, gtsam.DegeneracyMode.HANDLE_INFINITY)
+        # every point of such a factor is "far": GTSAM's own triangulation of near-parallel rays would otherwise
+        # find a point at some noise-made depth, whose ill-conditioned Schur complement breaks the solve
+        self.params_infinity.setLandmarkDistanceThreshold(1e-6)
+        self.no_parallax = False  # whether the last plan found the window without parallax
+        self.far_landmarks: set[int] = set()  # tracks living on as landmarks far out (`_far_landmarks`)
         self.tracks: dict[int, TrackRecord] = {}
         self.n_outliers = 0
         self.n_landmarks = 0  # tracks that became landmark variables when their oldest keyframe left the window
         self.rejected: dict[int, int] = {}  # track -> observations the gates rejected, since `pop_rejected`
 
     @staticmethod
-    def _smart_params(config: VisionConfig, focal_px: float) -> gtsam.SmartProjectionParams:
-        params = gtsam.SmartProjectionParams(
-            linMode=gtsam.LinearizationMode.HESSIAN, degMode=gtsam.DegeneracyMode.ZERO_ON_DEGENERACY
-        )
+    def _smart_params(config: VisionConfig, focal_px: float, mode: gtsam.DegeneracyMode) -> gtsam.SmartProjectionParams:
+        params = gtsam.SmartProjectionParams(linMode=gtsam.LinearizationMode.HESSIAN, degMode=mode)
         # Tolerances are in the measurement's units: normalised here, so scale px by 1/focal.
         params.setRankTolerance(config.rank_tolerance_px / focal_px)
         params.setLandmarkDistanceThreshold(config.landmark_max_distance_m)
@@ -189,8 +223,44 @@ class SmartFactorBook:
             rec.obs_right.clear()
             rec.outliers.clear()
             rec.factor_index, rec.factor_slots, rec.dirty, rec.landmark = None, (), False, True
+        self._far_landmarks([(t, r) for t, r in leaving.items() if r.at_infinity], T_C_W, kf_t_s, edits)
         self.n_landmarks += len(edits.remove_indices)
         return edits
+
+    def _far_landmarks(
+        self,
+        leaving: list[tuple[int, TrackRecord]],
+        T_C_W: dict[Slot, np.ndarray],
+        kf_t_s: dict[int, float],
+        edits: GraphEdits,
+    ) -> None:
+        """Tracks at infinity leaving the window become landmarks too, `FAR_LANDMARK_M` along their mean bearing
+        from the first camera, with a prior on that distance: what they say about the cameras' rotation then
+        outlives the keyframe (shortened, only the gyro would carry the rotation across the window's edge)."""
+        if not leaving:
+            return
+        poses, xy, mask = self._padded([(r, r.factor_slots) for _, r in leaving], T_C_W)
+        R_W_C = np.swapaxes(poses[..., :3, :3], -1, -2)
+        d = np.einsum("tki,tk->ti", bearings_W(R_W_C, xy), mask.astype(float))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        centre = -np.einsum("tij,tj->ti", R_W_C[:, 0], poses[:, 0, :3, 3])
+        for (tid, rec), direction, c in zip(leaving, d, centre, strict=True):
+            assert rec.factor_index is not None, "leaving holds only tracks with a factor"
+            p_W = c + FAR_LANDMARK_M * direction
+            cov = (0.1 * FAR_LANDMARK_M) ** 2 * np.outer(direction, direction)
+            cov += FAR_LANDMARK_M**2 * (np.eye(3) - np.outer(direction, direction))
+            edits.values.insert(L(tid), gtsam.Point3(*p_W))
+            edits.stamps[L(tid)] = max(kf_t_s.get(k, -np.inf) for k, _ in rec.factor_slots)
+            edits.factors.add(gtsam.PriorFactorPoint3(L(tid), p_W, gtsam.noiseModel.Gaussian.Covariance(cov)))
+            for slot in rec.factor_slots:
+                edits.factors.add(self._projection(rec.xy(slot), slot, tid))
+            edits.remove_indices.append(rec.factor_index)
+            rec.obs.clear()
+            rec.obs_right.clear()
+            rec.outliers.clear()
+            rec.factor_index, rec.factor_slots, rec.dirty, rec.landmark = None, (), False, True
+            rec.at_infinity = False
+            self.far_landmarks.add(tid)
 
     def _settled(self, rec: TrackRecord, values: gtsam.Values) -> bool:
         """Whether the track's factor is small at `values`: an unsettled landmark drags the window's poses."""
@@ -235,6 +305,7 @@ class SmartFactorBook:
             rec, key = self.tracks[tid], L(tid)
             if not (made.exists(key) or estimate.exists(key)):  # marginalised with its last keyframe
                 rec.landmark = False
+                self.far_landmarks.discard(tid)
                 if not rec.obs:
                     del self.tracks[tid]
                 continue
@@ -262,34 +333,36 @@ class SmartFactorBook:
                 self.rejected[tid] = self.rejected.get(tid, 0) + 1
         return edits
 
-    def plan(self, T_W_B: dict[int, np.ndarray]) -> FactorPlan:
+    def plan(self, T_W_B: dict[int, np.ndarray], moving: bool = False) -> FactorPlan:
         """The factor changes that bring the graph in line with the current observations.
 
         `T_W_B` maps keyframe index -> current body pose estimate (4x4), used to gate outliers and parallax.
+        `moving`: the body is not known to stand still, so a window without parallax means a camera that turns
+        (its tracks may then be points at infinity); a still body's zero-velocity prior needs no such help.
         """
         graph = gtsam.NonlinearFactorGraph()
         added, remove, removed_tracks = [], [], []
         dirty = [(tid, rec) for tid, rec in self.tracks.items() if rec.dirty and not rec.landmark]
         candidates = {tid: self._candidate_slots(rec, T_W_B) for tid, rec in dirty}
         n_outliers = {tid: len(rec.outliers) for tid, rec in dirty}
-        wanted_of = self._usable_slots(
-            [(tid, self.tracks[tid], ks) for tid, ks in candidates.items() if ks], self._camera_poses(T_W_B)
+        wanted_of, at_infinity = self._usable_slots(
+            [(tid, self.tracks[tid], ks) for tid, ks in candidates.items() if ks], self._camera_poses(T_W_B), moving
         )
         for tid, rec in dirty:
             if len(rec.outliers) > n_outliers[tid]:
                 self.rejected[tid] = self.rejected.get(tid, 0) + len(rec.outliers) - n_outliers[tid]
         for tid, rec in dirty:
             rec.dirty = False
-            wanted = wanted_of.get(tid, ())
-            if wanted == rec.factor_slots:
+            wanted, infinite = wanted_of.get(tid, ()), tid in at_infinity
+            if wanted == rec.factor_slots and infinite == rec.at_infinity:
                 continue
             if rec.factor_index is not None:
                 remove.append(rec.factor_index)
                 removed_tracks.append(tid)
+            rec.factor_slots, rec.at_infinity = wanted, infinite
             if wanted:
                 graph.add(self._factor(rec, wanted))
                 added.append(tid)
-            rec.factor_slots = wanted
         return FactorPlan(graph, added, remove, removed_tracks)
 
     def commit(self, plan: FactorPlan, new_indices: list[int]) -> None:
@@ -324,6 +397,8 @@ class SmartFactorBook:
             rec.factor_slots = ()
             rec.dirty = True
             rec.landmark = False
+            rec.at_infinity = False
+        self.far_landmarks.clear()
         self.drop_keyframes_before(keep_from_keyframe)
 
     @property
@@ -332,14 +407,15 @@ class SmartFactorBook:
         return sum(r.factor_index is not None for r in self.tracks.values())
 
     def _factor(self, rec: TrackRecord, slots: tuple[Slot, ...]) -> gtsam.NonlinearFactor:
+        params = self.params_infinity if rec.at_infinity else self.params
         if self.rig is None:
             factor = gtsam.SmartProjectionPoseFactorCal3_S2(
-                self.noise, self.calibration, self.body_P_sensors[0], self.params
+                self.noise, self.calibration, self.body_P_sensors[0], params
             )
             for k, _ in slots:
                 factor.add(rec.obs[k], X(k))
             return factor
-        rig_factor = gtsam.SmartProjectionRigFactorPinholePoseCal3_S2(self.noise, self.rig, self.params)
+        rig_factor = gtsam.SmartProjectionRigFactorPinholePoseCal3_S2(self.noise, self.rig, params)
         for slot in slots:
             rig_factor.add(rec.xy(slot), X(slot[0]), slot[1])
         return rig_factor
@@ -374,45 +450,75 @@ class SmartFactorBook:
         return stack[index], xy, mask
 
     def _usable_slots(
-        self, rows: list[tuple[int, TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray]
-    ) -> dict[int, tuple[Slot, ...]]:
+        self, rows: list[tuple[int, TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray], moving: bool
+    ) -> tuple[dict[int, tuple[Slot, ...]], set[int]]:
         """Track id -> the slots its factor should use (outliers gated away and recorded), for `rows` of (track id,
-        record, candidate slots); unusable: absent.
+        record, candidate slots); unusable: absent. Also the tracks whose factor puts the point at infinity (in a
+        window without parallax while `moving`, `no_parallax`, which this sets).
 
         Per track, the observation with the largest reprojection error of the DLT point is dropped while it exceeds
         the threshold (or the point is behind a camera) and enough observations remain. The drops are recorded as
         outliers (for good) only when what remains is consistent: a young track whose DLT point one gross outlier
         corrupts may lose its good observations first, and then waits for more instead of rejecting them for good
-        (`bench/bench_backend_seeds.py --outliers 0.05`).
+        (`bench/bench_backend_seeds.py --outliers 0.05`). A track at infinity is gated the same way against its
+        mean world bearing.
         """
+        self.no_parallax = False
         if not rows:
-            return {}
+            return {}, set()
         cfg = self.config
         poses, xy, keep = self._padded([(rec, slots) for _, rec, slots in rows], T_C_W)
-        parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, keep) * self.focal_px
-        active = np.flatnonzero(parallax_px >= cfg.min_parallax_px)
+        R_W_C = np.swapaxes(poses[..., :3, :3], -1, -2)
         threshold = cfg.outlier_threshold_px / self.focal_px
+        triangulable = parallax_rad(R_W_C, xy, keep) * self.focal_px >= cfg.min_parallax_px
+        if cfg.rotation_only_tracks and moving and _turn_deg(T_C_W) >= cfg.no_parallax_min_turn_deg:
+            # tracks whose every observation fits one point at infinity, of those seen long enough to tell
+            at_inf = np.tan(direction_errors(R_W_C, xy, keep)).max(axis=1) <= threshold
+            judged = keep.sum(axis=1) >= NO_PARALLAX_MIN_KEYFRAMES
+            enough = judged.sum() >= NO_PARALLAX_MIN_TRACKS
+            self.no_parallax = bool(enough) and at_inf[judged].mean() >= cfg.no_parallax_share
+            if self.no_parallax:  # noise gives any track a few px of parallax: fitting infinity, it is there
+                triangulable &= ~at_inf
+
+        # each gate: (usable, errors, in front of every camera) of the active tracks
+        def dlt_gate(active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            p_W, ok = triangulate_dlt(poses[active], xy[active], keep[active])
+            err, z = reprojection_errors(poses[active], xy[active], p_W)
+            return ok, err, np.all((z > 0) | ~keep[active], axis=1)
+
+        def direction_gate(active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            # an angle, in the normalised units of the threshold at the image centre
+            err = np.tan(direction_errors(R_W_C[active], xy[active], keep[active]))
+            ones = np.ones(len(active), bool)
+            return ones, err, ones
+
         usable: dict[int, tuple[Slot, ...]] = {}
         dropped: dict[int, list[Slot]] = {}
-        while len(active):
-            poses_a, xy_a, keep_a = poses[active], xy[active], keep[active]
-            p_W, ok = triangulate_dlt(poses_a, xy_a, keep_a)
-            err, z = reprojection_errors(poses_a, xy_a, p_W)
-            err = np.where(keep_a, err, -1.0)
-            worst = np.argmax(err, axis=1)
-            good = (err[np.arange(len(active)), worst] <= threshold) & np.all((z > 0) | ~keep_a, axis=1)
-            for i in active[ok & good]:
-                tid, _, slots = rows[i]
-                usable[tid] = tuple(slot for slot, m in zip(slots, keep[i], strict=False) if m)
-            dropping = ok & ~good
-            for i, j in zip(active[dropping], worst[dropping], strict=True):
-                keep[i, j] = False
-                dropped.setdefault(i, []).append(rows[i][2][j])
-            active = active[dropping]
-            active = active[keep[active].sum(axis=1) >= cfg.min_track_keyframes]
+        gates = [(np.flatnonzero(triangulable), dlt_gate)]
+        if self.no_parallax:  # ids grow with time: the smallest are the longest-lived tracks
+            far = np.flatnonzero(~triangulable)
+            budget = max(cfg.max_infinity_tracks - len(self.far_landmarks), 0)
+            far = far[np.argsort([rows[i][0] for i in far], kind="stable")[:budget]]
+            gates.append((np.sort(far), direction_gate))
+        for active, gate in gates:
+            while len(active):
+                ok, err, in_front = gate(active)
+                err = np.where(keep[active], err, -1.0)
+                worst = np.argmax(err, axis=1)
+                good = (err[np.arange(len(active)), worst] <= threshold) & in_front
+                for i in active[ok & good]:
+                    tid, _, slots = rows[i]
+                    usable[tid] = tuple(slot for slot, m in zip(slots, keep[i], strict=False) if m)
+                dropping = ok & ~good
+                for i, j in zip(active[dropping], worst[dropping], strict=True):
+                    keep[i, j] = False
+                    dropped.setdefault(i, []).append(rows[i][2][j])
+                active = active[dropping]
+                active = active[keep[active].sum(axis=1) >= cfg.min_track_keyframes]
         for i, slots in dropped.items():
             tid, rec, _ = rows[i]
             if tid in usable:
                 rec.outliers.update(slots)
                 self.n_outliers += len(slots)
-        return usable
+        at_infinity = {rows[i][0] for i in np.flatnonzero(~triangulable)} & set(usable) if self.no_parallax else set()
+        return usable, at_infinity

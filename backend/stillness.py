@@ -45,8 +45,9 @@ class StillnessDetector:
         last_kf_obs: FrameObservations,
         imu: ImuBatch,
         t_s: float,
-    ) -> None:
-        """Keyframe `k` (`obs`, at sequence time `t_s`) follows `last_kf_obs`: pin its velocity to zero if still.
+    ) -> bool:
+        """Keyframe `k` (`obs`, at sequence time `t_s`) follows `last_kf_obs`: pin its velocity to zero if still;
+        returns whether it did.
 
         Call once per keyframe, in order: it also moves the baseline on by `obs`."""
         cfg = self.cfg
@@ -60,6 +61,8 @@ class StillnessDetector:
             sigma = cfg.zero_velocity_sigma_mps
             graph.add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
             self.zero_velocity_times_s.append(t_s)
+            return True
+        return False
 
     def _imu_still(self, imu: ImuBatch, t_ns: int) -> bool:
         """IMU spread over the stillness baseline within its modelled noise (see `imu_spread_within_noise`)."""

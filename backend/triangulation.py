@@ -46,8 +46,23 @@ def parallax_rad(R_W_C: np.ndarray, xy: np.ndarray, mask: np.ndarray) -> np.ndar
 
     Rotation is compensated, so pure rotation gives zero parallax. `R_W_C (T, K, 3, 3)`; slot 0 must be valid.
     """
-    f = np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], axis=-1)
-    f /= np.linalg.norm(f, axis=-1, keepdims=True)
-    b = np.einsum("tkij,tkj->tki", R_W_C, f)
+    b = bearings_W(R_W_C, xy)
     cos = np.clip(np.einsum("tki,ti->tk", b, b[:, 0]), -1.0, 1.0)
     return np.arccos(np.where(mask, cos, 1.0)).max(axis=1)
+
+
+def bearings_W(R_W_C: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Unit world-frame bearings `(T, K, 3)` of normalised observations `xy (T, K, 2)` from cameras `R_W_C`."""
+    f = np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], axis=-1)
+    f /= np.linalg.norm(f, axis=-1, keepdims=True)
+    return np.einsum("tkij,tkj->tki", R_W_C, f)
+
+
+def direction_errors(R_W_C: np.ndarray, xy: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Angles `(T, K)` (rad) between each masked observation's world bearing and its track's mean bearing: how far
+    the observations are from one point at infinity (a track seen only under rotation has them all at noise)."""
+    b = bearings_W(R_W_C, xy)
+    d = np.einsum("tki,tk->ti", b, mask.astype(float))
+    d /= np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
+    cos = np.clip(np.einsum("tki,ti->tk", b, d), -1.0, 1.0)
+    return np.where(mask, np.arccos(cos), 0.0)
