@@ -1,16 +1,21 @@
 """Stillness detection for the estimator: while neither the image nor the IMU moves, velocity and accelerometer
-bias are barely observable, so each such keyframe gets a zero-velocity prior on `V(k)`."""
+bias are barely observable, so each such keyframe gets a zero-velocity prior on `V(k)`, and a zero-rotation factor
+from the keyframe before it (a zero angular-rate update): the gyro then reads its own bias, which nothing else
+measures while still (a still camera's tracks triangulate nothing), and a bias learnt at the start and at every
+stop keeps the rotation from drifting later (`bench/bench_hard_motion.py`)."""
 
 from __future__ import annotations
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import V
+from gtsam.symbol_shorthand import V, X
 
 from mdvio.backend.config import StillnessConfig
 from mdvio.backend.initialization import imu_spread_within_noise
 from mdvio.backend.keyframes import median_flow_px
 from mdvio.types import FrameObservations, ImuBatch
+
+UNCONSTRAINED_M = 100.0  # the zero-rotation factor's sigma on translation: it says nothing there
 
 
 class StillnessDetector:
@@ -60,6 +65,10 @@ class StillnessDetector:
         if flow_still and self._imu_still(imu, obs.t_ns):
             sigma = cfg.zero_velocity_sigma_mps
             graph.add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
+            # the position is the zero-velocity prior's, the rotation this factor's
+            sigmas = np.r_[np.full(3, cfg.zero_rotation_sigma_rad), np.full(3, UNCONSTRAINED_M)]
+            noise = gtsam.noiseModel.Diagonal.Sigmas(sigmas)
+            graph.add(gtsam.BetweenFactorPose3(X(k - 1), X(k), gtsam.Pose3(), noise))
             self.zero_velocity_times_s.append(t_s)
             return True
         return False
