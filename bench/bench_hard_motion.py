@@ -8,7 +8,7 @@ alone gives); ATE se3 where the camera translates; in each stop, how far the est
 still (10 s); after the blackout, the ATE RMSE from its end on, beside the same sequence without it.
 
 Usage:
-  python bench/bench_hard_motion.py --cases rotation pan stops hover blackout --seeds 1 2 --duration 60 \\
+  python bench/bench_hard_motion.py --cases rotation pan stops hover blackout --seeds 1 2 --duration 60
       --work /tmp/hard [--reuse] [--json out.json]
 """
 

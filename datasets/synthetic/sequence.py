@@ -45,8 +45,8 @@ from mdvio.calib.transform import extrinsic_error_T
 from mdvio.classes import VOID
 from mdvio.datasets.euroc.writer import write_camera_csv, write_groundtruth_csv, write_imu_csv, write_png
 from mdvio.datasets.synthetic.hard_motion import ROTATION_STYLES, make_rotation_trajectory
-from mdvio.datasets.synthetic.imu_sim import simulate_imu
-from mdvio.datasets.synthetic.motion import make_trajectory
+from mdvio.datasets.synthetic.imu_sim import SimulatedImu, simulate_imu
+from mdvio.datasets.synthetic.motion import BodyTrajectory, make_trajectory
 from mdvio.datasets.synthetic.presets import get_preset
 from mdvio.datasets.synthetic.scene import RenderedFrame, SyntheticScene
 from mdvio.datasets.synthetic.world import World, make_world
@@ -126,7 +126,7 @@ def generate_sequence(config: SynthConfig, out_dir: Path, world: World | None = 
     sensor = stated_camera_sensor(config, camera)
     imu = simulate_imu(traj, config.imu_noise, config.seed, t0_ns=config.t0_ns)
     mav0 = Path(out_dir) / "mav0"
-    _write_imu_and_groundtruth(mav0, traj, imu, config)
+    write_imu_and_groundtruth(mav0, traj, imu, config)
     seen_t_ns = camera_stamps_ns(duration_s, config.camera_rate_hz, config.t0_ns)  # on the IMU clock
     write_tum_exact(
         Path(out_dir) / "groundtruth.txt", seen_t_ns, traj.sample((seen_t_ns - config.t0_ns) * 1e-9).T_W_B()
@@ -159,7 +159,9 @@ def make_scene(config: SynthConfig, world: World | None = None) -> SyntheticScen
     return SyntheticScene(world, euroc_camera(config.distortion), EUROC_T_B_C0, traj)
 
 
-def _write_imu_and_groundtruth(mav0: Path, traj, imu, config: SynthConfig) -> None:
+def write_imu_and_groundtruth(mav0: Path, traj: BodyTrajectory, imu: SimulatedImu, config: SynthConfig) -> None:
+    """`imu0/` (data and `config.imu_noise`'s sensor.yaml) and `state_groundtruth_estimate0/` (the trajectory at the
+    IMU stamps, with the true biases) under `mav0`."""
     write_imu_csv(mav0 / "imu0", imu.imu)
     write_euroc_imu_yaml(mav0 / "imu0" / "sensor.yaml", ImuSensor(config.imu_noise), comment="mdvio synthetic IMU")
     motion = traj.sample((imu.imu.t_ns - config.t0_ns) * 1e-9)

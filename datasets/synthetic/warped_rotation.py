@@ -35,12 +35,15 @@ from mdvio.datasets.euroc.writer import write_camera_csv, write_png
 from mdvio.datasets.synthetic.hard_motion import RotationOnlyTrajectory, make_rotation_trajectory
 from mdvio.datasets.synthetic.imu_sim import simulate_imu
 from mdvio.datasets.synthetic.motion import BodyTrajectory
-from mdvio.datasets.synthetic.sequence import SynthConfig, _write_imu_and_groundtruth, camera_stamps_ns
+from mdvio.datasets.synthetic.sequence import SynthConfig, camera_stamps_ns, write_imu_and_groundtruth
 from mdvio.errors import MdvioError
 from mdvio.eval.trajectory_io import write_tum_exact
 
-# the virtual focal length is the source's times this: a narrower view stays inside the source image longer
-ZOOM = 1.25
+# the virtual focal length is the source's times this, and `hard_motion`'s angles are scaled by AMPLITUDE: a
+# narrower view turning a few degrees (as a person looking about) stays inside what the source saw
+# (`bench/make_rotation_footage.py` prints the share of pixels it did not see)
+ZOOM = 1.6
+AMPLITUDE = 0.2
 OUTSIDE = -1.0  # map value for a virtual pixel the source does not see: cv2.remap fills it black
 
 
@@ -195,9 +198,10 @@ def pingpong(k: int, n: int) -> int:
 def rotation_trajectory(
     rig: SourceRig, style: str, duration_s: float, seed: int, static_start_s: float
 ) -> RotationOnlyTrajectory:
-    """`hard_motion`'s rotation-only trajectory about the source camera's centre, zero pan at its mean pose."""
+    """`hard_motion`'s rotation-only trajectory about the source camera's centre, zero pan at its mean pose, its
+    angles scaled by `AMPLITUDE`."""
     return make_rotation_trajectory(
-        style, duration_s, seed, rig.T_B_C[:3, 3], static_start_s, c_W=rig.c_W, R_W_B0=rig.R_W_B0
+        style, duration_s, seed, rig.T_B_C[:3, 3], static_start_s, c_W=rig.c_W, R_W_B0=rig.R_W_B0, amplitude=AMPLITUDE
     )
 
 
@@ -226,7 +230,7 @@ def generate_warped_rotation(
     traj = rotation_trajectory(rig, style, duration_s, seed, static_start_s)
     imu = simulate_imu(traj, rig.imu_noise, seed, t0_ns=rig.t0_ns)
     mav0 = Path(out_dir) / "mav0"
-    _write_imu_and_groundtruth(mav0, traj, imu, SynthConfig(imu_noise=rig.imu_noise, t0_ns=rig.t0_ns))
+    write_imu_and_groundtruth(mav0, traj, imu, SynthConfig(imu_noise=rig.imu_noise, t0_ns=rig.t0_ns))
     t_ns = camera_stamps_ns(duration_s, rig.rate_hz, rig.t0_ns)
     t_s = (t_ns - rig.t0_ns) * 1e-9
     write_tum_exact(Path(out_dir) / "groundtruth.txt", t_ns, traj.sample(t_s).T_W_B())
