@@ -10,6 +10,7 @@ still (10 s); after the blackout, the ATE RMSE from its end on, beside the same 
 Usage:
   python bench/bench_hard_motion.py --cases rotation pan stops hover blackout --seeds 1 2 --duration 60
       --work /tmp/hard [--reuse] [--json out.json]
+  python bench/bench_hard_motion.py --score SEQUENCE RUN    (a rotation-only run made elsewhere: real footage)
 """
 
 from __future__ import annotations
@@ -94,9 +95,14 @@ def run_case(work: Path, case: str, seed: int, duration_s: float, reuse: bool) -
     out = work / f"{case}_s{seed}_run"
     if not (reuse and (out / "report.json").is_file()):
         subprocess.run(["vio", "run", "--sequence", str(seq), "--out", str(out), "--overwrite", "--quiet"], check=False)
+    return {"case": case, "seed": seed} | score(seq, out, case)
+
+
+def score(seq: Path, out: Path, case: str = "rotation") -> dict:
+    """The scores of the run in `out` on the sequence `seq` (one with a static start of `STATIC_START_S`)."""
     report = read_report((out / "report.json").read_text())
     backend = report.backend
-    row: dict = {"case": case, "seed": seed, "status": report.status}
+    row: dict = {"status": report.status}
     if backend is not None:
         row |= {
             "resets": backend.resets,
@@ -117,7 +123,7 @@ def run_case(work: Path, case: str, seed: int, duration_s: float, reuse: bool) -
         "rot_drift_deg": round(rotation_drift_deg(R_gt, R_est), 3),
         "gyro_rot_drift_deg": round(rotation_drift_deg(R_gt, R_gyro), 3),
     }
-    if case in TRANSLATING:
+    if case in TRANSLATING and case in CASES:
         cmp = compare(gt, est, "se3", max_dt=0.005)
         row["ate_se3_m"] = round(cmp.summary["ate"]["rmse"], 3)
         t0 = gt.t_s[0]
@@ -135,10 +141,24 @@ def main() -> int:
     parser.add_argument("--cases", nargs="+", default=["rotation", "pan", "stops", "hover", "blackout"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[1, 2])
     parser.add_argument("--duration", type=float, default=60.0, help="seconds per sequence")
-    parser.add_argument("--work", type=Path, required=True, help="sequences and runs go here")
+    parser.add_argument("--work", type=Path, default=None, help="sequences and runs go here (needed but with --score)")
     parser.add_argument("--reuse", action="store_true", help="score runs already in --work instead of rerunning")
     parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
+    parser.add_argument(
+        "--score",
+        nargs=2,
+        type=Path,
+        default=None,
+        metavar=("SEQUENCE", "RUN"),
+        help="only score a finished rotation-only run (e.g. bench/make_rotation_footage.py's)",
+    )
     args = parser.parse_args()
+    if args.score is not None:
+        print(json.dumps(score(*args.score)))
+        return 0
+    if args.work is None:
+        print("bench_hard_motion: --work DIR is needed (or --score SEQUENCE RUN)", file=sys.stderr)
+        return 2
     unknown = [c for c in args.cases if c not in CASES]
     if unknown:
         print(f"bench_hard_motion: unknown case {unknown[0]!r}; one of {', '.join(CASES)}", file=sys.stderr)
