@@ -126,10 +126,10 @@ class StillnessConfig(Tunables):
         0.5, "compare with the keyframe this long ago (motion grows with it, noise does not)", unit="s", gt=0
     )
     zero_velocity_sigma_mps: float = tunable(0.01, "zero-velocity prior", unit="m/s", gt=0)
-    # the still-flow test bounds the turn over the baseline to ~1e-3 rad/s; tighter than the gyro's noise over a
-    # keyframe interval, so the bias is learnt while still (`bench/bench_hard_motion.py`)
+    # off: the real EuRoC excerpt's standing MAV wobbles (motors on), and a zero-rotation factor there costs ATE;
+    # on simulated stillness it teaches the gyro its bias (docs/results.md, "Hard motion")
     zero_rotation_sigma_rad: float = tunable(
-        5e-5, "rotation between consecutive still keyframes (zero angular-rate update)", unit="rad", gt=0
+        0.0, "rotation between consecutive still keyframes (zero angular-rate update); 0: none", unit="rad", ge=0
     )
     # slow motion the flow misses shows in the IMU; 10 x (5 x datasheet) lets running motors' vibration
     # (eqvio, EuRoC V1_01) count as still

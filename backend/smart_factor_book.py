@@ -61,6 +61,9 @@ FAR_LANDMARK_M = 1000.0
 # handful of tracks says little about the window
 NO_PARALLAX_MIN_KEYFRAMES = 5
 NO_PARALLAX_MIN_TRACKS = 10
+# a second of keyframes: a body setting off slowly from rest turns with little parallax for a moment, and the
+# streets' estimates are better left alone then (`bench/bench_pipeline_seeds.py`)
+NO_PARALLAX_MIN_PLANS = 10
 
 
 def _turn_deg(T_C_W: dict[Slot, np.ndarray]) -> float:
@@ -137,6 +140,7 @@ class SmartFactorBook:
         # find a point at some noise-made depth, whose ill-conditioned Schur complement breaks the solve
         self.params_infinity.setLandmarkDistanceThreshold(1e-6)
         self.no_parallax = False  # whether the last plan found the window without parallax
+        self._no_parallax_plans = 0  # consecutive plans whose window looked so
         self.far_landmarks: set[int] = set()  # tracks living on as landmarks far out (`_far_landmarks`)
         self.tracks: dict[int, TrackRecord] = {}
         self.n_outliers = 0
@@ -465,7 +469,9 @@ class SmartFactorBook:
         """
         self.no_parallax = False
         if not rows:
+            self._no_parallax_plans = 0
             return {}, set()
+        looks = False  # like a window without parallax
         cfg = self.config
         poses, xy, keep = self._padded([(rec, slots) for _, rec, slots in rows], T_C_W)
         R_W_C = np.swapaxes(poses[..., :3, :3], -1, -2)
@@ -475,10 +481,11 @@ class SmartFactorBook:
             # tracks whose every observation fits one point at infinity, of those seen long enough to tell
             at_inf = np.tan(direction_errors(R_W_C, xy, keep)).max(axis=1) <= threshold
             judged = keep.sum(axis=1) >= NO_PARALLAX_MIN_KEYFRAMES
-            enough = judged.sum() >= NO_PARALLAX_MIN_TRACKS
-            self.no_parallax = bool(enough) and at_inf[judged].mean() >= cfg.no_parallax_share
-            if self.no_parallax:  # noise gives any track a few px of parallax: fitting infinity, it is there
-                triangulable &= ~at_inf
+            looks = bool(judged.sum() >= NO_PARALLAX_MIN_TRACKS) and at_inf[judged].mean() >= cfg.no_parallax_share
+        self._no_parallax_plans = self._no_parallax_plans + 1 if looks else 0
+        self.no_parallax = self._no_parallax_plans >= NO_PARALLAX_MIN_PLANS
+        if self.no_parallax:  # noise gives any track a few px of parallax: fitting infinity, it is there
+            triangulable &= ~at_inf
 
         # each gate: (usable, errors, in front of every camera) of the active tracks
         def dlt_gate(active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

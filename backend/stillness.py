@@ -1,8 +1,8 @@
 """Stillness detection for the estimator: while neither the image nor the IMU moves, velocity and accelerometer
-bias are barely observable, so each such keyframe gets a zero-velocity prior on `V(k)`, and a zero-rotation factor
-from the keyframe before it (a zero angular-rate update): the gyro then reads its own bias, which nothing else
-measures while still (a still camera's tracks triangulate nothing), and a bias learnt at the start and at every
-stop keeps the rotation from drifting later (`bench/bench_hard_motion.py`)."""
+bias are barely observable, so each such keyframe gets a zero-velocity prior on `V(k)`; optionally
+(`zero_rotation_sigma_rad`) also a zero-rotation factor from the keyframe before it (a zero angular-rate update):
+the gyro then reads its own bias, which nothing else measures while still (a still camera's tracks triangulate
+nothing). It is off by default: a standing MAV with its motors on wobbles more than it allows."""
 
 from __future__ import annotations
 
@@ -65,10 +65,10 @@ class StillnessDetector:
         if flow_still and self._imu_still(imu, obs.t_ns):
             sigma = cfg.zero_velocity_sigma_mps
             graph.add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
-            # the position is the zero-velocity prior's, the rotation this factor's
-            sigmas = np.r_[np.full(3, cfg.zero_rotation_sigma_rad), np.full(3, UNCONSTRAINED_M)]
-            noise = gtsam.noiseModel.Diagonal.Sigmas(sigmas)
-            graph.add(gtsam.BetweenFactorPose3(X(k - 1), X(k), gtsam.Pose3(), noise))
+            if cfg.zero_rotation_sigma_rad > 0:  # the position is the zero-velocity prior's, the rotation this's
+                sigmas = np.r_[np.full(3, cfg.zero_rotation_sigma_rad), np.full(3, UNCONSTRAINED_M)]
+                noise = gtsam.noiseModel.Diagonal.Sigmas(sigmas)
+                graph.add(gtsam.BetweenFactorPose3(X(k - 1), X(k), gtsam.Pose3(), noise))
             self.zero_velocity_times_s.append(t_s)
             return True
         return False

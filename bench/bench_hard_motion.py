@@ -5,7 +5,8 @@ Per run: exit code, status, resets and GTSAM exceptions (`backend.failures`), se
 without vision; the rotation RMSE after the best constant rotation and the rotation drift over the run, beside
 the gyro's integrated alone (from the true first pose, its bias the mean over the static start: what a gyro
 alone gives); ATE se3 where the camera translates; in each stop, how far the estimate moves while the body stands
-still (10 s); after the blackout, the ATE RMSE from its end on, beside the same sequence without it.
+still (10 s), causal and smoothed (the causal pose also moves as the window corrects the motion before the stop,
+until that has left the window); after the blackout, the ATE RMSE from its end on, beside the same sequence without it.
 
 Usage:
   python bench/bench_hard_motion.py --cases rotation pan stops hover blackout --seeds 1 2 --duration 60
@@ -130,6 +131,9 @@ def score(seq: Path, out: Path, case: str = "rotation") -> dict:
         if "stops" in CASES[case]:
             drift = _still_drift_m(cmp.est_aligned, CASES[case]["stops"], t0)
             row["still_drift_m"] = None if drift is None else round(drift, 4)
+            smoothed = compare(gt, read_trajectory(out / "trajectory_smoothed.txt", "tum"), "se3", max_dt=0.005)
+            drift = _still_drift_m(smoothed.est_aligned, CASES[case]["stops"], t0)
+            row["still_drift_smoothed_m"] = None if drift is None else round(drift, 4)
         if case.startswith("blackout"):
             row["ate_after_blackout_m"] = round(_ate_after(cmp.est_aligned, cmp.gt, t0 + sum(BLACKOUT[:2])), 3)
     return row

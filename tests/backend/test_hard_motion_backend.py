@@ -21,7 +21,13 @@ from mdvio.vio.studies.backend_scenario import SYNTHETIC_CONFIG, run_frames, run
 TURNING_TRACKS = TrackSimConfig(max_tracks=140, max_depth_m=150.0)
 
 
-def _turn_in_place(duration_s: float, seed: int, rotation_only_tracks: bool, blank_after_s: float | None = None):
+def _turn_in_place(
+    duration_s: float,
+    seed: int,
+    rotation_only_tracks: bool,
+    blank_after_s: float | None = None,
+    zero_rotation_sigma_rad: float = 0.0,
+):
     """The estimator after a rotation-only run (static start 1.5 s) and its rotation RMSE (deg)."""
     traj = make_rotation_trajectory("rotation", duration_s, seed, EUROC_T_B_C0[:3, 3], static_start_s=1.5)
     imu = simulate_imu(traj, EUROC_IMU_NOISE, seed=seed)
@@ -29,7 +35,11 @@ def _turn_in_place(duration_s: float, seed: int, rotation_only_tracks: bool, bla
     frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=seed, config=TURNING_TRACKS)
     if blank_after_s is not None:  # no vision at all after this: the IMU and the stillness tests alone
         frames = [f if f.t_ns * 1e-9 < blank_after_s else f.subset(np.zeros(0, np.int64)) for f in frames]
-    config = replaced(SYNTHETIC_CONFIG, vision={"rotation_only_tracks": rotation_only_tracks})
+    config = replaced(
+        SYNTHETIC_CONFIG,
+        vision={"rotation_only_tracks": rotation_only_tracks},
+        stillness={"zero_rotation_sigma_rad": zero_rotation_sigma_rad},
+    )
     est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE, config)
     est.add_imu(imu.imu)
     states, _ = run_frames(est, frames)
@@ -51,12 +61,12 @@ def test_a_camera_turning_in_place_keeps_its_visual_factors_and_never_resets():
     assert rmse_on < 0.1 < rmse_off
 
 
-def test_a_still_start_learns_the_gyro_bias():
-    # vision gone after the start: the rotation is the gyro's, at the bias the still start left (the zero-rotation
-    # factors of the still keyframes); without them, a 0.5 s average's bias turns 0.3 deg in 8 s
-    est, rmse = _turn_in_place(8.0, 1, rotation_only_tracks=True, blank_after_s=2.5)
-    assert est.report().resets == 0
-    assert rmse < 0.08
+def test_zero_rotation_factors_teach_a_still_start_the_gyro_bias():
+    # vision gone after the start: the rotation is the gyro's, at the bias the still start left
+    with_factors, rmse = _turn_in_place(8.0, 1, True, blank_after_s=2.5, zero_rotation_sigma_rad=5e-5)
+    _, rmse_without = _turn_in_place(8.0, 1, True, blank_after_s=2.5)
+    assert with_factors.report().resets == 0
+    assert rmse < 0.08 < 0.2 < rmse_without  # the 0.5 s average of the static start alone leaves the bias off
 
 
 def test_frames_without_vision_are_counted():
