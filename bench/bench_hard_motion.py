@@ -35,6 +35,7 @@ from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.report.run_report import read_report
 
 STATIC_START_S = 1.5
+LAG_S = 2.5  # the window (backend.window.lag_s): the stop's first keyframes share it with the motion before
 BLACKOUT = (30.0, 2.0, "dark")
 CASES = {
     "rotation": {"motion": "rotation"},
@@ -71,11 +72,12 @@ def _gyro_baseline(seq: Path, t_s: np.ndarray) -> np.ndarray:
     return integrate_gyro(t_imu, imu.gyro, imu.gyro[still].mean(0), gt.T_W_B[0, :3, :3], t_s)
 
 
-def _still_drift_m(est: Trajectory, stops: tuple, t0_s: float) -> float | None:
-    """The largest distance the estimate moves from where a stop's standstill begins, over its standstill."""
+def _still_drift_m(est: Trajectory, stops: tuple, t0_s: float, skip_s: float = 0.0) -> float | None:
+    """The largest distance the estimate moves from where a stop's standstill begins (`skip_s` later), over its
+    standstill."""
     worst = None
     for start, still in stops:
-        a, b = t0_s + start + STATIC_START_RAMP_S, t0_s + start + STATIC_START_RAMP_S + still
+        a, b = t0_s + start + STATIC_START_RAMP_S + skip_s, t0_s + start + STATIC_START_RAMP_S + still
         inside = (est.t_s >= a) & (est.t_s <= b)
         if inside.sum() < 2:
             continue
@@ -131,6 +133,8 @@ def score(seq: Path, out: Path, case: str = "rotation") -> dict:
         if "stops" in CASES[case]:
             drift = _still_drift_m(cmp.est_aligned, CASES[case]["stops"], t0)
             row["still_drift_m"] = None if drift is None else round(drift, 4)
+            drift = _still_drift_m(cmp.est_aligned, CASES[case]["stops"], t0, skip_s=LAG_S)
+            row["still_drift_after_lag_m"] = None if drift is None else round(drift, 4)
             smoothed = compare(gt, read_trajectory(out / "trajectory_smoothed.txt", "tum"), "se3", max_dt=0.005)
             drift = _still_drift_m(smoothed.est_aligned, CASES[case]["stops"], t0)
             row["still_drift_smoothed_m"] = None if drift is None else round(drift, 4)
