@@ -147,6 +147,7 @@ def make_scene(config: SynthConfig, world: World | None = None) -> SyntheticScen
     """The renderable scene of `config`: its preset's world (or `world`), trajectory and EuRoC cam0."""
     preset = get_preset(config.preset)
     duration_s = config.resolved_duration_s()
+    traj: BodyTrajectory
     if config.motion in ROTATION_STYLES:
         traj = make_rotation_trajectory(
             config.motion, duration_s, config.seed, EUROC_T_B_C0[:3, 3], config.static_start_s, config.stops
