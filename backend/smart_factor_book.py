@@ -29,7 +29,8 @@ all. When at least `no_parallax_share` of the tracks fit a point at infinity (ev
 threshold of the track's mean world bearing: `no_parallax`), those and the ones short of `min_parallax_px` become
 smart factors with GTSAM's HANDLE_INFINITY degeneracy mode instead: a point at infinity, which constrains the
 cameras' rotations only. They are gated like the rest, against their mean world bearing instead of a DLT point,
-and leave the window as landmarks far out (`_far_landmarks`). Only while the camera turns (`no_parallax_min_turn_deg`
+and leave the window as landmarks far out (`_far_landmarks`). The state switches on after half a second of
+such windows and off after half a second without. Only while the camera turns (`no_parallax_min_turn_deg`
 over the window) and the body is not known to stand still: a zero-velocity prior holds a still body, and a still
 camera's tracks all fit a point at infinity.
 """
@@ -61,9 +62,10 @@ FAR_LANDMARK_M = 1000.0
 # handful of tracks says little about the window
 NO_PARALLAX_MIN_KEYFRAMES = 5
 NO_PARALLAX_MIN_TRACKS = 10
-# a second of keyframes: a body setting off slowly from rest turns with little parallax for a moment, and the
-# streets' estimates are better left alone then (`bench/bench_pipeline_seeds.py`)
-NO_PARALLAX_MIN_PLANS = 10
+# half a second of keyframes, on and off: a body setting off slowly from rest turns with little parallax for a moment,
+# and the streets' estimates are better left alone then (`bench/bench_pipeline_seeds.py`); a turning camera slowing
+# at the end of a pan looks so for a moment too, and its window should keep its points at infinity
+NO_PARALLAX_MIN_PLANS = 5
 
 
 def _turn_deg(T_C_W: dict[Slot, np.ndarray]) -> float:
@@ -140,7 +142,8 @@ class SmartFactorBook:
         # find a point at some noise-made depth, whose ill-conditioned Schur complement breaks the solve
         self.params_infinity.setLandmarkDistanceThreshold(1e-6)
         self.no_parallax = False  # whether the last plan found the window without parallax
-        self._no_parallax_plans = 0  # consecutive plans whose window looked so
+        self._no_parallax_plans = 0  # the no-parallax trigger's count (`_usable_slots`)
+        self._no_parallax_on = False
         self.far_landmarks: set[int] = set()  # tracks living on as landmarks far out (`_far_landmarks`)
         self.tracks: dict[int, TrackRecord] = {}
         self.n_outliers = 0
@@ -468,8 +471,7 @@ class SmartFactorBook:
         mean world bearing.
         """
         self.no_parallax = False
-        if not rows:
-            self._no_parallax_plans = 0
+        if not rows:  # nothing to judge (no tracks): the trigger holds
             return {}, set()
         looks = False  # like a window without parallax
         cfg = self.config
@@ -482,8 +484,12 @@ class SmartFactorBook:
             at_inf = np.tan(direction_errors(R_W_C, xy, keep)).max(axis=1) <= threshold
             judged = keep.sum(axis=1) >= NO_PARALLAX_MIN_KEYFRAMES
             looks = bool(judged.sum() >= NO_PARALLAX_MIN_TRACKS) and at_inf[judged].mean() >= cfg.no_parallax_share
-        self._no_parallax_plans = self._no_parallax_plans + 1 if looks else 0
-        self.no_parallax = self._no_parallax_plans >= NO_PARALLAX_MIN_PLANS
+        # a trigger with memory: on after NO_PARALLAX_MIN_PLANS plans that look so, off after as many that do not
+        step = 1 if looks else -1
+        self._no_parallax_plans = min(max(self._no_parallax_plans + step, 0), NO_PARALLAX_MIN_PLANS)
+        if self._no_parallax_plans in (0, NO_PARALLAX_MIN_PLANS):
+            self._no_parallax_on = self._no_parallax_plans > 0
+        self.no_parallax = self._no_parallax_on
         if self.no_parallax:  # noise gives any track a few px of parallax: fitting infinity, it is there
             triangulable &= ~at_inf
 

@@ -62,9 +62,9 @@ def test_a_camera_turning_in_place_keeps_its_visual_factors_and_never_resets():
 
 
 def test_zero_rotation_factors_teach_a_still_start_the_gyro_bias():
-    # vision gone after the start: the rotation is the gyro's, at the bias the still start left
-    with_factors, rmse = _turn_in_place(8.0, 1, True, blank_after_s=2.5, zero_rotation_sigma_rad=5e-5)
-    _, rmse_without = _turn_in_place(8.0, 1, True, blank_after_s=2.5)
+    # vision gone when the still start ends: the rotation is the gyro's, at the bias the still start left
+    with_factors, rmse = _turn_in_place(8.0, 1, True, blank_after_s=1.6, zero_rotation_sigma_rad=5e-5)
+    _, rmse_without = _turn_in_place(8.0, 1, True, blank_after_s=1.6)
     assert with_factors.report().resets == 0
     assert rmse < 0.08 < 0.2 < rmse_without  # the 0.5 s average of the static start alone leaves the bias off
 
