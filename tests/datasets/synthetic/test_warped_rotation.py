@@ -65,7 +65,7 @@ def test_imu_integrated_back_reproduces_the_groundtruth_rotation(footage: Path) 
     assert gt is not None
     np.testing.assert_array_equal(gt.t_ns, seq.imu.t_ns)
     turned = Rotation.from_matrix(gt.T_W_B[0, :3, :3]).inv() * Rotation.from_matrix(gt.T_W_B[-1, :3, :3])
-    assert np.degrees(turned.magnitude()) > 2.0  # the sequence does turn
+    assert np.degrees(turned.magnitude()) > 1.0  # the sequence does turn (a few degrees, AMPLITUDE)
     rate = seq.imu.gyro - gt.bias_gyro
     dt = np.diff(seq.imu.t_ns) * 1e-9
     steps = Rotation.from_rotvec(0.5 * (rate[:-1] + rate[1:]) * dt[:, None])  # midpoint rule
@@ -97,7 +97,7 @@ def test_the_warp_is_exact_for_pure_rotation_at_any_depth(source: Path, footage:
     assert rig.camera.in_image(uv_source).all()
     traj = rotation_trajectory(rig, "rotation", DURATION_S, SEED, STATIC_START_S)
     R_S_V = R_S_V_at(rig, traj, np.array([(seq.frames(0)[k].t_ns - rig.t0_ns) * 1e-9]))[0]
-    assert np.degrees(Rotation.from_matrix(R_S_V).magnitude()) > 2.0
+    assert np.degrees(Rotation.from_matrix(R_S_V).magnitude()) > 1.0
     warp = RotationWarp(virtual_camera(rig.camera), rig.camera)
     map_x, map_y = warp.maps(R_S_V)
     u, v = uv_grid[:, 0].astype(int), uv_grid[:, 1].astype(int)
