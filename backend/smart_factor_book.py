@@ -473,7 +473,7 @@ class SmartFactorBook:
         self.no_parallax = False
         if not rows:  # nothing to judge (no tracks): the trigger holds
             return {}, set()
-        looks = False  # like a window without parallax
+        looks, at_inf = False, None  # like a window without parallax; which tracks fit a point at infinity
         cfg = self.config
         poses, xy, keep = self._padded([(rec, slots) for _, rec, slots in rows], T_C_W)
         R_W_C = np.swapaxes(poses[..., :3, :3], -1, -2)
@@ -485,12 +485,14 @@ class SmartFactorBook:
             judged = keep.sum(axis=1) >= NO_PARALLAX_MIN_KEYFRAMES
             looks = bool(judged.sum() >= NO_PARALLAX_MIN_TRACKS) and at_inf[judged].mean() >= cfg.no_parallax_share
         # a trigger with memory: on after NO_PARALLAX_MIN_PLANS plans that look so, off after as many that do not
-        step = 1 if looks else -1
+        step = 1 if looks else -1 if moving else -NO_PARALLAX_MIN_PLANS  # a still body: off at once
         self._no_parallax_plans = min(max(self._no_parallax_plans + step, 0), NO_PARALLAX_MIN_PLANS)
         if self._no_parallax_plans in (0, NO_PARALLAX_MIN_PLANS):
             self._no_parallax_on = self._no_parallax_plans > 0
         self.no_parallax = self._no_parallax_on
         if self.no_parallax:  # noise gives any track a few px of parallax: fitting infinity, it is there
+            if at_inf is None:  # on from earlier windows (the trigger's memory), not judged in this one
+                at_inf = np.tan(direction_errors(R_W_C, xy, keep)).max(axis=1) <= threshold
             triangulable &= ~at_inf
 
         # each gate: (usable, errors, in front of every camera) of the active tracks

@@ -35,6 +35,7 @@ from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.report.run_report import read_report
 
 STATIC_START_S = 1.5
+CONFIG: Path | None = None  # `--config`: YAML overrides for every `vio run`
 LAG_S = 2.5  # the window (backend.window.lag_s): the stop's first keyframes share it with the motion before
 BLACKOUT = (30.0, 2.0, "dark")
 CASES = {
@@ -97,7 +98,9 @@ def run_case(work: Path, case: str, seed: int, duration_s: float, reuse: bool) -
     seq = sequence(work, case, seed, duration_s)
     out = work / f"{case}_s{seed}_run"
     if not (reuse and (out / "report.json").is_file()):
-        subprocess.run(["vio", "run", "--sequence", str(seq), "--out", str(out), "--overwrite", "--quiet"], check=False)
+        config = ["--config", str(CONFIG)] if CONFIG else []
+        cmd = ["vio", "run", "--sequence", str(seq), "--out", str(out), "--overwrite", "--quiet", *config]
+        subprocess.run(cmd, check=False)
     return {"case": case, "seed": seed} | score(seq, out, case)
 
 
@@ -153,6 +156,12 @@ def main() -> int:
     parser.add_argument("--reuse", action="store_true", help="score runs already in --work instead of rerunning")
     parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
     parser.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        help="YAML overrides for the runs (docs/results.md: rotation_only_tracks on)",
+    )
+    parser.add_argument(
         "--score",
         nargs=2,
         type=Path,
@@ -164,6 +173,8 @@ def main() -> int:
     if args.score is not None:
         print(json.dumps(score(*args.score)))
         return 0
+    global CONFIG
+    CONFIG = args.config
     if args.work is None:
         print("bench_hard_motion: --work DIR is needed (or --score SEQUENCE RUN)", file=sys.stderr)
         return 2

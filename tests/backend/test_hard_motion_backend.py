@@ -27,9 +27,10 @@ def _turn_in_place(
     rotation_only_tracks: bool,
     blank_after_s: float | None = None,
     zero_rotation_sigma_rad: float = 0.0,
+    stops: tuple[tuple[float, float], ...] = (),
 ):
     """The estimator after a rotation-only run (static start 1.5 s) and its rotation RMSE (deg)."""
-    traj = make_rotation_trajectory("rotation", duration_s, seed, EUROC_T_B_C0[:3, 3], static_start_s=1.5)
+    traj = make_rotation_trajectory("rotation", duration_s, seed, EUROC_T_B_C0[:3, 3], static_start_s=1.5, stops=stops)
     imu = simulate_imu(traj, EUROC_IMU_NOISE, seed=seed)
     points = make_world("static", seed=seed).sample_static_points(20000, seed=seed)
     frames = simulate_tracks(traj.T_W_B, duration_s, EUROC_T_B_C0, points, seed=seed, config=TURNING_TRACKS)
@@ -91,3 +92,13 @@ def test_a_still_camera_is_not_a_turning_one():
     rep = est.report()
     assert rep.init_mode == "static" and rep.zero_velocity_keyframes > 10
     assert rep.no_parallax_s == 0.0
+
+
+def test_a_turning_camera_that_stops_and_turns_again():
+    # the no-parallax state is on when the stop comes: the still body's zero-velocity prior takes over, then the
+    # camera turns again
+    est, rmse = _turn_in_place(14.0, 2, True, stops=((6.0, 3.0),))
+    rep = est.report()
+    assert rep.resets == 0, rep.failures
+    assert rep.zero_velocity_keyframes > 10 and rep.no_parallax_s > 4.0
+    assert rmse < 0.1
