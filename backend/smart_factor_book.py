@@ -220,16 +220,7 @@ class SmartFactorBook:
         for (tid, rec), good, p in zip(leaving.items(), ok, p_W, strict=True):
             if not good or not self._settled(rec, values):
                 continue
-            assert rec.factor_index is not None, "leaving holds only tracks with a factor"
-            edits.values.insert(L(tid), gtsam.Point3(*p))
-            edits.stamps[L(tid)] = max(kf_t_s.get(k, -np.inf) for k, _ in rec.factor_slots)
-            for slot in rec.factor_slots:
-                edits.factors.add(self._projection(rec.xy(slot), slot, tid))
-            edits.remove_indices.append(rec.factor_index)
-            rec.obs.clear()
-            rec.obs_right.clear()
-            rec.outliers.clear()
-            rec.factor_index, rec.factor_slots, rec.dirty, rec.landmark = None, (), False, True
+            self._to_landmark(tid, rec, p, kf_t_s, edits)
         self._far_landmarks([(t, r) for t, r in leaving.items() if r.at_infinity], T_C_W, kf_t_s, edits)
         self.n_landmarks += len(edits.remove_indices)
         return edits
@@ -252,22 +243,38 @@ class SmartFactorBook:
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         centre = -np.einsum("tij,tj->ti", R_W_C[:, 0], poses[:, 0, :3, 3])
         for (tid, rec), direction, c in zip(leaving, d, centre, strict=True):
-            assert rec.factor_index is not None, "leaving holds only tracks with a factor"
             p_W = c + FAR_LANDMARK_M * direction
             cov = (0.1 * FAR_LANDMARK_M) ** 2 * np.outer(direction, direction)
             cov += FAR_LANDMARK_M**2 * (np.eye(3) - np.outer(direction, direction))
-            edits.values.insert(L(tid), gtsam.Point3(*p_W))
-            edits.stamps[L(tid)] = max(kf_t_s.get(k, -np.inf) for k, _ in rec.factor_slots)
-            edits.factors.add(gtsam.PriorFactorPoint3(L(tid), p_W, gtsam.noiseModel.Gaussian.Covariance(cov)))
-            for slot in rec.factor_slots:
-                edits.factors.add(self._projection(rec.xy(slot), slot, tid))
-            edits.remove_indices.append(rec.factor_index)
-            rec.obs.clear()
-            rec.obs_right.clear()
-            rec.outliers.clear()
-            rec.factor_index, rec.factor_slots, rec.dirty, rec.landmark = None, (), False, True
+            prior = gtsam.PriorFactorPoint3(L(tid), p_W, gtsam.noiseModel.Gaussian.Covariance(cov))
+            self._to_landmark(tid, rec, p_W, kf_t_s, edits, prior)
             rec.at_infinity = False
             self.far_landmarks.add(tid)
+
+    def _to_landmark(
+        self,
+        tid: int,
+        rec: TrackRecord,
+        p_W: np.ndarray,
+        kf_t_s: dict[int, float],
+        edits: GraphEdits,
+        prior: gtsam.NonlinearFactor | None = None,
+    ) -> None:
+        """Add to `edits` the track's landmark `L(tid)` at `p_W` (stamped with its newest keyframe's time), `prior`
+        on it, a projection factor per observation, and the removal of its smart factor; the record is a landmark's
+        from now on."""
+        assert rec.factor_index is not None, "leaving holds only tracks with a factor"
+        edits.values.insert(L(tid), gtsam.Point3(*p_W))
+        edits.stamps[L(tid)] = max(kf_t_s.get(k, -np.inf) for k, _ in rec.factor_slots)
+        if prior is not None:
+            edits.factors.add(prior)
+        for slot in rec.factor_slots:
+            edits.factors.add(self._projection(rec.xy(slot), slot, tid))
+        edits.remove_indices.append(rec.factor_index)
+        rec.obs.clear()
+        rec.obs_right.clear()
+        rec.outliers.clear()
+        rec.factor_index, rec.factor_slots, rec.dirty, rec.landmark = None, (), False, True
 
     def _settled(self, rec: TrackRecord, values: gtsam.Values) -> bool:
         """Whether the track's factor is small at `values`: an unsettled landmark drags the window's poses."""
