@@ -43,10 +43,8 @@ class VisionConfig(Tunables):
     min_parallax_px: float = tunable(3.0, "... and once its observations spread over this many px", unit="px")
     # a camera that only turns (in place, hovering, at a light) triangulates nothing: without these, its window
     # holds no visual factor and its rotation is the gyro's, drift and all (`bench/bench_hard_motion.py`)
-    # off until it leaves a slow start from rest alone: on near-exact simulated tracks it costs that start's ATE
-    # (tests/backend/test_synthetic_tracks.py::test_tracks_leaving_the_window_keep_their_information, 0.004 -> 0.019 m)
     rotation_only_tracks: bool = tunable(
-        False, "in a window without parallax, tracks short of min_parallax_px constrain rotation as points at infinity"
+        True, "in a window without parallax, tracks short of min_parallax_px constrain rotation as points at infinity"
     )
     no_parallax_share: float = tunable(
         0.8, "the window has no parallax when this share of its tracks fit a point at infinity", gt=0, le=1

@@ -26,13 +26,14 @@ adjustment (`backend.init_structure`) use Huber.
 
 A camera that only turns has no parallax: no track triangulates, and the window would hold no visual factor at
 all. When at least `no_parallax_share` of the tracks fit a point at infinity (every observation within the outlier
-threshold of the track's mean world bearing: `no_parallax`), those and the ones short of `min_parallax_px` become
-smart factors with GTSAM's HANDLE_INFINITY degeneracy mode instead: a point at infinity, which constrains the
-cameras' rotations only. They are gated like the rest, against their mean world bearing instead of a DLT point,
-and leave the window as landmarks far out (`_far_landmarks`). The state switches on after half a second of
-such windows and off after half a second without. Only while the camera turns (`no_parallax_min_turn_deg`
-over the window) and the body is not known to stand still: a zero-velocity prior holds a still body, and a still
-camera's tracks all fit a point at infinity.
+threshold of the track's mean world bearing, and a finite point fitting them not much better: `INFINITY_FIT_RATIO`),
+the window has no parallax (`no_parallax`): the tracks within that threshold and the ones short of
+`min_parallax_px` become smart factors with GTSAM's HANDLE_INFINITY degeneracy mode instead: a point at infinity,
+which constrains the cameras' rotations only. They are gated like the rest, against their mean world bearing
+instead of a DLT point, and leave the window as landmarks far out (`_far_landmarks`). The state switches on after
+half a second of such windows and off after half a second without. Only while the camera turns
+(`no_parallax_min_turn_deg` over the window) and the body is not known to stand still: a zero-velocity prior holds
+a still body, and a still camera's tracks all fit a point at infinity.
 """
 
 from __future__ import annotations
@@ -66,6 +67,12 @@ NO_PARALLAX_MIN_TRACKS = 10
 # and the streets' estimates are better left alone then (`bench/bench_pipeline_seeds.py`); a turning camera slowing
 # at the end of a pan looks so for a moment too, and its window should keep its points at infinity
 NO_PARALLAX_MIN_PLANS = 5
+# a track fits a point at infinity when its observations do within the outlier threshold and a finite point does not
+# fit them much better: noise alone leaves the two fits about equal (a point has one more degree of freedom), a little
+# true parallax under tracks less noisy than it makes the infinity fit many times worse (a slow start from rest, the
+# slow test `test_tracks_leaving_the_window_keep_their_information`); the floor stands for the tracker's noise
+INFINITY_FIT_RATIO = 2.0
+INFINITY_FIT_FLOOR_PX = 0.1
 
 
 def _turn_deg(T_C_W: dict[Slot, np.ndarray]) -> float:
@@ -463,6 +470,22 @@ class SmartFactorBook:
             mask[i, : len(slots)] = True
         return stack[index], xy, mask
 
+    def _fits_infinity(self, T_C_W: np.ndarray, xy: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """Whether each track's masked observations fit one point at infinity (`INFINITY_FIT_RATIO`), for padded
+        camera poses `T_C_W (T, K, 4, 4)` and normalised observations `xy (T, K, 2)`."""
+        R_W_C = np.swapaxes(T_C_W[..., :3, :3], -1, -2)
+        inf_err = np.tan(direction_errors(R_W_C, xy, mask))
+        p_W, ok = triangulate_dlt(T_C_W, xy, mask)
+        point_err, _ = reprojection_errors(T_C_W, xy, p_W)
+        n = np.maximum(mask.sum(axis=1), 1)
+
+        def rms(err: np.ndarray) -> np.ndarray:
+            return np.sqrt(np.where(mask, np.minimum(err, 1.0) ** 2, 0.0).sum(axis=1) / n)
+
+        floor = INFINITY_FIT_FLOOR_PX / self.focal_px
+        like_a_point = ok & (rms(inf_err) > INFINITY_FIT_RATIO * np.maximum(rms(point_err), floor))
+        return (inf_err.max(axis=1) <= self.config.outlier_threshold_px / self.focal_px) & ~like_a_point
+
     def _usable_slots(
         self, rows: list[tuple[int, TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray], moving: bool
     ) -> tuple[dict[int, tuple[Slot, ...]], set[int]]:
@@ -487,8 +510,8 @@ class SmartFactorBook:
         threshold = cfg.outlier_threshold_px / self.focal_px
         triangulable = parallax_rad(R_W_C, xy, keep) * self.focal_px >= cfg.min_parallax_px
         if cfg.rotation_only_tracks and moving and _turn_deg(T_C_W) >= cfg.no_parallax_min_turn_deg:
-            # tracks whose every observation fits one point at infinity, of those seen long enough to tell
-            at_inf = np.tan(direction_errors(R_W_C, xy, keep)).max(axis=1) <= threshold
+            # tracks that fit one point at infinity, of those seen long enough to tell
+            at_inf = self._fits_infinity(poses, xy, keep)
             judged = keep.sum(axis=1) >= NO_PARALLAX_MIN_KEYFRAMES
             looks = bool(judged.sum() >= NO_PARALLAX_MIN_TRACKS) and at_inf[judged].mean() >= cfg.no_parallax_share
         # a trigger with memory: on after NO_PARALLAX_MIN_PLANS plans that look so, off after as many that do not
@@ -498,9 +521,9 @@ class SmartFactorBook:
             self._no_parallax_on = self._no_parallax_plans > 0
         self.no_parallax = self._no_parallax_on
         if self.no_parallax:  # noise gives any track a few px of parallax: fitting infinity, it is there
-            if at_inf is None:  # on from earlier windows (the trigger's memory), not judged in this one
-                at_inf = np.tan(direction_errors(R_W_C, xy, keep)).max(axis=1) <= threshold
-            triangulable &= ~at_inf
+            # every track within the threshold of a point at infinity is one: the strict fit above decides whether
+            # the window has parallax, but in a window without, the estimate's own error makes some parallax
+            triangulable &= np.tan(direction_errors(R_W_C, xy, keep)).max(axis=1) > threshold
 
         # each gate: (usable, errors, in front of every camera) of the active tracks
         def dlt_gate(active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -159,7 +159,7 @@ def main() -> int:
         "--config",
         type=Path,
         default=None,
-        help="YAML overrides for the runs (docs/results.md: rotation_only_tracks on)",
+        help="YAML overrides for the runs, as `vio run --config`",
     )
     parser.add_argument(
         "--score",

@@ -105,3 +105,32 @@ def test_track_budget_keeps_the_longest_lived_tracks():
     book.add_observations(0, np.array([9, 3, 5]), np.array([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0]]))
     assert sorted(book.tracks) == [3, 5]  # the frontend's ids grow with time: 9 is the youngest
     np.testing.assert_allclose(book.tracks[3].obs[0], [0.2, 0.0])
+
+
+def _observed(T_C_W: np.ndarray, points: np.ndarray, noise_px: float, seed: int) -> np.ndarray:
+    """Normalised observations `(T, K, 2)` of `points (T, 3)` by cameras `T_C_W (K, 4, 4)`, with pixel noise."""
+    p_C = np.einsum("kij,tj->tki", T_C_W[:, :3, :3], points) + T_C_W[:, :3, 3]
+    xy = p_C[..., :2] / p_C[..., 2:]
+    return xy + np.random.default_rng(seed).normal(0.0, noise_px / NOMINAL_FOCAL_PX, xy.shape)
+
+
+def test_a_point_at_infinity_is_told_from_a_little_parallax():
+    # The no-parallax state asks whether a track fits a point at infinity. A camera turning about its centre gives
+    # tracks that do, noise and all; one setting off slowly from rest gives near-exact tracks a pixel or two of true
+    # parallax, which is within the outlier threshold but a finite point fits many times better.
+    book = SmartFactorBook(np.eye(4), NOMINAL_FOCAL_PX, VisionConfig())
+    rng = np.random.default_rng(3)
+    points = np.c_[rng.uniform(-2, 2, (40, 2)), rng.uniform(4, 8, 40)]
+    turning, sliding = [], []
+    for k in range(6):
+        R = gtsam.Rot3.Ypr(np.radians(0.6 * k), np.radians(0.2 * k), 0.0).matrix()
+        turning.append(np.block([[R.T, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]))
+        T = turning[-1].copy()
+        T[:3, 3] = -R.T @ np.array([0.004 * k, 0.0, 0.0])  # 2 cm over the window: ~1-2 px at 4-8 m
+        sliding.append(T)
+    mask = np.ones((40, 6), bool)
+    for T_C_W, noise_px, fits in ((turning, 0.7, True), (sliding, 0.01, False)):
+        T_C_W = np.stack(T_C_W)
+        xy = _observed(T_C_W, points, noise_px, seed=4)
+        share = book._fits_infinity(np.broadcast_to(T_C_W, (40, 6, 4, 4)), xy, mask).mean()
+        assert share > 0.9 if fits else share < 0.1
