@@ -472,9 +472,14 @@ class SmartFactorBook:
 
     def _fits_infinity(self, T_C_W: np.ndarray, xy: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Whether each track's masked observations fit one point at infinity (`INFINITY_FIT_RATIO`), for padded
-        camera poses `T_C_W (T, K, 4, 4)` and normalised observations `xy (T, K, 2)`."""
+        camera poses `T_C_W (T, K, 4, 4)` and normalised observations `xy (T, K, 2)`. Where under
+        `no_parallax_share` of them are within the threshold, that alone (the share the caller asks for is out of
+        reach): the finite fit is skipped."""
         R_W_C = np.swapaxes(T_C_W[..., :3, :3], -1, -2)
         inf_err = np.tan(direction_errors(R_W_C, xy, mask))
+        fits = inf_err.max(axis=1) <= self.config.outlier_threshold_px / self.focal_px
+        if fits.mean() < self.config.no_parallax_share:  # most do not fit even so: the finite fit cannot change that
+            return fits
         p_W, ok = triangulate_dlt(T_C_W, xy, mask)
         point_err, _ = reprojection_errors(T_C_W, xy, p_W)
         n = np.maximum(mask.sum(axis=1), 1)
@@ -484,7 +489,7 @@ class SmartFactorBook:
 
         floor = INFINITY_FIT_FLOOR_PX / self.focal_px
         like_a_point = ok & (rms(inf_err) > INFINITY_FIT_RATIO * np.maximum(rms(point_err), floor))
-        return (inf_err.max(axis=1) <= self.config.outlier_threshold_px / self.focal_px) & ~like_a_point
+        return fits & ~like_a_point
 
     def _usable_slots(
         self, rows: list[tuple[int, TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray], moving: bool
@@ -503,17 +508,20 @@ class SmartFactorBook:
         self.no_parallax = False
         if not rows:  # nothing to judge (no tracks): the trigger holds
             return {}, set()
-        looks, at_inf = False, None  # like a window without parallax; which tracks fit a point at infinity
+        looks = False  # like a window without parallax
         cfg = self.config
         poses, xy, keep = self._padded([(rec, slots) for _, rec, slots in rows], T_C_W)
         R_W_C = np.swapaxes(poses[..., :3, :3], -1, -2)
         threshold = cfg.outlier_threshold_px / self.focal_px
         triangulable = parallax_rad(R_W_C, xy, keep) * self.focal_px >= cfg.min_parallax_px
-        if cfg.rotation_only_tracks and moving and _turn_deg(T_C_W) >= cfg.no_parallax_min_turn_deg:
-            # tracks that fit one point at infinity, of those seen long enough to tell
-            at_inf = self._fits_infinity(poses, xy, keep)
-            judged = keep.sum(axis=1) >= NO_PARALLAX_MIN_KEYFRAMES
-            looks = bool(judged.sum() >= NO_PARALLAX_MIN_TRACKS) and at_inf[judged].mean() >= cfg.no_parallax_share
+        judged = np.flatnonzero(keep.sum(axis=1) >= NO_PARALLAX_MIN_KEYFRAMES)  # seen long enough to tell
+        if (
+            cfg.rotation_only_tracks
+            and moving
+            and len(judged) >= NO_PARALLAX_MIN_TRACKS
+            and _turn_deg(T_C_W) >= cfg.no_parallax_min_turn_deg
+        ):
+            looks = self._fits_infinity(poses[judged], xy[judged], keep[judged]).mean() >= cfg.no_parallax_share
         # a trigger with memory: on after NO_PARALLAX_MIN_PLANS plans that look so, off after as many that do not
         step = 1 if looks else -1 if moving else -NO_PARALLAX_MIN_PLANS  # a still body: off at once
         self._no_parallax_plans = min(max(self._no_parallax_plans + step, 0), NO_PARALLAX_MIN_PLANS)

@@ -68,7 +68,8 @@ class MDNetAnalysis:
 
 
 class MDNetClassifier:
-    """MD-Net inference: weights loaded once, BatchNorm folded, `torch.inference_mode`, a fixed number of threads.
+    """MD-Net inference: weights loaded once, BatchNorm folded, a fixed number of threads; the pass by torch
+    (`torch.inference_mode`) or by ONNX Runtime (`runtime="onnxruntime"`, `frontend.mdnet_onnx`).
 
     The image is resized by the network's `input_scale` and scaled to [0, 1].
     """
@@ -76,11 +77,19 @@ class MDNetClassifier:
     name = "mdnet"
     probabilistic = True
 
-    def __init__(self, net: MDNet, num_threads: int | None = 2) -> None:
+    def __init__(self, net: MDNet, num_threads: int | None = 2, runtime: str = "torch") -> None:
         # channels-last lets oneDNN's CPU convolutions skip layout reorders (bench/bench_frontend.py times the pass)
         self.net = fused_for_inference(net).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         if num_threads:
             torch.set_num_threads(int(num_threads))
+        self.runtime = runtime
+        self._onnx = None
+        if runtime == "onnxruntime":
+            from mdvio.frontend.mdnet_onnx import OnnxSession
+
+            self._onnx = OnnxSession(net, num_threads)
+        elif runtime != "torch":
+            raise InputError(f"unknown MD-Net runtime {runtime!r}; choose torch or onnxruntime")
 
     def image_tensor(self, image: np.ndarray) -> torch.Tensor:
         """`(H, W)` uint8 -> `(1, 1, H*s, W*s)` float in [0, 1], s = the network's input scale."""
@@ -93,8 +102,11 @@ class MDNetClassifier:
 
     def analyse(self, image: np.ndarray, t_ns: int = 0) -> MDNetAnalysis:
         """One network pass over the `(H, W)` uint8 image."""
-        with torch.inference_mode():
-            probs, desc = self.net(self.image_tensor(image).contiguous(memory_format=torch.channels_last))
+        if self._onnx is not None:
+            probs, desc = self._onnx(self.image_tensor(image))
+        else:
+            with torch.inference_mode():
+                probs, desc = self.net(self.image_tensor(image).contiguous(memory_format=torch.channels_last))
         return MDNetAnalysis(probs.contiguous(), desc.contiguous(), self._effective_scale(image))
 
     def _effective_scale(self, image: np.ndarray) -> float:

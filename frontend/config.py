@@ -14,6 +14,7 @@ from mdvio.tunables import Tunables, section, tunable
 ClassifierName = Literal["mdnet", "oracle", "motion-oracle", "none"]
 Descriptor = Literal["mdnet", "orb", "freak", "none"]
 VerifyReference = Literal["last", "first"]
+MDNetRuntime = Literal["onnxruntime", "torch"]
 CLASSIFIERS: tuple[str, ...] = get_args(ClassifierName)
 DESCRIPTORS: tuple[str, ...] = get_args(Descriptor)
 
@@ -144,7 +145,10 @@ class VerificationConfig(Tunables):
 class InferenceConfig(Tunables):
     """How MD-Net runs."""
 
-    torch_threads: int = tunable(2, "torch.set_num_threads for MD-Net", gt=0)
+    torch_threads: int = tunable(2, "torch.set_num_threads for MD-Net (and ONNX Runtime's threads)", gt=0)
+    # the same outputs to float rounding, in less time on this project's CPU (docs/results.md, "Speed";
+    # bench/bench_frontend.py --runtime times both); the first run of a set of weights exports its graph (seconds)
+    runtime: MDNetRuntime = tunable("onnxruntime", "who runs MD-Net's pass: onnxruntime | torch")
 
 
 @dataclass

@@ -362,12 +362,14 @@ def make_classifier(
     torch_threads: int = InferenceConfig().torch_threads,
     random_init_seed: int | None = None,
     input_scale: float | None = None,
+    runtime: str = "torch",
 ) -> Classifier | None:
     """`mdnet` (weights file, packaged default, or seeded random init), `oracle` (label folder), `motion-oracle`
     (label folder, moving_now/ beside it) or `none`.
 
     `input_scale` overrides the scale MD-Net's weights were made to see images at (fully convolutional, it runs
-    at any: `cpu-fine`, trained at 0.5, matches HPatches better at 0.75; bench/train_input_scale.py scores it)."""
+    at any: `cpu-fine`, trained at 0.5, matches HPatches better at 0.75; bench/train_input_scale.py scores it).
+    `runtime`: MD-Net's pass by torch or onnxruntime (`frontend.config.InferenceConfig`)."""
     if name == "none":
         return None
     if name == "oracle":
@@ -390,7 +392,7 @@ def make_classifier(
             if not 0.1 <= input_scale <= 2.0:
                 raise InputError(f"MD-Net input scale {input_scale}: expected a value in [0.1, 2]")
             net.config = replace(net.config, input_scale=float(input_scale))
-        return MDNetClassifier(net, torch_threads)
+        return MDNetClassifier(net, torch_threads, runtime)
     raise MdvioError(f"unknown classifier {name!r}; choose mdnet, oracle, motion-oracle or none")
 
 
@@ -406,13 +408,15 @@ def build_frontend(
     `labels_dir` is the label oracles' folder; `random_init_seed` gives MD-Net seeded random weights instead of
     trained ones (tests, timing)."""
     config = config or FrontendConfig()
-    threads = config.inference.torch_threads
+    threads, runtime = config.inference.torch_threads, config.inference.runtime
     c = config.classification
-    clf = make_classifier(c.classifier, c.weights, c.preset, labels_dir, threads, random_init_seed, c.input_scale)
+    clf = make_classifier(
+        c.classifier, c.weights, c.preset, labels_dir, threads, random_init_seed, c.input_scale, runtime
+    )
     descriptor = make_descriptor(config.verification.descriptor)
     descriptor_net: MDNetClassifier | None = None
     if descriptor is not None and descriptor.name == "mdnet" and not isinstance(clf, MDNetClassifier):
-        net_clf = make_classifier("mdnet", c.weights, c.preset, None, threads, random_init_seed, c.input_scale)
+        net_clf = make_classifier("mdnet", c.weights, c.preset, None, threads, random_init_seed, c.input_scale, runtime)
         assert isinstance(net_clf, MDNetClassifier)
         descriptor_net = net_clf
     return Frontend(camera, config, clf, descriptor, descriptor_net)
