@@ -63,6 +63,9 @@ class BackendReport:
     frames_without_vision: int = field(
         default=0, metadata=doc("frames after the start with under 5 tracks (covered, dark, blurred): the IMU alone")
     )
+    process_cpu_s: float | None = field(
+        default=None, metadata=doc("CPU time of the backend's own process, s; null: it ran in the pipeline's process")
+    )
 
 
 @dataclass

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 import logging
 import multiprocessing
 import os
@@ -153,7 +154,10 @@ def _serve(
         if isinstance(request, StopRequest):
             return
         try:
-            conn.send(Answer(_handle(estimator, request)))
+            answer = _handle(estimator, request)
+            if isinstance(answer, BackendReport):  # this process is the backend's alone: its CPU time is the backend's
+                answer = dataclasses.replace(answer, process_cpu_s=round(time.process_time(), 3))
+            conn.send(Answer(answer))
         except Exception as exc:  # noqa: BLE001 (handed to the parent, which raises it)
             conn.send(Failure(type(exc).__name__, str(exc)))
 

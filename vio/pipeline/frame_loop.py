@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from mdvio.backend.imu_gaps import imu_gap_between
 from mdvio.backend.online_calibration import OnlineCalibration
+from mdvio.backend.report import BackendReport
 from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.sequence import Sequence
 from mdvio.errors import InputError, MdvioError
@@ -305,6 +306,9 @@ class _Loop:
         report.wrong_size_images = self.counts["wrong_size_image"]
         report.realtime_factor = round(duration_s / wall, 3) if wall > 0 else None
         report.stages_ms = self.times.summary()
+        report.cpu_s = {"pipeline": round(self.out.cpu_s(), 3)}
+        if isinstance(backend, BackendReport) and backend.process_cpu_s is not None:
+            report.cpu_s["backend"] = backend.process_cpu_s
         report.frontend = (
             FrontendReport(
                 **frontend,

@@ -54,6 +54,7 @@ class RunOutput:
         self.writer = TumWriter(self.out_dir / "trajectory.txt")
         self.smoothed_writer = TumWriter(self.out_dir / "trajectory_smoothed.txt")
         self._tic = 0.0
+        self._cpu_tic = 0.0
         self._old_sigterm: Callable[[int, FrameType | None], Any] | int | None = None
 
     @property
@@ -74,6 +75,7 @@ class RunOutput:
         except OSError as err:
             raise OutputError(f"{err.filename or self.out_dir}: cannot write ({err.strerror})") from None
         self._tic = time.perf_counter()
+        self._cpu_tic = time.process_time()
         self.report.status = "running"
         self._old_sigterm = signal.signal(signal.SIGTERM, raise_interrupt)
         try:
@@ -96,6 +98,10 @@ class RunOutput:
     def elapsed_s(self) -> float:
         """Wall time since the run started, s."""
         return time.perf_counter() - self._tic
+
+    def cpu_s(self) -> float:
+        """CPU time of this process (every thread) since the run started, s."""
+        return time.process_time() - self._cpu_tic
 
     def save(self) -> None:
         """Write the report as it stands now."""

@@ -142,6 +142,10 @@ class RunReport:
     wrong_size_images: int | None = field(default=None, metadata=omitted())
     realtime_factor: float | None = field(default=None, metadata=omitted("sequence duration / wall time"))
     stages_ms: dict[str, StageTime] | None = field(default=None, metadata=omitted("per-stage wall-clock time"))
+    cpu_s: dict[str, float] | None = field(
+        default=None,
+        metadata=omitted("CPU time per process, s: pipeline (frontend, MD-Net, decoding), backend (its own process)"),
+    )
     frontend: FrontendReport | None = field(default=None, metadata=omitted())
     backend: BackendReport | BackendUnavailable | None = field(default=None, metadata=omitted())
     health: Health | None = field(default=None, metadata=omitted())
