@@ -131,9 +131,6 @@ class StillnessConfig(Tunables):
     zero_rotation_sigma_rad: float = tunable(
         0.0, "rotation between consecutive still keyframes (zero angular-rate update); 0: none", unit="rad", ge=0
     )
-    zero_translation_sigma_m: float = tunable(
-        0.0, "translation between consecutive still keyframes; 0: none (the zero-velocity prior alone)", unit="m", ge=0
-    )
     # slow motion the flow misses shows in the IMU; 10 x (5 x datasheet) lets running motors' vibration
     # (eqvio, EuRoC V1_01) count as still
     zero_velocity_imu_sigmas: float = tunable(

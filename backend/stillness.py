@@ -16,7 +16,6 @@ from mdvio.backend.keyframes import median_flow_px
 from mdvio.types import FrameObservations, ImuBatch
 
 UNCONSTRAINED_M = 100.0  # the zero-rotation factor's sigma on translation: it says nothing there
-UNCONSTRAINED_RAD = 10.0  # ... and the zero-translation factor's on rotation
 
 
 class StillnessDetector:
@@ -66,9 +65,8 @@ class StillnessDetector:
         if flow_still and self._imu_still(imu, obs.t_ns):
             sigma = cfg.zero_velocity_sigma_mps
             graph.add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
-            if cfg.zero_rotation_sigma_rad > 0 or cfg.zero_translation_sigma_m > 0:
-                rot = cfg.zero_rotation_sigma_rad or UNCONSTRAINED_RAD
-                sigmas = np.r_[np.full(3, rot), np.full(3, cfg.zero_translation_sigma_m or UNCONSTRAINED_M)]
+            if cfg.zero_rotation_sigma_rad > 0:  # the position is the zero-velocity prior's, the rotation this's
+                sigmas = np.r_[np.full(3, cfg.zero_rotation_sigma_rad), np.full(3, UNCONSTRAINED_M)]
                 noise = gtsam.noiseModel.Diagonal.Sigmas(sigmas)
                 graph.add(gtsam.BetweenFactorPose3(X(k - 1), X(k), gtsam.Pose3(), noise))
             self.zero_velocity_times_s.append(t_s)
