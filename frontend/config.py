@@ -14,7 +14,7 @@ from mdvio.tunables import Tunables, section, tunable
 ClassifierName = Literal["mdnet", "oracle", "motion-oracle", "none"]
 Descriptor = Literal["mdnet", "orb", "freak", "none"]
 VerifyReference = Literal["last", "first"]
-MDNetRuntime = Literal["onnxruntime", "torch"]
+MDNetRuntime = Literal["torch", "onnxruntime"]
 CLASSIFIERS: tuple[str, ...] = get_args(ClassifierName)
 DESCRIPTORS: tuple[str, ...] = get_args(Descriptor)
 
@@ -146,9 +146,10 @@ class InferenceConfig(Tunables):
     """How MD-Net runs."""
 
     torch_threads: int = tunable(2, "torch.set_num_threads for MD-Net (and ONNX Runtime's threads)", gt=0)
-    # the same outputs to float rounding, in less time on this project's CPU (docs/results.md, "Speed";
-    # bench/bench_frontend.py --runtime times both); the first run of a set of weights exports its graph (seconds)
-    runtime: MDNetRuntime = tunable("onnxruntime", "who runs MD-Net's pass: onnxruntime | torch")
+    # the same outputs to float rounding; on this project's 2-core CPU neither is faster inside the pipeline
+    # (docs/results.md, "Speed"), so torch, which needs no export, stays; onnxruntime needs `pip install mdvio[onnx]`
+    # and exports the graph of a set of weights on its first run (seconds)
+    runtime: MDNetRuntime = tunable("torch", "who runs MD-Net's pass: torch | onnxruntime")
 
 
 @dataclass

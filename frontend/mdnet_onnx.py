@@ -32,10 +32,17 @@ OPSET = 17
 _TRACE_HW = (240, 320)
 
 
+def _onnx():  # noqa: ANN202 (the module, imported late: an optional dependency)
+    try:
+        import onnx
+    except ImportError as err:
+        raise MdvioError(f"MD-Net's ONNX graph needs the onnx package: pip install 'mdvio[onnx]' ({err})") from err
+    return onnx
+
+
 def onnx_bytes(net: MDNet) -> bytes:
     """The inference graph of `net` as a serialised ONNX model, its config in the metadata."""
-    import onnx  # the export's own dependency: not needed to run a graph
-
+    onnx = _onnx()
     fused = fused_for_inference(net)
     buf = io.BytesIO()
     with warnings.catch_warnings():
@@ -44,7 +51,7 @@ def onnx_bytes(net: MDNet) -> bytes:
         torch.onnx.export(
             fused,
             (torch.zeros(1, 1, *_TRACE_HW),),
-            buf,
+            buf,  # type: ignore[arg-type]  # the TorchScript exporter writes to a file object too
             input_names=["image"],
             output_names=["probs", "desc"],
             dynamic_axes={"image": {2: "height", 3: "width"}},
@@ -114,11 +121,14 @@ class OnnxSession:
         try:
             import onnxruntime as ort
         except ImportError as err:  # a dependency; a broken install says so in one line
-            raise MdvioError(f"the onnxruntime MD-Net runtime needs the onnxruntime package ({err})") from err
+            raise MdvioError(f"the onnxruntime MD-Net runtime needs: pip install 'mdvio[onnx]' ({err})") from err
         options = ort.SessionOptions()
         if num_threads:
             options.intra_op_num_threads = int(num_threads)
         options.inter_op_num_threads = 1
+        # threads that spin between passes burn the core the backend's process needs: on the street's first 400
+        # frames the pipeline's process took 41 s of CPU without spinning, 52 s with (bench/bench_pipeline.py)
+        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
         self.session = ort.InferenceSession(cached_onnx(net), options, providers=["CPUExecutionProvider"])
 
     def __call__(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -129,8 +139,7 @@ class OnnxSession:
 
 def read_onnx_config(path: str | Path) -> MDNetConfig:
     """The MD-Net config of an exported graph; InputError when the file is missing or not one of `vio export`'s."""
-    import onnx
-
+    onnx = _onnx()
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: MD-Net ONNX file not found")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import onnxruntime as ort
 import pytest
 import torch
 
@@ -17,6 +16,9 @@ from mdvio.frontend.mdnet_onnx import cache_dir, export_onnx, read_onnx_config, 
 from mdvio.frontend.weights import load_mdnet, save_mdnet
 from mdvio.vio.cli import main
 from tests.helpers import shared_path
+
+ort = pytest.importorskip("onnxruntime")  # the `onnx` extra (the test extra has it)
+pytest.importorskip("onnx")
 
 
 @pytest.fixture(autouse=True)

@@ -40,6 +40,8 @@ def test_run_writes_poses_and_a_full_report(dynamic_seq, tmp_path):
         assert saved["stages_ms"][stage]["median_ms"] > 0
     # the real-time factor is the sequence's length over the run's wall time (written a moment later)
     assert saved["realtime_factor"] == pytest.approx(saved["sequence_duration_s"] / saved["wall_s"], rel=0.1)
+    # CPU per process: the backend's child did the smoother's work, the pipeline's process the rest
+    assert saved["cpu_s"]["backend"] > 0 and saved["cpu_s"]["pipeline"] > 0
     assert saved["backend"]["init_mode"] in ("static", "moving")
     # The oracle sees the moving objects of the dynamic preset: the filter drops corners on them.
     assert saved["frontend"]["filter_dropped"]["moving"] > 0
