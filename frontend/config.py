@@ -147,8 +147,8 @@ class InferenceConfig(Tunables):
 
     torch_threads: int = tunable(2, "torch.set_num_threads for MD-Net (and ONNX Runtime's threads)", gt=0)
     # the same outputs to float rounding; on this project's 2-core CPU neither is faster inside the pipeline
-    # (docs/results.md, "Speed"), so torch, which needs no export, stays; onnxruntime needs `pip install mdvio[onnx]`
-    # and exports the graph of a set of weights on its first run (seconds)
+    # (docs/results.md, "MD-Net runtimes and CPU per process"), so torch, which needs no export, stays;
+    # onnxruntime needs `pip install mdvio[onnx]` and exports the graph of a set of weights on its first run
     runtime: MDNetRuntime = tunable("torch", "who runs MD-Net's pass: torch | onnxruntime")
 
 

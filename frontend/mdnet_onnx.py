@@ -19,6 +19,7 @@ import os
 import tempfile
 import warnings
 from pathlib import Path
+from types import ModuleType
 
 import torch
 
@@ -32,7 +33,8 @@ OPSET = 17
 _TRACE_HW = (240, 320)
 
 
-def _onnx():  # noqa: ANN202 (the module, imported late: an optional dependency)
+def _onnx() -> ModuleType:
+    """The onnx package, imported late: an optional dependency (the `onnx` extra)."""
     try:
         import onnx
     except ImportError as err:
