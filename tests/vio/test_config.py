@@ -230,9 +230,10 @@ def test_every_old_key_names_a_field_and_every_old_frontend_field_has_its_old_ke
             node = getattr(node, name)
         assert key in {f.name for f in dataclasses.fields(node)}, old
     moved_from_run = {"classifier", "weights", "preset", "input_scale"}
+    newer = {"runtime"}  # fields added after the frontend had sections: no file ever spelt them flat
     for section in dataclasses.fields(config.frontend):
         for f in dataclasses.fields(getattr(config.frontend, section.name)):
-            if f.name not in moved_from_run:
+            if f.name not in moved_from_run | newer:
                 assert MOVED_KEYS[f"frontend.{f.name}"] == f"frontend.{section.name}.{f.name}"
 
 
