@@ -82,7 +82,6 @@ class MDNetClassifier:
         self.net = fused_for_inference(net).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         if num_threads:
             torch.set_num_threads(int(num_threads))
-        self.runtime = runtime
         self._onnx = None
         if runtime == "onnxruntime":
             from mdvio.frontend.mdnet_onnx import OnnxSession
