@@ -187,6 +187,10 @@ class VioEstimator:
         """Sequence time of each zero-velocity prior, s."""
         return self.stillness.zero_velocity_times_s
 
+    def window_points(self) -> np.ndarray:
+        """`(N, 3)` world points the window holds now (`SmartFactorBook.window_points`), for a viewer."""
+        return self.book.window_points(self.estimate)
+
     def report(self) -> BackendReport:
         """Summary for report.json: keyframes, window, per-keyframe timing, init, failures."""
         stats = self.stats

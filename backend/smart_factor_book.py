@@ -232,6 +232,28 @@ class SmartFactorBook:
         self.n_landmarks += len(edits.remove_indices)
         return edits
 
+    def window_points(self, values: gtsam.Values) -> np.ndarray:
+        """`(N, 3)` world points of the window's tracks, for a viewer (read only, nothing changes): each landmark
+        variable's estimate, and each smart factor's track triangulated (DLT) at the current poses, kept when in
+        front of every camera that sees it. Points at infinity (and far landmarks standing in for them) have no
+        position and are left out."""
+        points = [
+            np.asarray(values.atPoint3(L(tid)))
+            for tid, rec in self.tracks.items()
+            if rec.landmark and tid not in self.far_landmarks and values.exists(L(tid))
+        ]
+        recs = [r for r in self.tracks.values() if r.factor_index is not None and not r.at_infinity and r.factor_slots]
+        keyframes = {k for r in recs for k, _ in r.factor_slots if values.exists(X(k))}
+        recs = [r for r in recs if all(k in keyframes for k, _ in r.factor_slots)]
+        if recs:
+            T_C_W = self._camera_poses({k: values.atPose3(X(k)).matrix() for k in keyframes})
+            poses, xy, mask = self._padded([(r, r.factor_slots) for r in recs], T_C_W)
+            p_W, ok = triangulate_dlt(poses, xy, mask)
+            _, z = reprojection_errors(poses, xy, p_W)
+            ok &= np.all((z > 0) | ~mask, axis=1)
+            points += list(p_W[ok])
+        return np.array(points, float).reshape(-1, 3)
+
     def _far_landmarks(
         self,
         leaving: list[tuple[int, TrackRecord]],

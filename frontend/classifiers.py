@@ -34,6 +34,10 @@ class ImageAnalysis(Protocol):
         """`(N, 2)` pixels -> `(N, D)` descriptors, or None when this classifier has none."""
         ...
 
+    def class_map(self) -> np.ndarray:
+        """`(h, w)` uint8 class id of each cell (255 void), at the analysis's own resolution (the viewer's layer)."""
+        ...
+
 
 class Classifier(Protocol):
     """Anything that turns an image into an `ImageAnalysis`."""
@@ -65,6 +69,10 @@ class MDNetAnalysis:
         """Bilinear unit descriptors at `(N, 2)` pixels: `(N, 128)` float32."""
         stride = STRIDE * self.probs.shape[-1] // self.desc.shape[-1]  # the descriptor map may be finer
         return sample_descriptors(self.desc, uv, stride, cell_offset_px(stride), self.input_scale).numpy()
+
+    def class_map(self) -> np.ndarray:
+        """`(h, w)` uint8 argmax class of each network cell (stride `STRIDE` at the input scale)."""
+        return self.probs[0].argmax(dim=0).to(torch.uint8).numpy()
 
 
 class MDNetClassifier:
@@ -138,6 +146,10 @@ class LabelAnalysis:
         counts = np.stack([(window == c).sum(axis=1) for c in range(NUM_CLASSES)], axis=1).astype(np.float64)
         total = counts.sum(axis=1, keepdims=True)
         return np.where(total > 0, counts / np.maximum(total, 1), 1.0 / NUM_CLASSES)
+
+    def class_map(self) -> np.ndarray:
+        """The label image itself: `(H, W)` uint8 class ids, 255 void."""
+        return self.labels
 
     def descriptors_at(self, uv: np.ndarray) -> None:
         """The oracle has no descriptors."""

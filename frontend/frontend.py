@@ -27,7 +27,7 @@ from mdvio.frontend.descriptors import DescriptorExtractor, make_descriptor
 from mdvio.frontend.fast import config_corners
 from mdvio.frontend.mdnet import MDNet
 from mdvio.frontend.mdnet_presets import DEFAULT_PRESET, PRESETS
-from mdvio.frontend.motion_filter import FilterCounts, apply_motion_filter
+from mdvio.frontend.motion_filter import FilterCounts, apply_motion_filter, predicted_class
 from mdvio.frontend.ransac import ransac_essential
 from mdvio.frontend.stereo import StereoRig, match_stereo
 from mdvio.frontend.tracker import track_klt
@@ -52,6 +52,9 @@ class FrameStats:
     kept_uv: np.ndarray | None = None  # (new_kept, 2) their pixels, for scoring against labels
     kept_ids: np.ndarray | None = None  # (new_kept,) their track ids
     detected_uv: np.ndarray | None = None  # (detected, 2) every new corner before the filter
+    detected_class: np.ndarray | None = None  # (detected,) its predicted class id (-1: tied or no classifier)
+    detected_kept: np.ndarray | None = None  # (detected,) whether it became a track
+    class_map: np.ndarray | None = None  # the classifier's class map, on classified frames when `keep_class_maps`
     filter: FilterCounts = field(default_factory=FilterCounts)  # new corners and re-checked tracks
     desc_rejected: int = 0  # tracks dropped by descriptor verification
     n_tracks: int = 0  # tracks output for this frame
@@ -131,6 +134,7 @@ class Frontend:
         self.last_detected = -(10**9)
         self.prev_image: np.ndarray | None = None
         self.focal = 0.5 * (float(camera.fx) + float(camera.fy))
+        self.keep_class_maps = False  # FrameStats.class_map for a viewer; off, nothing is computed
 
     def process(
         self,
@@ -288,6 +292,8 @@ class Frontend:
         """Classify (re-check tracks, verify descriptors) and, if needed, detect new corners."""
         analysis, desc_analysis = self._analyse(t_ns, image, times_ms)
         stats.classified = analysis is not None
+        if analysis is not None and self.keep_class_maps:
+            stats.class_map = analysis.class_map()
         self.last_classified = self.frame_index
         if len(self.tracks):
             with timed(times_ms, "verify"):
@@ -338,10 +344,13 @@ class Frontend:
         uv = config_corners(image, cfg, room, mask)
         stats.detected = len(uv)
         new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64))
+        stats.detected_class = np.full(len(uv), -1, np.int64)
+        stats.detected_kept = np.ones(len(uv), bool)
         if analysis is not None:
             new.probs = analysis.class_probs_at(uv)
             keep, counts = apply_motion_filter(new.probs, cfg.filter.motion_filter, self.drop_rule)
             stats.filter.add(counts)
+            stats.detected_class, stats.detected_kept = predicted_class(new.probs), keep
             new.uv, new.probs, new.age = uv[keep], new.probs[keep], new.age[keep]
         if self.descriptor is not None:
             new.desc, new.desc_valid = self.descriptor.compute(image, new.uv, desc_analysis)

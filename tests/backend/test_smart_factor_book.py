@@ -134,3 +134,15 @@ def test_a_point_at_infinity_is_told_from_a_little_parallax():
         xy = _observed(T_C_W, points, noise_px, seed=4)
         share = book._fits_infinity(np.broadcast_to(T_C_W, (40, 6, 4, 4)), xy, mask).mean()
         assert share > 0.9 if fits else share < 0.1
+
+
+def test_window_points_are_the_factors_triangulated_and_the_landmarks_estimated():
+    book = _book_with_one_factor()
+    values = _values(0.0)
+    np.testing.assert_allclose(book.window_points(values), [P_W], atol=1e-6)  # the smart factor's track, by DLT
+    edits = _to_landmark(book, values)
+    values.insert(edits.values)
+    moved = P_W + np.array([0.0, 0.0, 0.5])  # the landmark variable's estimate is what the window shows
+    values.update(L(7), gtsam.Point3(*moved))
+    np.testing.assert_allclose(book.window_points(values), [moved], atol=1e-9)
+    assert values.size() == 5  # only read

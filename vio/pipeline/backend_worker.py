@@ -46,14 +46,16 @@ class BackendResult(NamedTuple):
     backend_ms: float  # its backend time
     smoothed: list[StateEstimate]  # the keyframes' smoothed states it made final
     admitted_ids: np.ndarray  # the frame's tracks the estimator used (with motion evidence: the belief's)
+    points_W: np.ndarray | None = None  # (N, 3) the window's points after a keyframe, when asked (a viewer)
 
 
 # The messages to the child, one class each: an unknown one is an error, never taken for another.
 @dataclass(frozen=True)
 class FrameRequest:
-    """Estimate one frame; answered with its `BackendResult`."""
+    """Estimate one frame; answered with its `BackendResult` (with the window's points when `window_points`)."""
 
     obs: FrameObservations
+    window_points: bool = False
 
 
 @dataclass(frozen=True)
@@ -95,15 +97,17 @@ class BackendUnavailableError(MdvioError):
     """The child is gone, was stopped, or gave no answer in time."""
 
 
-def _timed(estimator: VioEstimator, obs: FrameObservations) -> BackendResult:
+def _timed(estimator: VioEstimator, obs: FrameObservations, window_points: bool = False) -> BackendResult:
     tic = time.perf_counter()
     states = estimator.add_frame(obs)
-    return BackendResult(states, 1e3 * (time.perf_counter() - tic), estimator.pop_smoothed(), estimator.admitted_ids)
+    ms = 1e3 * (time.perf_counter() - tic)  # the viewer's points are not the backend's time
+    points = estimator.window_points() if window_points and any(s.is_keyframe for s in states) else None
+    return BackendResult(states, ms, estimator.pop_smoothed(), estimator.admitted_ids, points)
 
 
 def _handle(estimator: VioEstimator, request: object) -> object:
     if isinstance(request, FrameRequest):
-        return _timed(estimator, request.obs)
+        return _timed(estimator, request.obs, request.window_points)
     if isinstance(request, FinishRequest):
         return estimator.finish()
     if isinstance(request, ReportRequest):
@@ -167,7 +171,8 @@ class BackendWorker:
 
     `separate_process=False` runs the estimator inline, at `collect` (same results, no overlap). `focal_px`: the
     left camera's focal length, px (calibration); `T_B_C1`: the right camera, for stereo observations;
-    `motion_evidence`: the estimator's motion belief decides which tracks it uses.
+    `motion_evidence`: the estimator's motion belief decides which tracks it uses; `window_points`: each
+    keyframe's result carries the window's points (for a viewer; the estimate is the same either way).
     """
 
     def __init__(
@@ -180,7 +185,9 @@ class BackendWorker:
         separate_process: bool = True,
         T_B_C1: np.ndarray | None = None,
         motion_evidence: bool = False,
+        window_points: bool = False,
     ) -> None:
+        self.window_points = window_points
         self._pending: deque[FrameObservations | None] = deque()  # inline: the frames; process: placeholders
         self._replies: deque[Answer | Failure] = deque()  # read from the pipe, not handed to the caller yet
         self._estimator: VioEstimator | None = None
@@ -212,7 +219,7 @@ class BackendWorker:
             return
         with interrupts_deferred():  # whole messages only: half of one leaves the child waiting for the rest
             try:
-                self._conn.send(FrameRequest(obs))
+                self._conn.send(FrameRequest(obs, self.window_points))
             except OSError:
                 raise BackendUnavailableError(f"backend process ended (exit code {self._process.exitcode})") from None
             self._pending.append(None)
@@ -223,7 +230,7 @@ class BackendWorker:
         if self._estimator is not None:
             obs = self._pending.popleft()  # popped first: never re-run a cut-short frame
             assert obs is not None  # inline, the queue holds the frames themselves
-            return _timed(self._estimator, obs)
+            return _timed(self._estimator, obs, self.window_points)
         if not self._replies:
             try:
                 self._wait(timeout_s)  # an interrupt while waiting leaves the frame pending, for the caller to collect

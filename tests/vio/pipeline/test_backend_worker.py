@@ -48,7 +48,7 @@ def test_backend_errors_reach_the_caller_and_the_child_serves_on(synthetic_dynam
             worker.collect()
         assert worker.n_pending == 0
         worker.submit(FrameObservations(t_ns + 50_000_000, np.arange(3), np.zeros((3, 2))))
-        states, ms, smoothed, _ = worker.collect()
+        states, ms, smoothed, _, _ = worker.collect()
         assert states == smoothed == [] and ms >= 0  # still before initialization: no pose, but the child answered
         assert worker.report().keyframes == 0
     finally:
