@@ -72,6 +72,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--gt-topic", default=None, help="bag: ground-truth pose topic for the scoring (default: the only one)"
     )
     parser.add_argument("--plot", action="store_true", help="write DIR/trajectory.png (with ground truth if any)")
+    parser.add_argument(
+        "--view",
+        nargs="?",
+        const="spawn",
+        default=None,
+        metavar="ADDRESS",
+        help="stream the run to the Rerun viewer: spawned, or the one at ADDRESS (needs mdvio[viz])",
+    )
+    parser.add_argument("--rrd", default=None, help="record the same stream to this Rerun file (needs mdvio[viz])")
+    parser.add_argument(
+        "--mcap", default=None, help="write the run as an MCAP file with Foxglove's schemas (needs mdvio[viz])"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -114,6 +126,33 @@ def _bag_topics(args: argparse.Namespace, stereo: bool):
     )
 
 
+def _view(args: argparse.Namespace, sequence: Path):
+    """The viewer outputs the flags ask for (None: none), checked before the run starts."""
+    from mdvio.vio.viewer.run_view import open_view
+
+    if (args.view or args.rrd or args.mcap) and not (sequence.is_dir() or _is_bag(sequence)):
+        raise MdvioError("--view, --rrd and --mcap show a recording (a folder or a bag), not a track replay")
+    rrd, mcap = (Path(p) if p else None for p in (args.rrd, args.mcap))
+    return open_view(rrd, mcap, args.view, sequence.name, args.overwrite)
+
+
+def _is_bag(path: Path) -> bool:
+    from mdvio.datasets.rosbag.recording import is_bag
+
+    return is_bag(path)
+
+
+def _say_view(args: argparse.Namespace, view) -> None:
+    """One line per viewer output: where it went, and what it lost."""
+    for flag, path in (("rrd", args.rrd), ("mcap", args.mcap)):
+        if path:
+            print(f"{flag}: {path}")
+    if view.dropped_frames:
+        print(f"the live view fell behind and skipped {view.dropped_frames} frames (the estimator used them all)")
+    if view.error:
+        print(f"the viewer output stopped early: {view.error}")
+
+
 def run(args: argparse.Namespace) -> int:
     """Dispatch on the input kind and run the matching pipeline."""
     sequence, out = Path(args.sequence), Path(args.out)
@@ -133,8 +172,14 @@ def run(args: argparse.Namespace) -> int:
 
         check_output_folder(out, args.overwrite)  # a refused --out is said before a long read
         seq = open_sequence(sequence, _bag_topics(args, config.run.stereo))
-    with staged_output(out, args.overwrite) as staging:
-        report = run_input(sequence, staging, config, args.plot, seq)
+    view = _view(args, sequence)
+    try:
+        with staged_output(out, args.overwrite) as staging:
+            report = run_input(sequence, staging, config, args.plot, seq, view)
+    finally:
+        if view is not None:
+            view.close()
+            _say_view(args, view)
     backend = report.backend_report
     estimator = (
         f"init {backend.init_mode} at {backend.init_t_s} s, {backend.keyframes} keyframes, backend "

@@ -39,6 +39,8 @@ from mdvio.vio.report.output import RunOutput
 from mdvio.vio.report.run_report import FrontendReport, RunReport
 from mdvio.vio.report.stage_times import StageTimes
 from mdvio.vio.report.verdict import run_verdict
+from mdvio.vio.viewer.events import BackendView, CameraSetup, EventView, FrameView
+from mdvio.vio.viewer.run_view import RunView
 
 log = logging.getLogger(__name__)
 
@@ -116,9 +118,11 @@ class _Loop:
         out: RunOutput,
         duration_s: float,
         observer: UsedTracksObserver | None = None,
+        view: RunView | None = None,
     ) -> None:
         self.seq, self.config, self.out, self.duration_s = seq, config, out, duration_s
         self.observer = observer
+        self.view = view
         self.T_B_C = seq.cam0.T_B_C
         self.shift_ns = round(seq.cam0.timeshift_cam_imu_s * 1e9)
         self.backend = BackendWorker(  # before the frontend loads MD-Net: the child is forked from a lean process
@@ -130,8 +134,16 @@ class _Loop:
             separate_process=config.run.backend_process,
             T_B_C1=seq.cam1.T_B_C if config.run.stereo and seq.cam1 is not None else None,
             motion_evidence=config.frontend.filter.belief_decides,
+            window_points=view is not None,
         )
         self.frontend = _make_frontend(seq, config)
+        self.frontend.keep_class_maps = view is not None
+        self.view_frames: deque[tuple[int, int]] = deque()  # (frame index, camera t_ns) awaiting the backend
+        self.failures_shown = 0
+        self.first_t_ns = 0  # the first frame's stamp (IMU clock): the backend's failure times count from it
+        if view is not None:
+            camera = seq.cam0.camera
+            view.put(CameraSetup(camera.K, camera.width, camera.height, self.T_B_C))
         self.calibration = _online_calibration(seq, config)
         self.held: list[tuple[int, FrameObservations]] = []  # (camera t_ns, observations) until the first estimate
         self.last_submitted_ns = np.iinfo(np.int64).min
@@ -204,6 +216,8 @@ class _Loop:
         warning = self.filter_watch.check(stats.filter)
         if warning:
             log.warning(warning)
+        if self.view is not None:
+            self._show_frame(frame.t_ns, image, stats, t_ns)
         self.times.current = "backend"
         self._submit(frame.t_ns, obs)
         while self.backend.n_pending > self.config.run.backend_lag_frames:
@@ -239,6 +253,35 @@ class _Loop:
             self.last_submitted_ns = held.t_ns
         self.held.clear()
 
+    def _show_frame(self, t_cam_ns: int, image: np.ndarray, stats: FrameStats, t_ns: int) -> None:
+        """Hand the frame to the view: its image, new corners, tracks, drops, stage times, the IMU since the last."""
+        assert self.view is not None
+        index = self.counts["frames_processed"]
+        none = np.zeros((0, 2), np.float32)
+        imu = self.seq.imu.between(self.prev_t_ns if self.prev_t_ns is not None else t_ns, t_ns)
+        if index == 0:
+            self.first_t_ns = t_ns
+        self.view.put(
+            FrameView(
+                index,
+                t_cam_ns,
+                image,
+                stats.detected_uv if stats.detected_uv is not None else none,
+                stats.detected_class if stats.detected_class is not None else np.zeros(0, np.int64),
+                stats.detected_kept if stats.detected_kept is not None else np.zeros(0, bool),
+                self.frontend.tracks.ids.copy(),
+                self.frontend.track_uv,
+                stats.n_tracks,
+                dict(stats.filter.dropped),
+                {_STAGE_NAMES.get(k, k): v for k, v in stats.times_ms.items()},
+                stats.class_map,
+                imu.t_ns,
+                imu.gyro,
+                imu.accel,
+            )
+        )
+        self.view_frames.append((index, t_cam_ns))
+
     def _imu_gap_since_previous(self, t_ns: int) -> bool:
         """Whether the IMU has a hole since the previous frame: its rotation is then no prior for the tracker."""
         assert self.prev_t_ns is not None
@@ -262,7 +305,11 @@ class _Loop:
             self._submit(*self.held.pop())
         try:
             self.drain()
-            self.out.write_smoothed(self.backend.finish(self.wait_s))
+            last = self.backend.finish(self.wait_s)
+            self.out.write_smoothed(last)
+            if self.view is not None and last:  # the window's keyframes, final at the end
+                index = self.counts["frames_processed"] - 1
+                self.view.put(BackendView(index, last[-1].t_ns, [], last, None))
         except MdvioError as err:
             if not interrupted:
                 raise
@@ -277,7 +324,10 @@ class _Loop:
         return self.bias_gyro
 
     def _write(self, result: BackendResult) -> None:
-        states, ms, smoothed, used_ids = result
+        states, ms, smoothed, used_ids, points_W = result
+        if self.view is not None and self.view_frames:
+            index, t_cam_ns = self.view_frames.popleft()
+            self.view.put(BackendView(index, t_cam_ns, states, smoothed, ms, points_W))
         if states:
             self.used_per_frame.append(len(used_ids))
         if self.submitted_pixels:
@@ -321,9 +371,19 @@ class _Loop:
             else None
         )
         report.backend = backend
+        if self.view is not None and isinstance(backend, BackendReport):
+            self._show_failures(backend)
         report.health = run_health(self.seq, self.counts, backend)
         if self.calibration is not None:
             report.calibration = self.calibration.report(self.T_B_C)
+
+    def _show_failures(self, backend: BackendReport) -> None:
+        """The failures (resets, splits) the view has not shown yet, as events at their time."""
+        assert self.view is not None
+        for failure in backend.failures[self.failures_shown :]:  # their time counts from the first frame's
+            text = f"{failure.detail} -> {failure.action}"
+            self.view.put(EventView(self.first_t_ns + round(failure.t_s * 1e9), failure.kind, text))
+        self.failures_shown = len(backend.failures)
 
 
 def _warn_if_calibration_wrong(report: RunReport, out_dir: str | Path) -> None:
@@ -355,10 +415,12 @@ def run_sequence(
     config: PipelineConfig | None = None,
     seq: Sequence | None = None,
     observer: UsedTracksObserver | None = None,
+    view: RunView | None = None,
 ) -> RunReport:
     """Run the whole pipeline on an EuRoC/ASL folder; returns the report also saved as `out_dir/report.json`.
     `seq`: the folder or bag already opened by the caller (it is then not read again); `observer`: told which
-    tracks the estimator used on every frame (`vio classify --belief` draws them)."""
+    tracks the estimator used on every frame (`vio classify --belief` draws them); `view`: given every frame
+    and every backend result as they happen (`--view`, `--rrd`, `--mcap`; the caller closes it)."""
     config = config or PipelineConfig()
     seq = seq or open_euroc(sequence)
     pairs = _checked_pairs(seq, config)
@@ -377,7 +439,7 @@ def run_sequence(
         inputs=dict(seq.inputs) if seq.inputs else None,
     )
     with RunOutput(out_dir, base) as out:
-        loop = _Loop(seq, config, out, duration, observer)
+        loop = _Loop(seq, config, out, duration, observer, view)
         frames_ahead = Prefetcher(pairs, load=load_pair)
         bar = tqdm(total=len(frames), desc="vio run", unit="frame", disable=not config.run.progress, leave=False)
         interrupted = False

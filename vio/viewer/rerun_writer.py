@@ -1,0 +1,234 @@
+"""View records (`vio.viewer.events`) as a Rerun recording, to a live viewer and/or an `.rrd` file.
+
+The viewer is spawned or found at an address. The entities, on the timelines `frame` (camera frame index) and
+`time` (since the first frame):
+
+- `world/body` (pose, causal), `world/body/camera` (extrinsics + pinhole: the frustum), and under it `image`,
+  `classes` (the classifier's class map), `corners/kept`, `corners/dropped` (class-coloured), `tracks` (tails);
+- `world/trajectory/causal`, `world/trajectory/smoothed`, `world/groundtruth` (se3-aligned), `world/points` (the
+  window's), `world/gravity`; `world/trajectories/NAME` for whole trajectories (`vio view`);
+- `plots/...`: tracks a frame, filter drops per class, stage and backend milliseconds, biases, the IMU;
+- `events`: resets, splits and failures as text.
+
+`rerun-sdk` is the `viz` extra: without it, `RerunWriter` is a one-line `InputError`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from mdvio.classes import CLASS_NAMES, VOID
+from mdvio.errors import InputError
+from mdvio.types import StateEstimate
+from mdvio.vio.viewer.events import (
+    CLASS_RGB,
+    UNKNOWN_CLASS,
+    BackendView,
+    CameraSetup,
+    EventView,
+    FrameView,
+    GroundTruthView,
+    TrajectoryView,
+    ViewItem,
+)
+
+EXTRA_HINT = "pip install 'mdvio[viz]'"
+RERUN_UNKNOWN = 3  # the class id of a tied or unknown corner (-1 in the records): Rerun's class ids are unsigned
+CLASS_COLORS = {RERUN_UNKNOWN if cls == UNKNOWN_CLASS else cls: rgb for cls, rgb in CLASS_RGB.items()}
+_DROPPED_ALPHA = 110
+_STRIP_EVERY = 5  # the trajectory's line is re-sent every this many poses (each send holds the whole line)
+CAMERA = "world/body/camera"
+
+
+def _rerun() -> Any:
+    try:
+        import rerun
+    except ImportError:
+        raise InputError(f"the viewer needs rerun-sdk: {EXTRA_HINT}") from None
+    return rerun
+
+
+def class_ids(classes: np.ndarray) -> np.ndarray:
+    """Record class ids (-1 unknown) -> the recording's (unknown = `RERUN_UNKNOWN`)."""
+    return np.where(np.asarray(classes) < 0, RERUN_UNKNOWN, classes).astype(np.uint16)
+
+
+class RerunWriter:
+    """Writes view records to a Rerun recording.
+
+    Args:
+        rrd: the file to record to, or None.
+        viewer: None (no live viewer), "spawn" (start one), or a viewer's gRPC address
+            (`rerun+http://HOST:9876/proxy`).
+        name: the recording's name in the viewer (e.g. the sequence's).
+    """
+
+    def __init__(self, rrd: Path | None = None, viewer: str | None = None, name: str = "mdvio run") -> None:
+        rr = _rerun()
+        import rerun.blueprint as rrb
+
+        self.rr = rr
+        self.rec = rr.RecordingStream("mdvio", recording_id=name)
+        sinks = []
+        if viewer == "spawn":
+            self.rec.spawn(connect=False)
+            sinks.append(rr.GrpcSink())
+        elif viewer is not None:
+            sinks.append(rr.GrpcSink(viewer))
+        if rrd is not None:
+            sinks.append(rr.FileSink(str(rrd)))
+        if not sinks:
+            raise InputError("the viewer output needs a viewer or an .rrd file")
+        self.rec.set_sinks(*sinks, default_blueprint=_blueprint(rrb))
+        self.t0_ns: int | None = None
+        self.causal: list[np.ndarray] = []
+        self.smoothed: list[np.ndarray] = []
+        self.last_time: tuple[int, int | None] | None = None
+        self._static_scene()
+
+    def write(self, item: ViewItem | CameraSetup) -> None:
+        """Log one record."""
+        if isinstance(item, CameraSetup):
+            self._camera(item)
+        elif isinstance(item, FrameView):
+            self._frame(item)
+        elif isinstance(item, BackendView):
+            self._backend(item)
+        elif isinstance(item, EventView):
+            self._at(item.t_ns)
+            self.rec.log("events", self.rr.TextLog(f"{item.kind}: {item.text}", level="WARN"))
+        elif isinstance(item, GroundTruthView):
+            strip = self.rr.LineStrips3D([item.p_W], colors=[(200, 200, 200)], labels=[f"ground truth ({item.align})"])
+            self.rec.log("world/groundtruth", strip, static=True)
+        elif isinstance(item, TrajectoryView):
+            self._trajectory(item)
+        else:
+            raise TypeError(f"unknown view record {type(item).__name__}")
+
+    def close(self) -> None:
+        """Send the trajectories' last lines and flush: the file is complete after this."""
+        if self.last_time is not None:  # the time context is per thread: close may come from another
+            self._at(*self.last_time)
+        self._strip("causal", self.causal, force=True)
+        self._strip("smoothed", self.smoothed, force=True)
+        self.rec.flush()
+        self.rec.disconnect()
+
+    def _at(self, t_ns: int, index: int | None = None) -> None:
+        if self.t0_ns is None:
+            self.t0_ns = int(t_ns)
+        self.last_time = (int(t_ns), index)
+        self.rec.reset_time()
+        self.rec.set_time("time", duration=np.timedelta64(int(t_ns) - self.t0_ns, "ns"))
+        if index is not None:
+            self.rec.set_time("frame", sequence=index)
+
+    def _static_scene(self) -> None:
+        rr = self.rr
+        self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)  # W: z up, gravity along -z
+        gravity = rr.Arrows3D(origins=[[0, 0, 0]], vectors=[[0, 0, -1]], labels=["gravity"])
+        self.rec.log("world/gravity", gravity, static=True)
+        labels: list[tuple[int, str, tuple[int, ...]]] = [(i, n, CLASS_COLORS[i]) for i, n in enumerate(CLASS_NAMES)]
+        labels += [(RERUN_UNKNOWN, "unknown", CLASS_COLORS[RERUN_UNKNOWN]), (VOID, "void", (0, 0, 0, 0))]
+        self.rec.log(CAMERA, rr.AnnotationContext(labels), static=True)
+
+    def _camera(self, cam: CameraSetup) -> None:
+        rr = self.rr
+        T = np.asarray(cam.T_B_C, float)
+        self.rec.log(CAMERA, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]), static=True)
+        pinhole = rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=0.5)
+        self.rec.log(CAMERA, pinhole, static=True)
+
+    def _frame(self, f: FrameView) -> None:
+        rr, rec = self.rr, self.rec
+        self._at(f.t_ns, f.index)
+        rec.log(f"{CAMERA}/image", rr.EncodedImage(contents=f.jpeg, media_type="image/jpeg"))
+        if f.class_map is not None:
+            h, w = f.image.shape
+            classes = cv2.resize(f.class_map, (w, h), interpolation=cv2.INTER_NEAREST)
+            rec.log(f"{CAMERA}/classes", rr.SegmentationImage(classes, opacity=0.35, draw_order=1.0))
+        ids = class_ids(f.corners_class)
+        colors = np.array([CLASS_COLORS[int(i)] for i in ids], np.uint8).reshape(-1, 3)
+        kept = np.asarray(f.corners_kept, bool)
+        rec.log(
+            f"{CAMERA}/corners/kept", rr.Points2D(f.corners_uv[kept], class_ids=ids[kept], radii=3.0, show_labels=False)
+        )
+        dropped = np.hstack([colors[~kept], np.full((int((~kept).sum()), 1), _DROPPED_ALPHA, np.uint8)])
+        rec.log(
+            f"{CAMERA}/corners/dropped",
+            rr.Points2D(f.corners_uv[~kept], class_ids=ids[~kept], colors=dropped, radii=2.0, show_labels=False),
+        )
+        rec.log(f"{CAMERA}/tracks", rr.LineStrips2D(f.tails, colors=[(250, 220, 60)], radii=0.8))
+        rec.log("plots/tracks", rr.Scalars(f.n_tracks))
+        for name, n in f.dropped.items():
+            rec.log(f"plots/dropped/{name}", rr.Scalars(n))
+        for name, ms in f.stages_ms.items():
+            rec.log(f"plots/stage_ms/{name}", rr.Scalars(ms))
+        if len(f.imu_t_ns):
+            assert self.t0_ns is not None  # set by _at above
+            times = rr.TimeColumn("time", duration=(f.imu_t_ns - self.t0_ns).astype("timedelta64[ns]"))
+            for what, values in (("gyro", f.imu_gyro), ("accel", f.imu_accel)):
+                for axis, column in zip("xyz", np.asarray(values, float).T, strict=True):
+                    rec.send_columns(f"plots/imu/{what}/{axis}", [times], rr.Scalars.columns(scalars=column))
+
+    def _backend(self, b: BackendView) -> None:
+        rr, rec = self.rr, self.rec
+        for state in b.states:
+            self._at(state.t_ns, b.index)
+            self._pose("world/body", state)
+            self.causal.append(state.T_W_B[:3, 3])
+            self._strip("causal", self.causal)
+            for what, bias in (("gyro", state.bias_gyro), ("accel", state.bias_accel)):
+                for axis, value in zip("xyz", bias, strict=True):
+                    rec.log(f"plots/bias_{what}/{axis}", rr.Scalars(float(value)))
+        self._at(b.t_ns, b.index)
+        if b.backend_ms is not None:
+            rec.log("plots/backend_ms", rr.Scalars(b.backend_ms))
+        if b.points_W is not None:
+            rec.log("world/points", rr.Points3D(b.points_W, colors=[(120, 180, 255)], radii=0.02))
+        if b.smoothed:
+            self.smoothed += [s.T_W_B[:3, 3] for s in b.smoothed]
+            self._strip("smoothed", self.smoothed)
+
+    def _pose(self, entity: str, state: StateEstimate) -> None:
+        T = np.asarray(state.T_W_B, float)
+        self.rec.log(entity, self.rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
+
+    def _strip(self, name: str, points: list[np.ndarray], force: bool = False) -> None:
+        if not points or not (force or len(points) % _STRIP_EVERY == 0):
+            return
+        color = (255, 140, 0) if name == "causal" else (60, 140, 255)
+        self.rec.log(f"world/trajectory/{name}", self.rr.LineStrips3D([np.array(points)], colors=[color]))
+
+    def _trajectory(self, t: TrajectoryView) -> None:
+        entity = f"world/trajectories/{t.name}"
+        self.rec.log(entity, self.rr.LineStrips3D([t.T_W_B[:, :3, 3]], labels=[t.name]), static=True)
+        times = self.rr.TimeColumn("time", duration=(t.t_ns - (self.t0_ns or int(t.t_ns[0]))).astype("timedelta64[ns]"))
+        self.rec.send_columns(
+            f"{entity}/pose",
+            [times],
+            self.rr.Transform3D.columns(translation=t.T_W_B[:, :3, 3], mat3x3=t.T_W_B[:, :3, :3]),
+        )
+
+
+def _blueprint(rrb: Any) -> Any:
+    """The layout: the 3-D world and the camera side by side, the time series under them."""
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin="world", name="world"),
+                rrb.Spatial2DView(origin=CAMERA, name="camera"),
+            ),
+            rrb.Horizontal(
+                rrb.TimeSeriesView(origin="plots/tracks", name="tracks a frame"),
+                rrb.TimeSeriesView(origin="plots/dropped", name="dropped by the filter"),
+                rrb.TimeSeriesView(origin="plots/stage_ms", name="stage ms"),
+                rrb.TimeSeriesView(origin="plots/backend_ms", name="backend ms"),
+            ),
+            row_shares=[3, 1],
+        ),
+        collapse_panels=True,
+    )
