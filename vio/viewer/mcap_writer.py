@@ -1,9 +1,10 @@
 """A run's view records (`vio.viewer.events`) as an MCAP file in Foxglove's protobuf schemas, for Foxglove Studio.
 
 Topics (schema): `/tf` (FrameTransform: body->camera once, world->body per state), `/mdvio/camera/calibration`
-(CameraCalibration, once), `/mdvio/camera/image` (CompressedImage), `/mdvio/camera/corners` (ImageAnnotations),
-`/mdvio/pose` and `/mdvio/pose_smoothed` (PoseInFrame), `/mdvio/points` (SceneUpdate), `/mdvio/events` (Log),
-`/mdvio/groundtruth` (SceneUpdate), `/mdvio/trajectory/{name}` (SceneUpdate) and `.../pose` (PoseInFrame).
+(CameraCalibration, once), `/mdvio/camera/image` (CompressedImage), `/mdvio/camera/corners` (ImageAnnotations:
+the corners as POINTS per class, kept and dropped, and the tracks' tails as one LINE_LIST), `/mdvio/pose` and
+`/mdvio/pose_smoothed` (PoseInFrame), `/mdvio/points` (SceneUpdate), `/mdvio/events` (Log), `/mdvio/groundtruth`
+(SceneUpdate), `/mdvio/trajectory/{name}` (SceneUpdate) and `.../pose` (PoseInFrame).
 Every message is logged and published at its record's own stamp (ns, the sequence's clock).
 
 The MCAP and Foxglove packages are the optional extra `mdvio[viz]`: imported when a writer is made."""
@@ -168,12 +169,13 @@ class McapWriter:
                     annotations.points.append(
                         self._points2(item.t_ns, fox.PointsAnnotation.POINTS, pts, (*rgb, alpha), size)
                     )
-        for tail in item.tails:
-            if len(tail) >= 2:  # a track seen once has no line yet
-                pts = np.asarray(tail, float) + 0.5
-                annotations.points.append(
-                    self._points2(item.t_ns, fox.PointsAnnotation.LINE_STRIP, pts, TAIL_COLOR, TAIL_WIDTH_PX)
-                )
+        # every tail in one LINE_LIST annotation (its segments as point pairs), not one annotation each
+        segments = [np.repeat(np.asarray(t, float), 2, axis=0)[1:-1] for t in item.tails if len(t) >= 2]
+        if segments:
+            pts = np.concatenate(segments) + 0.5
+            annotations.points.append(
+                self._points2(item.t_ns, fox.PointsAnnotation.LINE_LIST, pts, TAIL_COLOR, TAIL_WIDTH_PX)
+            )
         self._put("/mdvio/camera/corners", annotations, item.t_ns)
 
     def _write_backend(self, item: BackendView) -> None:
@@ -237,14 +239,13 @@ class McapWriter:
     def _points2(self, t_ns: int, kind: int, uv: np.ndarray, rgba: tuple[float, ...], size: float) -> Any:
         fox = self._fox
         color = self._color(rgba)
-        return fox.PointsAnnotation(
-            timestamp=self._time(t_ns),
-            type=kind,
-            points=[fox.Point2(x=u, y=v) for u, v in uv.tolist()],
-            outline_color=color,
-            fill_color=color,
-            thickness=size,
+        annotation = fox.PointsAnnotation(
+            timestamp=self._time(t_ns), type=kind, outline_color=color, fill_color=color, thickness=size
         )
+        add = annotation.points.add  # in place: half the time of building Point2s and copying them in
+        for u, v in uv.tolist():
+            add(x=u, y=v)
+        return annotation
 
     def _identity(self) -> Any:
         return self._fox.Pose(orientation=self._fox.Quaternion(w=1.0))  # protobuf's default quaternion is all zeros

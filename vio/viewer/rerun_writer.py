@@ -40,6 +40,9 @@ RERUN_UNKNOWN = 3  # the class id of a tied or unknown corner (-1 in the records
 CLASS_COLORS = {RERUN_UNKNOWN if cls == UNKNOWN_CLASS else cls: rgb for cls, rgb in CLASS_RGB.items()}
 _DROPPED_ALPHA = 110
 _STRIP_EVERY = 5  # the trajectory's line is re-sent every this many poses (each send holds the whole line)
+# the time series go out as columns every this many frames: one `log` a value costs more than the whole frame's
+# image (bench/bench_view_cost.py measures what recording costs a run)
+_SERIES_EVERY = 20
 CAMERA = "world/body/camera"
 
 
@@ -87,6 +90,9 @@ class RerunWriter:
         self.causal: list[np.ndarray] = []
         self.smoothed: list[np.ndarray] = []
         self.last_time: tuple[int, int | None] | None = None
+        self.series: dict[str, tuple[list[int], list[int], list[float]]] = {}  # entity -> frames, times, values
+        self.frames_since_flush = 0
+        self.color_lut = np.array([CLASS_COLORS[i] for i in range(RERUN_UNKNOWN + 1)], np.uint8)
         self._static_scene()
 
     def write(self, item: ViewItem | CameraSetup) -> None:
@@ -112,6 +118,7 @@ class RerunWriter:
         """Send the trajectories' last lines and flush: the file is complete after this."""
         if self.last_time is not None:  # the time context is per thread: close may come from another
             self._at(*self.last_time)
+        self._flush_series()
         self._strip("causal", self.causal, force=True)
         self._strip("smoothed", self.smoothed, force=True)
         self.rec.flush()
@@ -151,7 +158,7 @@ class RerunWriter:
             classes = cv2.resize(f.class_map, (w, h), interpolation=cv2.INTER_NEAREST)
             rec.log(f"{CAMERA}/classes", rr.SegmentationImage(classes, opacity=0.35, draw_order=1.0))
         ids = class_ids(f.corners_class)
-        colors = np.array([CLASS_COLORS[int(i)] for i in ids], np.uint8).reshape(-1, 3)
+        colors = self.color_lut[ids]
         kept = np.asarray(f.corners_kept, bool)
         rec.log(
             f"{CAMERA}/corners/kept", rr.Points2D(f.corners_uv[kept], class_ids=ids[kept], radii=3.0, show_labels=False)
@@ -161,18 +168,57 @@ class RerunWriter:
             f"{CAMERA}/corners/dropped",
             rr.Points2D(f.corners_uv[~kept], class_ids=ids[~kept], colors=dropped, radii=2.0, show_labels=False),
         )
-        rec.log(f"{CAMERA}/tracks", rr.LineStrips2D(f.tails, colors=[(250, 220, 60)], radii=0.8))
-        rec.log("plots/tracks", rr.Scalars(f.n_tracks))
+        if f.tails:
+            strips = rr.LineStrips2D.from_fields(strips=self._strips(f.tails), colors=[(250, 220, 60)], radii=0.8)
+            rec.log(f"{CAMERA}/tracks", strips)
+        else:
+            rec.log(f"{CAMERA}/tracks", rr.LineStrips2D([]))
+        self._scalar("plots/tracks", f.n_tracks, f.t_ns, f.index)
         for name, n in f.dropped.items():
-            rec.log(f"plots/dropped/{name}", rr.Scalars(n))
+            self._scalar(f"plots/dropped/{name}", n, f.t_ns, f.index)
         for name, ms in f.stages_ms.items():
-            rec.log(f"plots/stage_ms/{name}", rr.Scalars(ms))
-        if len(f.imu_t_ns):
-            assert self.t0_ns is not None  # set by _at above
-            times = rr.TimeColumn("time", duration=(f.imu_t_ns - self.t0_ns).astype("timedelta64[ns]"))
-            for what, values in (("gyro", f.imu_gyro), ("accel", f.imu_accel)):
-                for axis, column in zip("xyz", np.asarray(values, float).T, strict=True):
-                    rec.send_columns(f"plots/imu/{what}/{axis}", [times], rr.Scalars.columns(scalars=column))
+            self._scalar(f"plots/stage_ms/{name}", ms, f.t_ns, f.index)
+        for what, values in (("gyro", f.imu_gyro), ("accel", f.imu_accel)):
+            for axis, column in zip("xyz", np.asarray(values, float).reshape(-1, 3).T, strict=True):
+                frames, times, series = self.series.setdefault(f"plots/imu/{what}/{axis}", ([], [], []))
+                times += f.imu_t_ns.tolist()
+                series += column.tolist()
+        self.frames_since_flush += 1
+        if self.frames_since_flush >= _SERIES_EVERY:
+            self._flush_series()
+
+    def _strips(self, tails: list[np.ndarray]) -> Any:
+        """The tails as one Arrow list array (converting a list of arrays costs Rerun ~100 us a strip)."""
+        import pyarrow as pa
+
+        flat = np.concatenate(tails).astype(np.float32, copy=False).ravel()
+        offsets = np.zeros(len(tails) + 1, np.int32)
+        np.cumsum([len(t) for t in tails], out=offsets[1:])
+        points = pa.FixedSizeListArray.from_arrays(pa.array(flat), 2)
+        return pa.ListArray.from_arrays(pa.array(offsets), points).cast(
+            self.rr.components.LineStrip2DBatch._ARROW_DATATYPE
+        )
+
+    def _scalar(self, entity: str, value: float, t_ns: int, index: int | None) -> None:
+        frames, times, values = self.series.setdefault(entity, ([], [], []))
+        if index is not None:
+            frames.append(index)
+        times.append(int(t_ns))
+        values.append(float(value))
+
+    def _flush_series(self) -> None:
+        """Send the buffered time series, one column per entity (a series with frame numbers on both timelines)."""
+        rr = self.rr
+        for entity, (frames, times, values) in self.series.items():
+            if not values:
+                continue
+            assert self.t0_ns is not None  # set by the first frame's _at, before any value
+            indexes = [rr.TimeColumn("time", duration=(np.array(times) - self.t0_ns).astype("timedelta64[ns]"))]
+            if len(frames) == len(values):
+                indexes.append(rr.TimeColumn("frame", sequence=frames))
+            self.rec.send_columns(entity, indexes, rr.Scalars.columns(scalars=values))
+            frames.clear(), times.clear(), values.clear()
+        self.frames_since_flush = 0
 
     def _backend(self, b: BackendView) -> None:
         rr, rec = self.rr, self.rec
@@ -183,10 +229,10 @@ class RerunWriter:
             self._strip("causal", self.causal)
             for what, bias in (("gyro", state.bias_gyro), ("accel", state.bias_accel)):
                 for axis, value in zip("xyz", bias, strict=True):
-                    rec.log(f"plots/bias_{what}/{axis}", rr.Scalars(float(value)))
+                    self._scalar(f"plots/bias_{what}/{axis}", value, state.t_ns, b.index)
         self._at(b.t_ns, b.index)
         if b.backend_ms is not None:
-            rec.log("plots/backend_ms", rr.Scalars(b.backend_ms))
+            self._scalar("plots/backend_ms", b.backend_ms, b.t_ns, b.index)
         if b.points_W is not None:
             rec.log("world/points", rr.Points3D(b.points_W, colors=[(120, 180, 255)], radii=0.02))
         if b.smoothed:

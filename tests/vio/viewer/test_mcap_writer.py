@@ -154,14 +154,14 @@ def test_records_round_trip(tmp_path, records):
                 kept = np.isclose(c.a, KEPT_ALPHA)
                 assert kept or np.isclose(c.a, DROPPED_ALPHA)
                 got[cls, bool(kept)] += len(points.points)
-            else:
-                assert points.type == points.LINE_STRIP
-                n_tails += 1
+            else:  # the tails, as segments
+                assert points.type == points.LINE_LIST
+                n_tails += len(points.points) // 2
         want = Counter(zip(frame.corners_class.tolist(), frame.corners_kept.tolist(), strict=True))
         assert got == want
         assert sum(got.values()) == len(frame.corners_uv)
         assert sum(n for (_, kept), n in got.items() if kept) == frame.corners_kept.sum()
-        assert n_tails == sum(len(tail) >= 2 for tail in frame.tails)
+        assert n_tails == sum(len(tail) - 1 for tail in frame.tails if len(tail) >= 2)
 
     for backend, (_, pose) in zip(backends, by_topic["/mdvio/pose"], strict=True):
         T = backend.states[0].T_W_B
