@@ -24,6 +24,7 @@ from mdvio.datasets.euroc.reader import open_euroc
 from mdvio.datasets.sequence import Sequence
 from mdvio.errors import InputError, MdvioError
 from mdvio.frontend.frontend import FrameStats, Frontend, build_frontend, summarize
+from mdvio.frontend.motion_filter import predicted_class
 from mdvio.frontend.stereo import StereoRig
 from mdvio.frontend.track_lengths import TrackLengths
 from mdvio.stream_limits import IMU_SPLIT_GAP_S
@@ -275,6 +276,7 @@ class _Loop:
                 dict(stats.filter.dropped),
                 {_STAGE_NAMES.get(k, k): v for k, v in stats.times_ms.items()},
                 stats.class_map,
+                None if self.frontend.tracks.probs is None else predicted_class(self.frontend.tracks.probs),
                 imu.t_ns,
                 imu.gyro,
                 imu.accel,

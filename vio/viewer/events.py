@@ -36,8 +36,9 @@ class FrameView:
 
     `corners_*`: the new FAST corners of this frame (before the motion filter; none where it detected nothing),
     their predicted class id (-1: tied, or no classifier) and whether each became a track. `tails`: the live
-    tracks' last pixel positions, one `(n, 2)` polyline each (`run_view` fills it). `class_map`: the classifier's
-    class map on the frames it ran, at its own resolution (255: void). `jpeg`: the image encoded (`run_view`)."""
+    tracks' last pixel positions, one `(n, 2)` polyline each, in `track_ids` order (`run_view` fills it).
+    `class_map`: the classifier's class map on the frames it ran, at its own resolution (255: void). `jpeg`: the
+    image encoded (`run_view`)."""
 
     index: int
     t_ns: int  # the camera's stamp (the sequence's clock)
@@ -51,6 +52,7 @@ class FrameView:
     dropped: dict[str, int]  # corners (new or re-checked) the filter dropped on this frame, per predicted class
     stages_ms: dict[str, float]
     class_map: np.ndarray | None = None
+    track_class: np.ndarray | None = None  # (n_tracks,) each live track's predicted class (None: no classifier)
     imu_t_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # IMU samples since the last frame
     imu_gyro: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     imu_accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))

@@ -17,7 +17,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from mdvio.classes import CLASS_NAMES, VOID
@@ -39,6 +38,7 @@ EXTRA_HINT = "pip install 'mdvio[viz]'"
 RERUN_UNKNOWN = 3  # the class id of a tied or unknown corner (-1 in the records): Rerun's class ids are unsigned
 CLASS_COLORS = {RERUN_UNKNOWN if cls == UNKNOWN_CLASS else cls: rgb for cls, rgb in CLASS_RGB.items()}
 _DROPPED_ALPHA = 110
+_TAIL_RGB = (250, 220, 60)  # tracks without a class (no classifier); else each in its class's colour
 _STRIP_EVERY = 5  # the trajectory's line is re-sent every this many poses (each send holds the whole line)
 # the time series go out as columns every this many frames: one `log` a value costs more than the whole frame's
 # image (bench/bench_view_cost.py measures what recording costs a run)
@@ -92,6 +92,7 @@ class RerunWriter:
         self.last_time: tuple[int, int | None] | None = None
         self.series: dict[str, tuple[list[int], list[int], list[float]]] = {}  # entity -> frames, times, values
         self.frames_since_flush = 0
+        self.class_map_scaled = False
         self.color_lut = np.array([CLASS_COLORS[i] for i in range(RERUN_UNKNOWN + 1)], np.uint8)
         self._static_scene()
 
@@ -154,9 +155,11 @@ class RerunWriter:
         self._at(f.t_ns, f.index)
         rec.log(f"{CAMERA}/image", rr.EncodedImage(contents=f.jpeg, media_type="image/jpeg"))
         if f.class_map is not None:
-            h, w = f.image.shape
-            classes = cv2.resize(f.class_map, (w, h), interpolation=cv2.INTER_NEAREST)
-            rec.log(f"{CAMERA}/classes", rr.SegmentationImage(classes, opacity=0.35, draw_order=1.0))
+            if not self.class_map_scaled:  # sent at the classifier's resolution (1/64 of the pixels for MD-Net)
+                (h, w), (map_h, map_w) = f.image.shape, f.class_map.shape
+                rec.log(f"{CAMERA}/classes", rr.Transform3D(scale=[w / map_w, h / map_h, 1.0]), static=True)
+                self.class_map_scaled = True
+            rec.log(f"{CAMERA}/classes", rr.SegmentationImage(f.class_map, opacity=0.35, draw_order=1.0))
         ids = class_ids(f.corners_class)
         colors = self.color_lut[ids]
         kept = np.asarray(f.corners_kept, bool)
@@ -169,7 +172,8 @@ class RerunWriter:
             rr.Points2D(f.corners_uv[~kept], class_ids=ids[~kept], colors=dropped, radii=2.0, show_labels=False),
         )
         if f.tails:
-            strips = rr.LineStrips2D.from_fields(strips=self._strips(f.tails), colors=[(250, 220, 60)], radii=0.8)
+            colors = [_TAIL_RGB] if f.track_class is None else self.color_lut[class_ids(f.track_class)]
+            strips = rr.LineStrips2D.from_fields(strips=self._strips(f.tails), colors=colors, radii=0.8)
             rec.log(f"{CAMERA}/tracks", strips)
         else:
             rec.log(f"{CAMERA}/tracks", rr.LineStrips2D([]))
