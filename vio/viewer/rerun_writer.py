@@ -221,7 +221,8 @@ class RerunWriter:
             if len(frames) == len(values):
                 indexes.append(rr.TimeColumn("frame", sequence=frames))
             self.rec.send_columns(entity, indexes, rr.Scalars.columns(scalars=values))
-            frames.clear(), times.clear(), values.clear()
+            for buffered in (frames, times, values):
+                buffered.clear()
         self.frames_since_flush = 0
 
     def _backend(self, b: BackendView) -> None:

@@ -87,6 +87,23 @@ def test_batch_table_numbers_equal_single_vio_runs(local_batch, dataset, tmp_pat
 
 
 @pytest.mark.slow
+def test_vio_view_shows_every_run_of_a_batch(local_batch, tmp_path):
+    """`vio view` on a real batch folder: every pair's trajectory, and each sequence's ground truth, in one
+    recording that Rerun's reader loads back."""
+    rr = pytest.importorskip("rerun")
+    out, _ = local_batch
+    rrd = tmp_path / "batch.rrd"
+    assert main(["view", str(out), "--rrd", str(rrd)]) == 0
+    summary = rr.chunk.RrdReader(rrd).stream().collect().summary()
+    runs = [p for p in (out / "runs").glob("*/*") if (p / "trajectory.txt").stat().st_size > 0]
+    assert len(runs) == 4 * len(VARIANTS)
+    for run in runs:
+        assert f"/world/trajectories/{run.parent.name}/{run.name}/causal " in summary, run
+    for sequence in {run.parent.name for run in runs}:
+        assert f"/world/trajectories/{sequence}/groundtruth " in summary, sequence
+
+
+@pytest.mark.slow
 def test_ray_batch_gives_the_same_table(local_batch, dataset, tmp_path):
     ray = pytest.importorskip("ray")
     from mdvio.vio.config import load_config
