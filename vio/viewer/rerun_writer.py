@@ -14,8 +14,10 @@ The viewer is spawned or found at an address. The entities, on the timelines `fr
 
 from __future__ import annotations
 
+import socket
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 import numpy as np
 
@@ -43,6 +45,7 @@ _STRIP_EVERY = 5  # the trajectory's line is re-sent every this many poses (each
 # the time series go out as columns every this many frames: one `log` a value costs more than the whole frame's
 # image (bench/bench_view_cost.py measures what recording costs a run)
 _SERIES_EVERY = 20
+_FLUSH_TIMEOUT_S = 10.0  # a live viewer that went away must not keep a finished (or interrupted) run from ending
 CAMERA = "world/body/camera"
 
 
@@ -52,6 +55,18 @@ def _rerun() -> Any:
     except ImportError:
         raise InputError(f"the viewer needs rerun-sdk: {EXTRA_HINT}") from None
     return rerun
+
+
+def _check_listening(address: str) -> None:
+    """A one-line `InputError` when nothing listens at the viewer's address (Rerun would only log errors, late)."""
+    url = urlsplit(address)
+    if not url.scheme.startswith("rerun") or url.hostname is None:
+        raise InputError(f"--view {address}: expected a Rerun address like rerun+http://HOST:9876/proxy")
+    try:
+        socket.create_connection((url.hostname, url.port or 9876), timeout=3.0).close()
+    except OSError as err:
+        why = err.strerror or err
+        raise InputError(f"--view {address}: no viewer answers there ({why}); start one with `rerun`") from None
 
 
 def class_ids(classes: np.ndarray) -> np.ndarray:
@@ -80,6 +95,7 @@ class RerunWriter:
             self.rec.spawn(connect=False)
             sinks.append(rr.GrpcSink())
         elif viewer is not None:
+            _check_listening(viewer)
             sinks.append(rr.GrpcSink(viewer))
         if rrd is not None:
             sinks.append(rr.FileSink(str(rrd)))
@@ -122,7 +138,7 @@ class RerunWriter:
         self._flush_series()
         self._strip("causal", self.causal, force=True)
         self._strip("smoothed", self.smoothed, force=True)
-        self.rec.flush()
+        self.rec.flush(timeout_sec=_FLUSH_TIMEOUT_S)
         self.rec.disconnect()
 
     def _at(self, t_ns: int, index: int | None = None) -> None:

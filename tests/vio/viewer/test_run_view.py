@@ -109,3 +109,12 @@ def test_without_the_extra_the_viewer_is_one_line_naming_it(monkeypatch, tmp_pat
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "mdvio[viz]" in err[0]
     assert not (tmp_path / "x.rrd").exists()
+
+
+@pytest.mark.parametrize(
+    ("address", "says"), [("rerun+http://127.0.0.1:1/proxy", "no viewer answers"), ("localhost:9876", "expected")]
+)
+def test_a_viewer_address_that_answers_nothing_is_refused_before_the_run(address, says):
+    pytest.importorskip("rerun")
+    with pytest.raises(InputError, match=says):
+        open_view(viewer=address)
