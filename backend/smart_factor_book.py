@@ -464,8 +464,12 @@ class SmartFactorBook:
         return rig_factor
 
     def _camera_poses(self, T_W_B: dict[int, np.ndarray]) -> dict[Slot, np.ndarray]:
-        """Slot -> `T_C_W` (4x4) of that keyframe's camera, for body poses `T_W_B`."""
-        return {(k, cam): np.linalg.inv(T @ T_B_C) for k, T in T_W_B.items() for cam, T_B_C in enumerate(self.T_B_Cs)}
+        """Slot -> `T_C_W` (4x4) of that keyframe's camera, for body poses `T_W_B` (keyframe order, then camera)."""
+        if not T_W_B:
+            return {}
+        stack = np.stack(list(T_W_B.values()))  # one batched inverse per camera: the per-pose calls cost more
+        per_camera = [np.linalg.inv(stack @ T_B_C) for T_B_C in self.T_B_Cs]
+        return {(k, cam): per_camera[cam][i] for i, k in enumerate(T_W_B) for cam in range(len(self.T_B_Cs))}
 
     def _candidate_slots(self, rec: TrackRecord, T_W_B: dict[int, np.ndarray]) -> tuple[Slot, ...]:
         """The inlier slots of the newest keyframes of `rec` in the window, or () when too few for a factor."""
@@ -480,16 +484,15 @@ class SmartFactorBook:
         rec_slots: list[tuple[TrackRecord, tuple[Slot, ...]]], T_C_W: dict[Slot, np.ndarray]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tracks' observations at `slots` as a padded batch: poses `(T, K, 4, 4)`, xy `(T, K, 2)`, mask."""
-        n, K = len(rec_slots), max(len(slots) for _, slots in rec_slots)
+        lengths = np.array([len(slots) for _, slots in rec_slots])
+        n, K = len(rec_slots), int(lengths.max())
         row = {slot: i for i, slot in enumerate(T_C_W)}
         stack = np.concatenate([np.stack(list(T_C_W.values())), np.eye(4)[None]])  # last row pads
         index = np.full((n, K), len(stack) - 1)
         xy = np.zeros((n, K, 2))
-        mask = np.zeros((n, K), dtype=bool)
-        for i, (rec, slots) in enumerate(rec_slots):
-            index[i, : len(slots)] = [row[slot] for slot in slots]
-            xy[i, : len(slots)] = [rec.xy(slot) for slot in slots]
-            mask[i, : len(slots)] = True
+        mask = np.arange(K)[None, :] < lengths[:, None]  # row-major: each track's slots in order
+        index[mask] = [row[slot] for _, slots in rec_slots for slot in slots]
+        xy[mask] = [rec.obs[k] if cam == 0 else rec.obs_right[k] for rec, slots in rec_slots for k, cam in slots]
         return stack[index], xy, mask
 
     def _fits_infinity(self, T_C_W: np.ndarray, xy: np.ndarray, mask: np.ndarray) -> np.ndarray:
