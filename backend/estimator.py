@@ -17,6 +17,7 @@ end. Having heard those later tracks, they are the more accurate ones; `bench/be
 from __future__ import annotations
 
 import time
+from collections import deque
 
 import gtsam
 import numpy as np
@@ -40,6 +41,8 @@ from mdvio.backend.window_priors import WindowPriors
 from mdvio.calib.imu_noise import ImuNoise
 from mdvio.stream_limits import IMU_SPLIT_GAP_S
 from mdvio.types import FrameObservations, ImuBatch, StateEstimate
+
+BACKFILL_FRAMES = 16  # how far back a backfill may reach, frames (MD-Net's verdicts come a few frames late)
 
 # The focal length (px) for callers with no camera calibration to take it from: the simulated scenarios and tests
 # (they have always converted the pixel tunables with it, whatever their simulated camera's) and track files without
@@ -119,6 +122,8 @@ class VioEstimator:
         self.belief = MotionBelief(self.cfg.motion) if motion_evidence else None
         self.motion_test = TrackMotionTest(self.T_B_C, self.focal_px, self.cfg.motion)
         self.admitted_ids = np.zeros(0, np.int64)  # the newest frame's tracks the estimator used
+        # the keyframe each recent frame became (None: not one), newest last: where a backfill's observations go
+        self.recent_keyframes: deque[int | None] = deque(maxlen=BACKFILL_FRAMES)
         # the newest keyframe's state and the IMU preintegrated since it: set by every start, refreshed at each keyframe
         self.nav = gtsam.NavState()
         self.bias = gtsam.imuBias.ConstantBias()
@@ -143,6 +148,24 @@ class VioEstimator:
 
     def add_frame(self, obs: FrameObservations) -> list[StateEstimate]:
         """Process one camera frame; returns the estimates it produced (none before initialization)."""
+        self._add_backfill(obs)
+        states = self._add_frame(obs)
+        self.recent_keyframes.append(self.kf if any(s.is_keyframe for s in states) else None)
+        return states
+
+    def _add_backfill(self, obs: FrameObservations) -> None:
+        """The observations of `obs.backfill` that fell on keyframes still in the smoother join their tracks (the
+        next keyframe's plan builds the factors). Not with the motion belief, whose tests see keyframes in order."""
+        if obs.backfill is None or self.smoother is None or self.belief is not None:
+            return
+        frames_back, ids, xy = obs.backfill
+        for back in np.unique(frames_back).tolist():
+            k = self.recent_keyframes[-back] if 0 < back <= len(self.recent_keyframes) else None
+            if k is not None and self.estimate.exists(X(k)):
+                rows = frames_back == back
+                self.book.add_observations(k, ids[rows], xy[rows])
+
+    def _add_frame(self, obs: FrameObservations) -> list[StateEstimate]:
         if self.t0_ns is None:
             self.t0_ns = obs.t_ns
         self.admitted_ids = np.zeros(0, np.int64)

@@ -150,6 +150,11 @@ class InferenceConfig(Tunables):
     # (docs/results.md, "MD-Net runtimes and CPU per process"), so torch, which needs no export, stays;
     # onnxruntime needs `pip install mdvio[onnx]` and exports the graph of a set of weights on its first run
     runtime: MDNetRuntime = tunable("torch", "who runs MD-Net's pass: torch | onnxruntime")
+    # the frames go on being tracked while the pass runs (frontend/frontend.py says how its corners wait);
+    # bench/bench_pipeline.py --config times it against 0
+    verdict_latency_frames: int = tunable(
+        0, "frames MD-Net's pass may take, in a thread, before its verdict applies; 0: the frame waits for it", ge=0
+    )
 
 
 @dataclass

@@ -7,6 +7,13 @@ frame. On a classified frame the new FAST corners get class probabilities and
 descriptors from the one network pass; existing tracks are re-classified (probabilities smoothed over time) and
 their descriptors verified against the previous check. Between classified frames tracks keep their
 probabilities and only KLT + RANSAC run.
+
+With `inference.verdict_latency_frames = d > 0` the pass runs in a thread (`frontend.verdicts_in_flight`) while the
+next d frames are tracked: the new corners are tracked from their frame on but stay *pending*, in no frame's
+observations, until frame k+d applies the verdict (at their frame-k pixels); a moving corner so never reaches the
+backend, and a static one joins d frames later, its observations of frames k .. k+d-1 handed over as that frame's
+`backfill` (the backend adds those that fell on keyframes). Re-checks and descriptor checks of that pass apply then
+too. A frame with no track to output (the first; after losing every track) waits for its pass as before.
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ from mdvio.frontend.ransac import ransac_essential
 from mdvio.frontend.stereo import StereoRig, match_stereo
 from mdvio.frontend.tracker import track_klt
 from mdvio.frontend.undistort import PointUndistorter
+from mdvio.frontend.verdicts_in_flight import PendingClassification, VerdictQueue
 from mdvio.frontend.weights import load_mdnet
 from mdvio.timing import timed
 from mdvio.types import FrameObservations
@@ -55,6 +63,9 @@ class FrameStats:
     detected_class: np.ndarray | None = None  # (detected,) its predicted class id (-1: tied or no classifier)
     detected_kept: np.ndarray | None = None  # (detected,) whether it became a track
     class_map: np.ndarray | None = None  # the classifier's class map, on classified frames when `keep_class_maps`
+    # with verdicts in flight, the frame the detected_* and kept_* pixels (and class_map) belong to: the classified
+    # frame, d frames before this one, where its verdict arrived; None: this frame
+    classified_t_ns: int | None = None
     filter: FilterCounts = field(default_factory=FilterCounts)  # new corners and re-checked tracks
     desc_rejected: int = 0  # tracks dropped by descriptor verification
     n_tracks: int = 0  # tracks output for this frame
@@ -72,20 +83,21 @@ class _Tracks:
     desc: np.ndarray | None = None  # (N, D)
     desc_valid: np.ndarray | None = None  # (N,)
     age: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    pending: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # (N,) waiting for a class: not output
 
     def __len__(self) -> int:
         return len(self.ids)
 
     def select(self, keep: np.ndarray) -> None:
         """Keep only the rows where `keep` is True."""
-        for name in ("ids", "uv", "probs", "desc", "desc_valid", "age"):
+        for name in ("ids", "uv", "probs", "desc", "desc_valid", "age", "pending"):
             value = getattr(self, name)
             if value is not None:
                 setattr(self, name, value[keep])
 
     def append(self, other: _Tracks) -> None:
         """Add new tracks after the existing ones."""
-        for name in ("ids", "uv", "probs", "desc", "desc_valid", "age"):
+        for name in ("ids", "uv", "probs", "desc", "desc_valid", "age", "pending"):
             mine, theirs = getattr(self, name), getattr(other, name)
             if theirs is None:
                 continue
@@ -135,6 +147,16 @@ class Frontend:
         self.prev_image: np.ndarray | None = None
         self.focal = 0.5 * (float(camera.fx) + float(camera.fy))
         self.keep_class_maps = False  # FrameStats.class_map for a viewer; off, nothing is computed
+        latency = self.config.inference.verdict_latency_frames
+        self.verdicts = VerdictQueue(self._analyse_images) if latency > 0 and classifier is not None else None
+        # pending track id -> (frame index, normalised xy) of each frame it was tracked in, for the backfill
+        self._pending_seen: dict[int, list[tuple[int, np.ndarray]]] = {}
+        self._backfill: list[tuple[int, int, np.ndarray]] = []  # (frames back, track id, xy) for this frame's output
+
+    def close(self) -> None:
+        """Stop the classification thread, if any (verdicts not yet due are dropped)."""
+        if self.verdicts is not None:
+            self.verdicts.close()
 
     def process(
         self,
@@ -155,13 +177,27 @@ class Frontend:
         t_start = time.perf_counter()
         if self.prev_image is not None and len(self.tracks):
             self._track(image, R_Ccur_Cprev, stats, times_ms)
+        if self.verdicts is not None:
+            for job, (analysis, desc_analysis, pass_ms), wait_ms in self.verdicts.due(self.frame_index):
+                times_ms["classify"], times_ms["classify_wait"] = pass_ms, wait_ms
+                with timed(times_ms, "verify"):
+                    self._apply_verdict(job, analysis, desc_analysis, stats)
         need_detect = self._needs_detection()
         every_n = self.config.classification.classify_every_n
         due = every_n > 0 and self.frame_index - self.last_classified >= every_n
         if need_detect or (due and self.classifier is not None):
-            self._classified_frame(t_ns, image, need_detect, stats, times_ms)
+            # a frame without any track to output (the first, or after losing them all) waits: nothing to overlap
+            if self.verdicts is not None and (~self.tracks.pending).any():
+                self._submit_classified_frame(t_ns, image, need_detect, stats, times_ms)
+            else:
+                self._classified_frame(t_ns, image, need_detect, stats, times_ms)
+        shown = ~self.tracks.pending
         with timed(times_ms, "undistort"):
             xy = self._undistort(self.tracks.uv)
+        if not shown.all():
+            for tid, p in zip(self.tracks.ids[~shown].tolist(), xy[~shown], strict=True):
+                self._pending_seen.setdefault(tid, []).append((self.frame_index, p))
+            xy = xy[shown]
         xy_right = None
         if self.stereo is not None and right_image is not None:
             with timed(times_ms, "stereo"):
@@ -169,7 +205,7 @@ class Frontend:
                 xy_right = match_stereo(
                     image,
                     right_image,
-                    self.tracks.uv,
+                    self.tracks.uv[shown],
                     xy,
                     self.stereo,
                     cfg.stereo.stereo_win_px,
@@ -181,15 +217,34 @@ class Frontend:
         self.tracks.age += 1
         self.prev_image = image
         self.frame_index += 1
-        stats.n_tracks = len(self.tracks)
+        stats.n_tracks = int(shown.sum())
         stats.times_ms["total"] = 1e3 * (time.perf_counter() - t_start)
-        probs = None if self.tracks.probs is None else self.tracks.probs.copy()
-        return FrameObservations(int(t_ns), self.tracks.ids.copy(), xy, probs, xy_right), stats
+        probs = None if self.tracks.probs is None else self.tracks.probs[shown]
+        obs = FrameObservations(int(t_ns), self.tracks.ids[shown], xy, probs, xy_right, self._take_backfill())
+        return obs, stats
+
+    def _take_backfill(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The earlier observations of the tracks admitted on this frame, as `FrameObservations.backfill`."""
+        if not self._backfill:
+            return None
+        back, ids, xy = zip(*self._backfill, strict=True)
+        self._backfill = []
+        return np.array(back, np.int64), np.array(ids, np.int64), np.array(xy, np.float64).reshape(-1, 2)
 
     @property
     def track_uv(self) -> np.ndarray:
-        """`(N, 2)` the live tracks' pixels, in the order of the last `process`'s observations (a copy)."""
-        return self.tracks.uv.copy()
+        """`(N, 2)` the output tracks' pixels, in the order of the last `process`'s observations (a copy)."""
+        return self.tracks.uv[~self.tracks.pending]
+
+    @property
+    def track_ids(self) -> np.ndarray:
+        """`(N,)` the output tracks' ids, in the same order (a copy)."""
+        return self.tracks.ids[~self.tracks.pending]
+
+    @property
+    def track_probs(self) -> np.ndarray | None:
+        """`(N, 3)` the output tracks' class probabilities, in the same order (a copy), or None without a classifier."""
+        return None if self.tracks.probs is None else self.tracks.probs[~self.tracks.pending]
 
     def _needs_detection(self) -> bool:
         """Few tracks left, and the last detection is a few frames back (or the tracks are starving).
@@ -280,11 +335,21 @@ class Frontend:
             if self.classifier is not None:
                 analysis = self.classifier.analyse(image, t_ns)
         desc_analysis = analysis
-        wants_net = self.descriptor is not None and self.descriptor.name == "mdnet"
-        if wants_net and self.descriptor_net is not None and not isinstance(self.classifier, MDNetClassifier):
+        if self._separate_descriptor_net:
+            assert self.descriptor_net is not None
             with timed(times_ms, "describe"):
                 desc_analysis = self.descriptor_net.analyse(image, t_ns)
         return analysis, desc_analysis
+
+    @property
+    def _separate_descriptor_net(self) -> bool:
+        """MD-Net descriptors come from a pass of their own (the classifier is not MD-Net)."""
+        wants_net = self.descriptor is not None and self.descriptor.name == "mdnet"
+        return wants_net and self.descriptor_net is not None and not isinstance(self.classifier, MDNetClassifier)
+
+    def _analyse_images(self, image: np.ndarray, t_ns: int) -> tuple[ImageAnalysis | None, ImageAnalysis | None]:
+        """`_analyse` without the stage clock: the verdict thread's pass."""
+        return self._analyse(t_ns, image, {})
 
     def _classified_frame(
         self, t_ns: int, image: np.ndarray, need_detect: bool, stats: FrameStats, times_ms: dict[str, float]
@@ -303,47 +368,150 @@ class Frontend:
             with timed(times_ms, "detect"):
                 self._detect(image, analysis, desc_analysis, stats)
 
-    def _recheck_tracks(
-        self, image: np.ndarray, analysis: ImageAnalysis | None, desc_analysis: ImageAnalysis | None, stats: FrameStats
+    def _submit_classified_frame(
+        self, t_ns: int, image: np.ndarray, need_detect: bool, stats: FrameStats, times_ms: dict[str, float]
     ) -> None:
-        """Smooth the class probabilities of live tracks, re-apply the filter, verify descriptors."""
+        """`_classified_frame` with the verdict in flight: the pass starts in the verdict thread, the new corners
+        become pending tracks, and frame `frame_index + d` applies the rest (`_apply_verdict`)."""
+        assert self.verdicts is not None
+        stats.classified = True
+        self.last_classified = self.frame_index
+        checked = ~self.tracks.pending
+        new_uv = np.zeros((0, 2), np.float32)
+        if need_detect:
+            self.last_detected = self.frame_index
+            with timed(times_ms, "detect"):
+                new_uv = self._new_corners(image)
+        new_ids = np.arange(self.next_id, self.next_id + len(new_uv), dtype=np.int64)
+        self.next_id += len(new_uv)
+        latency = self.config.inference.verdict_latency_frames
+        self.verdicts.submit(
+            self.frame_index + latency,
+            t_ns,
+            image,
+            (self.tracks.ids[checked], self.tracks.uv[checked]),
+            (new_ids, new_uv),
+        )
+        n = len(new_uv)
+        pending = _Tracks(new_ids, new_uv.copy(), age=np.zeros(n, np.int64), pending=np.ones(n, bool))
+        pending.probs = np.full((n, 3), np.nan)  # a class arrives with the verdict
+        if self.descriptor is not None:
+            size = 0 if self.tracks.desc is None else self.tracks.desc.shape[1]
+            dtype = np.float32 if self.tracks.desc is None else self.tracks.desc.dtype
+            pending.desc, pending.desc_valid = np.zeros((n, size), dtype), np.zeros(n, bool)
+        self.tracks.append(pending)
+
+    def _apply_verdict(
+        self,
+        job: PendingClassification,
+        analysis: ImageAnalysis | None,
+        desc_analysis: ImageAnalysis | None,
+        stats: FrameStats,
+    ) -> None:
+        """The verdict of a pass in flight: re-check the tracks it saw that still live, then admit or drop its
+        pending corners, each at its pixels in the classified frame."""
+        stats.classified_t_ns = job.t_ns
+        if analysis is not None and self.keep_class_maps:
+            stats.class_map = analysis.class_map()
+        index = {int(t): i for i, t in enumerate(self.tracks.ids)}
+        alive = np.array([int(t) in index for t in job.checked_ids], bool)
+        rows = np.array([index[int(t)] for t in job.checked_ids[alive]], np.int64)
+        if len(rows):
+            self._recheck_tracks(job.image, analysis, desc_analysis, stats, rows, job.checked_uv[alive])
+        cfg, uv = self.config, job.new_uv
+        stats.detected, stats.detected_uv = len(uv), uv
+        keep = np.ones(len(uv), bool)
+        probs = None
+        if analysis is not None:
+            probs = analysis.class_probs_at(uv)
+            keep, counts = apply_motion_filter(probs, cfg.filter.motion_filter, self.drop_rule)
+            stats.filter.add(counts)
+            stats.detected_class = predicted_class(probs)
+        else:
+            stats.detected_class = np.full(len(uv), -1, np.int64)
+        live = np.isin(job.new_ids, self.tracks.ids)
+        admitted = keep & live
+        stats.detected_kept = admitted
+        rows = np.flatnonzero(np.isin(self.tracks.ids, job.new_ids[admitted]))  # ids grow: the job's order
+        if probs is not None and self.tracks.probs is not None:
+            self.tracks.probs[rows] = probs[admitted]
+        if self.descriptor is not None and len(rows):
+            assert self.tracks.desc is not None and self.tracks.desc_valid is not None
+            desc, valid = self.descriptor.compute(job.image, uv[admitted], desc_analysis)
+            if self.tracks.desc.shape[1] != desc.shape[1]:  # the run's first descriptors: no row holds one yet
+                self.tracks.desc = np.zeros((len(self.tracks), desc.shape[1]), desc.dtype)
+            self.tracks.desc[rows], self.tracks.desc_valid[rows] = desc, valid
+        self.tracks.pending[rows] = False
+        self.tracks.select(~np.isin(self.tracks.ids, job.new_ids[~admitted]))
+        for tid in job.new_ids[admitted].tolist():  # what they saw while waiting goes to the backend now
+            self._backfill += [(self.frame_index - k, tid, p) for k, p in self._pending_seen.get(tid, [])]
+        for tid in job.new_ids.tolist():
+            self._pending_seen.pop(tid, None)
+        stats.new_kept = int(admitted.sum())
+        stats.kept_ids, stats.kept_uv = job.new_ids[admitted], uv[admitted]
+
+    def _recheck_tracks(
+        self,
+        image: np.ndarray,
+        analysis: ImageAnalysis | None,
+        desc_analysis: ImageAnalysis | None,
+        stats: FrameStats,
+        rows: np.ndarray | None = None,
+        uv: np.ndarray | None = None,
+    ) -> None:
+        """Smooth the class probabilities of live tracks, re-apply the filter, verify descriptors: of every track,
+        or of the tracks at indices `rows`, looked at pixels `uv` of `image` (a verdict in flight: where they were
+        in the classified frame)."""
         cfg = self.config
+        rows = np.arange(len(self.tracks)) if rows is None else rows
+        uv = self.tracks.uv[rows] if uv is None else uv
+        drop = np.zeros(len(self.tracks), bool)
         if analysis is not None and self.tracks.probs is not None:
             a = cfg.classification.prob_smoothing
-            self.tracks.probs = (1 - a) * self.tracks.probs + a * analysis.class_probs_at(self.tracks.uv)
-            keep, counts = apply_motion_filter(self.tracks.probs, cfg.filter.motion_filter, self.drop_rule)
+            probs = (1 - a) * self.tracks.probs[rows] + a * analysis.class_probs_at(uv)
+            self.tracks.probs[rows] = probs
+            keep, counts = apply_motion_filter(probs, cfg.filter.motion_filter, self.drop_rule)
             stats.filter.add(counts)
-            self.tracks.select(keep)
-        if self.descriptor is None or not len(self.tracks):
-            return
-        # every track got a descriptor row when it was detected (_detect) while a descriptor is set
-        assert self.tracks.desc is not None and self.tracks.desc_valid is not None
-        desc, valid = self.descriptor.compute(image, self.tracks.uv, desc_analysis)
-        both = valid & self.tracks.desc_valid
-        verify = cfg.verification
-        bound = (
-            self.descriptor.max_distance if verify.descriptor_max_distance is None else verify.descriptor_max_distance
-        )
-        bad = both & (self.descriptor.distance(desc, self.tracks.desc) > bound)
-        stats.desc_rejected = int(bad.sum())
-        # the first valid descriptor stays the reference unless told to follow the track
-        keep_old = self.tracks.desc_valid if verify.verify_reference == "first" else ~valid
-        self.tracks.desc = np.where(keep_old[:, None], self.tracks.desc, desc)
-        self.tracks.desc_valid = valid | self.tracks.desc_valid
-        self.tracks.select(~bad)
+            drop[rows[~keep]] = True
+            rows, uv = rows[keep], uv[keep]
+        if self.descriptor is not None and len(rows):
+            # every track got a descriptor row when it was detected (_detect) while a descriptor is set
+            assert self.tracks.desc is not None and self.tracks.desc_valid is not None
+            desc, valid = self.descriptor.compute(image, uv, desc_analysis)
+            old, old_valid = self.tracks.desc[rows], self.tracks.desc_valid[rows]
+            both = valid & old_valid
+            verify = cfg.verification
+            bound = (
+                self.descriptor.max_distance
+                if verify.descriptor_max_distance is None
+                else verify.descriptor_max_distance
+            )
+            bad = both & (self.descriptor.distance(desc, old) > bound)
+            stats.desc_rejected += int(bad.sum())
+            # the first valid descriptor stays the reference unless told to follow the track
+            keep_old = old_valid if verify.verify_reference == "first" else ~valid
+            self.tracks.desc[rows] = np.where(keep_old[:, None], old, desc)
+            self.tracks.desc_valid[rows] = valid | old_valid
+            drop[rows[bad]] = True
+        self.tracks.select(~drop)
+
+    def _new_corners(self, image: np.ndarray) -> np.ndarray:
+        """`(N, 2)` FAST corners away from live tracks, as many as `max_features` leaves room for."""
+        cfg = self.config
+        mask = np.full(image.shape, 255, np.uint8)
+        for u, v in np.rint(self.tracks.uv).astype(int):
+            cv2.circle(mask, (int(u), int(v)), cfg.detection.min_distance_px, 0, -1)
+        room = cfg.detection.max_features - self._budgeted_tracks()
+        return config_corners(image, cfg, room, mask)
 
     def _detect(
         self, image: np.ndarray, analysis: ImageAnalysis | None, desc_analysis: ImageAnalysis | None, stats: FrameStats
     ) -> None:
         """FAST corners away from live tracks, filtered by class, become new tracks."""
         cfg = self.config
-        mask = np.full(image.shape, 255, np.uint8)
-        for u, v in np.rint(self.tracks.uv).astype(int):
-            cv2.circle(mask, (int(u), int(v)), cfg.detection.min_distance_px, 0, -1)
-        room = cfg.detection.max_features - self._budgeted_tracks()
-        uv = config_corners(image, cfg, room, mask)
+        uv = self._new_corners(image)
         stats.detected = len(uv)
-        new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64))
+        new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64), pending=np.zeros(len(uv), bool))
         stats.detected_class = np.full(len(uv), -1, np.int64)
         stats.detected_kept = np.ones(len(uv), bool)
         if analysis is not None:
@@ -351,7 +519,7 @@ class Frontend:
             keep, counts = apply_motion_filter(new.probs, cfg.filter.motion_filter, self.drop_rule)
             stats.filter.add(counts)
             stats.detected_class, stats.detected_kept = predicted_class(new.probs), keep
-            new.uv, new.probs, new.age = uv[keep], new.probs[keep], new.age[keep]
+            new.uv, new.probs, new.age, new.pending = uv[keep], new.probs[keep], new.age[keep], new.pending[keep]
         if self.descriptor is not None:
             new.desc, new.desc_valid = self.descriptor.compute(image, new.uv, desc_analysis)
         new.ids = np.arange(self.next_id, self.next_id + len(new.uv), dtype=np.int64)

@@ -49,6 +49,10 @@ class FrameObservations:
     `track_ids (N,)` int, `xy (N, 2)` undistorted normalised coordinates (x/z, y/z) in the camera frame,
     `class_probs (N, 3)` P(unstable, moving, static) or None when no classifier ran. With stereo, `xy_right (N, 2)`
     is the same tracks in the right camera (cam1), NaN where not matched; None in mono.
+
+    `backfill`, when the tracks' class came some frames late (MD-Net's pass in flight), is what the newly admitted
+    tracks saw before: `(frames_back (M,), track_ids (M,), xy (M, 2))`, each observation `frames_back` frames before
+    this one (left camera).
     """
 
     t_ns: int
@@ -56,12 +60,13 @@ class FrameObservations:
     xy: np.ndarray
     class_probs: np.ndarray | None = None
     xy_right: np.ndarray | None = None
+    backfill: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def subset(self, keep: np.ndarray) -> FrameObservations:
-        """The observations of the tracks where `keep (N,)` is True."""
+        """The observations of the tracks where `keep (N,)` is True (the backfill as it is)."""
         probs = None if self.class_probs is None else self.class_probs[keep]
         right = None if self.xy_right is None else self.xy_right[keep]
-        return FrameObservations(self.t_ns, self.track_ids[keep], self.xy[keep], probs, right)
+        return FrameObservations(self.t_ns, self.track_ids[keep], self.xy[keep], probs, right, self.backfill)
 
 
 @dataclass

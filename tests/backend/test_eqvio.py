@@ -82,3 +82,33 @@ def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
     assert se3["path_length_m"] > 5.0
     assert se3["ate"]["rmse"] < 0.10  # the issue's target for the whole file
     assert evaluate(gt, traj, align="sim3")["scale"] == pytest.approx(1.0, abs=0.05)
+
+
+def test_backfilled_observations_join_their_tracks_at_their_keyframes():
+    """A track whose class came two frames late hands its earlier observations over as `backfill`: the ones of
+    frames that became keyframes join its record there."""
+    path = bundled_eqvio_path()
+    if not path.exists():
+        pytest.skip(f"gtsam wheel has no {path}")
+    tracks = read_track_file(path)
+    est = VioEstimator(tracks.T_B_C, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE)
+    est.add_imu(tracks.imu)
+    frames = tracks.frames[:203]
+    for f in frames[:200]:
+        est.add_frame(f)
+    assert est.initialized
+    late = 10**9  # a new id observing what an existing track sees: consistent geometry
+    source = int(np.intersect1d(frames[200].track_ids, frames[202].track_ids)[0])
+    seen = [f.xy[f.track_ids == source][0] for f in frames[200:203]]
+    est.add_frame(frames[200])
+    est.add_frame(frames[201])
+    last = frames[202]
+    last.track_ids, last.xy = np.append(last.track_ids, late), np.vstack([last.xy, seen[2]])
+    last.backfill = (np.array([2, 1]), np.array([late, late]), np.array(seen[:2]))
+    keyframes = list(est.recent_keyframes)[-2:]  # what frames 200 and 201 became
+    est.add_frame(last)
+    assert any(k is not None for k in keyframes)  # ~10 Hz keyframes at 20 Hz: one of two frames is one
+    record = est.book.tracks[late]
+    for k, xy in zip(keyframes, seen[:2], strict=True):
+        if k is not None:
+            np.testing.assert_array_equal(record.obs[k], xy)

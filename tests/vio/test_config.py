@@ -230,7 +230,8 @@ def test_every_old_key_names_a_field_and_every_old_frontend_field_has_its_old_ke
             node = getattr(node, name)
         assert key in {f.name for f in dataclasses.fields(node)}, old
     moved_from_run = {"classifier", "weights", "preset", "input_scale"}
-    newer = {"runtime"}  # fields added after the frontend had sections: no file ever spelt them flat
+    # fields added after the frontend had sections: no file ever spelt them flat
+    newer = {"runtime", "verdict_latency_frames"}
     for section in dataclasses.fields(config.frontend):
         for f in dataclasses.fields(getattr(config.frontend, section.name)):
             if f.name not in moved_from_run | newer:

@@ -48,6 +48,7 @@ log = logging.getLogger(__name__)
 # frontend stage names -> the names the report uses (the issue's budget: decode, MD-Net, FAST, tracking, RANSAC)
 _STAGE_NAMES = {
     "classify": "mdnet",
+    "classify_wait": "mdnet_wait",  # with verdicts in flight: how long the frame waited for a pass
     "describe": "mdnet_descriptors",
     "detect": "fast",
     "klt": "tracking",
@@ -209,9 +210,10 @@ class _Loop:
             self.times.add(_STAGE_NAMES.get(name, name), ms)
         self.frame_stats.append(stats)
         self.track_lengths.add(obs.track_ids)
-        if self.kept_true_class is not None:
-            self.kept_true_class.add(frame.t_ns, stats.kept_uv)
-            self.kept_true_class.add_detected(frame.t_ns, stats.detected_uv, stats.kept_ids, stats.kept_uv)
+        if self.kept_true_class is not None:  # the new corners' pixels are the classified frame's
+            t_classified = frame.t_ns if stats.classified_t_ns is None else stats.classified_t_ns
+            self.kept_true_class.add(t_classified, stats.kept_uv)
+            self.kept_true_class.add_detected(t_classified, stats.detected_uv, stats.kept_ids, stats.kept_uv)
         if self.kept_true_class is not None or self.observer is not None:
             self.submitted_pixels.append((frame.t_ns, obs.track_ids, self.frontend.track_uv))
         warning = self.filter_watch.check(stats.filter)
@@ -270,13 +272,13 @@ class _Loop:
                 stats.detected_uv if stats.detected_uv is not None else none,
                 stats.detected_class if stats.detected_class is not None else np.zeros(0, np.int64),
                 stats.detected_kept if stats.detected_kept is not None else np.zeros(0, bool),
-                self.frontend.tracks.ids.copy(),
+                self.frontend.track_ids,
                 self.frontend.track_uv,
                 stats.n_tracks,
                 dict(stats.filter.dropped),
                 {_STAGE_NAMES.get(k, k): v for k, v in stats.times_ms.items()},
                 stats.class_map,
-                None if self.frontend.tracks.probs is None else predicted_class(self.frontend.tracks.probs),
+                None if (probs := self.frontend.track_probs) is None else predicted_class(probs),
                 imu.t_ns,
                 imu.gyro,
                 imu.accel,
@@ -456,6 +458,7 @@ def run_sequence(
         finally:
             bar.close()
             frames_ahead.close()
+            loop.frontend.close()
             try:
                 loop.finish(interrupted)
             finally:
