@@ -14,14 +14,20 @@ from mdvio.eval.trajectory_io import read_trajectory
 from tests.helpers import shared_path
 
 
-@pytest.fixture(scope="module")
-def run():
+def _eqvio_estimator():
+    """The eqvio file's tracks and an estimator with its IMU (skips when the gtsam wheel lacks the file)."""
     path = bundled_eqvio_path()
     if not path.exists():
         pytest.skip(f"gtsam wheel has no {path}")
     tracks = read_track_file(path)
     est = VioEstimator(tracks.T_B_C, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE)
     est.add_imu(tracks.imu)
+    return tracks, est
+
+
+@pytest.fixture(scope="module")
+def run():
+    tracks, est = _eqvio_estimator()
     states = [s for f in tracks.frames for s in est.add_frame(f)]
     return tracks, est, states
 
@@ -87,12 +93,7 @@ def test_eqvio_started_in_flight_is_a_moving_start_on_real_data(skip_s):
 def test_backfilled_observations_join_their_tracks_at_their_keyframes():
     """A track whose class came two frames late hands its earlier observations over as `backfill`: the ones of
     frames that became keyframes join its record there."""
-    path = bundled_eqvio_path()
-    if not path.exists():
-        pytest.skip(f"gtsam wheel has no {path}")
-    tracks = read_track_file(path)
-    est = VioEstimator(tracks.T_B_C, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE)
-    est.add_imu(tracks.imu)
+    tracks, est = _eqvio_estimator()
     frames = tracks.frames[:203]
     for f in frames[:200]:
         est.add_frame(f)
