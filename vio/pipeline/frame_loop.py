@@ -251,6 +251,9 @@ class _Loop:
         for cam_ns, held in self.held:
             held.t_ns = max(cam_ns + offset_ns, self.last_submitted_ns + 1)  # a new estimate never reorders frames
             held.xy = self.calibration.corrected_bearings(held.xy)
+            if held.backfill is not None:  # verdicts in flight: the earlier bearings of newly admitted tracks too
+                back, ids, xy = held.backfill
+                held.backfill = (back, ids, self.calibration.corrected_bearings(xy))
             self.backend.submit(held)
             self.n_submitted += 1
             self.last_submitted_ns = held.t_ns
