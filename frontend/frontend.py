@@ -19,6 +19,7 @@ too. A frame with no track to output (the first; after losing every track) waits
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -149,9 +150,9 @@ class Frontend:
         self.keep_class_maps = False  # FrameStats.class_map for a viewer; off, nothing is computed
         latency = self.config.inference.verdict_latency_frames
         self.verdicts = VerdictQueue(self._analyse_images) if latency > 0 and classifier is not None else None
-        # pending track id -> (frame index, normalised xy) of each frame it was tracked in, for the backfill
-        self._pending_seen: dict[int, list[tuple[int, np.ndarray]]] = {}
-        self._backfill: list[tuple[int, int, np.ndarray]] = []  # (frames back, track id, xy) for this frame's output
+        # (frame index, ids, normalised xy) of the pending tracks of each recent frame, for the backfill
+        self._pending_seen: deque[tuple[int, np.ndarray, np.ndarray]] = deque()
+        self._backfill: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (frames back, ids, xy): this frame's
 
     def close(self) -> None:
         """Stop the classification thread, if any (verdicts not yet due are dropped)."""
@@ -195,8 +196,7 @@ class Frontend:
         with timed(times_ms, "undistort"):
             xy = self._undistort(self.tracks.uv)
         if not shown.all():
-            for tid, p in zip(self.tracks.ids[~shown].tolist(), xy[~shown], strict=True):
-                self._pending_seen.setdefault(tid, []).append((self.frame_index, p))
+            self._pending_seen.append((self.frame_index, self.tracks.ids[~shown], xy[~shown]))
             xy = xy[shown]
         xy_right = None
         if self.stereo is not None and right_image is not None:
@@ -227,9 +227,9 @@ class Frontend:
         """The earlier observations of the tracks admitted on this frame, as `FrameObservations.backfill`."""
         if not self._backfill:
             return None
-        back, ids, xy = zip(*self._backfill, strict=True)
+        back, ids, xy = (np.concatenate(parts) for parts in zip(*self._backfill, strict=True))
         self._backfill = []
-        return np.array(back, np.int64), np.array(ids, np.int64), np.array(xy, np.float64).reshape(-1, 2)
+        return back, ids, xy
 
     @property
     def track_uv(self) -> np.ndarray:
@@ -413,26 +413,17 @@ class Frontend:
         stats.classified_t_ns = job.t_ns
         if analysis is not None and self.keep_class_maps:
             stats.class_map = analysis.class_map()
-        index = {int(t): i for i, t in enumerate(self.tracks.ids)}
-        alive = np.array([int(t) in index for t in job.checked_ids], bool)
-        rows = np.array([index[int(t)] for t in job.checked_ids[alive]], np.int64)
+        # track ids grow along the rows (new tracks are appended), so rows found by id come in the job's order
+        alive = np.isin(job.checked_ids, self.tracks.ids)
+        rows = np.flatnonzero(np.isin(self.tracks.ids, job.checked_ids[alive]))
         if len(rows):
             self._recheck_tracks(job.image, analysis, desc_analysis, stats, rows, job.checked_uv[alive])
-        cfg, uv = self.config, job.new_uv
-        stats.detected, stats.detected_uv = len(uv), uv
-        keep = np.ones(len(uv), bool)
-        probs = None
-        if analysis is not None:
-            probs = analysis.class_probs_at(uv)
-            keep, counts = apply_motion_filter(probs, cfg.filter.motion_filter, self.drop_rule)
-            stats.filter.add(counts)
-            stats.detected_class = predicted_class(probs)
-        else:
-            stats.detected_class = np.full(len(uv), -1, np.int64)
+        uv = job.new_uv
+        probs, keep = self._judge_new(uv, analysis, stats)
         live = np.isin(job.new_ids, self.tracks.ids)
         admitted = keep & live
         stats.detected_kept = admitted
-        rows = np.flatnonzero(np.isin(self.tracks.ids, job.new_ids[admitted]))  # ids grow: the job's order
+        rows = np.flatnonzero(np.isin(self.tracks.ids, job.new_ids[admitted]))
         if probs is not None and self.tracks.probs is not None:
             self.tracks.probs[rows] = probs[admitted]
         if self.descriptor is not None and len(rows):
@@ -443,10 +434,13 @@ class Frontend:
             self.tracks.desc[rows], self.tracks.desc_valid[rows] = desc, valid
         self.tracks.pending[rows] = False
         self.tracks.select(~np.isin(self.tracks.ids, job.new_ids[~admitted]))
-        for tid in job.new_ids[admitted].tolist():  # what they saw while waiting goes to the backend now
-            self._backfill += [(self.frame_index - k, tid, p) for k, p in self._pending_seen.get(tid, [])]
-        for tid in job.new_ids.tolist():
-            self._pending_seen.pop(tid, None)
+        for k, ids, xy in self._pending_seen:  # what they saw while waiting goes to the backend now
+            seen = np.isin(ids, job.new_ids[admitted])
+            if seen.any():
+                self._backfill.append((np.full(int(seen.sum()), self.frame_index - k, np.int64), ids[seen], xy[seen]))
+        classified = self.frame_index - self.config.inference.verdict_latency_frames
+        while self._pending_seen and self._pending_seen[0][0] <= classified:  # later jobs' corners came later
+            self._pending_seen.popleft()
         stats.new_kept = int(admitted.sum())
         stats.kept_ids, stats.kept_uv = job.new_ids[admitted], uv[admitted]
 
@@ -508,18 +502,11 @@ class Frontend:
         self, image: np.ndarray, analysis: ImageAnalysis | None, desc_analysis: ImageAnalysis | None, stats: FrameStats
     ) -> None:
         """FAST corners away from live tracks, filtered by class, become new tracks."""
-        cfg = self.config
         uv = self._new_corners(image)
-        stats.detected = len(uv)
         new = _Tracks(uv=uv, age=np.zeros(len(uv), np.int64), pending=np.zeros(len(uv), bool))
-        stats.detected_class = np.full(len(uv), -1, np.int64)
-        stats.detected_kept = np.ones(len(uv), bool)
-        if analysis is not None:
-            new.probs = analysis.class_probs_at(uv)
-            keep, counts = apply_motion_filter(new.probs, cfg.filter.motion_filter, self.drop_rule)
-            stats.filter.add(counts)
-            stats.detected_class, stats.detected_kept = predicted_class(new.probs), keep
-            new.uv, new.probs, new.age, new.pending = uv[keep], new.probs[keep], new.age[keep], new.pending[keep]
+        probs, keep = self._judge_new(uv, analysis, stats)
+        if probs is not None:
+            new.uv, new.probs, new.age, new.pending = uv[keep], probs[keep], new.age[keep], new.pending[keep]
         if self.descriptor is not None:
             new.desc, new.desc_valid = self.descriptor.compute(image, new.uv, desc_analysis)
         new.ids = np.arange(self.next_id, self.next_id + len(new.uv), dtype=np.int64)
@@ -527,8 +514,22 @@ class Frontend:
         stats.new_kept = len(new.uv)
         stats.kept_uv = new.uv
         stats.kept_ids = new.ids
-        stats.detected_uv = uv
         self.tracks.append(new)
+
+    def _judge_new(
+        self, uv: np.ndarray, analysis: ImageAnalysis | None, stats: FrameStats
+    ) -> tuple[np.ndarray | None, np.ndarray]:
+        """New corners `uv (N, 2)` -> their class probabilities (None without a classifier) and the motion filter's
+        keep mask (all True without one); counts them into `stats` (detected_*, filter)."""
+        stats.detected, stats.detected_uv = len(uv), uv
+        stats.detected_class, stats.detected_kept = np.full(len(uv), -1, np.int64), np.ones(len(uv), bool)
+        if analysis is None:
+            return None, stats.detected_kept
+        probs = analysis.class_probs_at(uv)
+        keep, counts = apply_motion_filter(probs, self.config.filter.motion_filter, self.drop_rule)
+        stats.filter.add(counts)
+        stats.detected_class, stats.detected_kept = predicted_class(probs), keep
+        return probs, keep
 
 
 def make_classifier(

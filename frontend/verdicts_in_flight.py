@@ -68,11 +68,6 @@ class VerdictQueue:
             ready.append((job, analyses, 1e3 * (time.perf_counter() - tic)))
         return ready
 
-    @property
-    def pending_ids(self) -> set[int]:
-        """Ids of every corner still waiting for its verdict."""
-        return {int(i) for job in self._jobs for i in job.new_ids}
-
     def close(self) -> None:
         """Drop the jobs not yet due and stop the thread (a pass under way finishes first)."""
         for job in self._jobs:
