@@ -83,9 +83,21 @@ def _tangent_basis(g: np.ndarray) -> np.ndarray:
     return np.stack([b1, np.cross(a, b1)], axis=1)  # (3, 2)
 
 
+@dataclass
+class Alignment:
+    """The linear alignment's scale, gravity and velocities, and how well its window determines the scale."""
+
+    scale: float
+    g_C0: np.ndarray  # (3,), |g| fixed
+    v_C0: np.ndarray  # (n, 3), one per frame
+    # the scale's standard deviation over the scale, from the final solve's residuals (noise and structure errors
+    # alike raise it): a window whose motion barely excites the IMU trades scale against tilt
+    scale_rel_sigma: float
+
+
 def solve_scale_gravity_velocity(
     c: list[np.ndarray], R: list[np.ndarray], deltas: list[_Delta], t_B_C: np.ndarray, gravity: float
-) -> tuple[float, np.ndarray, np.ndarray]:
+) -> Alignment:
     """Linear alignment in the first camera's frame, every frame tied to the first.
 
     Unknowns: the first velocity `v_0` (frame C0), gravity `g` (C0), scale `s`. For each frame i, with `T_i`,
@@ -95,11 +107,12 @@ def solve_scale_gravity_velocity(
     VINS-Mono's form (every neighbour pair, a free velocity per frame) takes the scale from the second
     differences of the centres, which 1 px noise swamps over 0.1 s, so its scale comes out far too small
     (`tests/backend/test_initialization.py` checks this one's). Gravity is then refined with |g| fixed.
-    Returns `(s, g_C0 (3,), v_C0 (n, 3))`.
     """
     total = from_first(deltas)
 
-    def solve(g_fixed: np.ndarray | None, basis: np.ndarray | None) -> np.ndarray:
+    def solve(g_fixed: np.ndarray | None, basis: np.ndarray | None) -> tuple[np.ndarray, float]:
+        """The least-squares unknowns `(v_0, g or its tangent step, s)`, and the scale's variance from the
+        residuals."""
         ng = 3 if g_fixed is None else 2
         A = np.zeros((3 * len(total), 3 + ng + 1))
         b = np.zeros(3 * len(total))
@@ -114,19 +127,23 @@ def solve_scale_gravity_velocity(
                 assert basis is not None, "a fixed gravity comes with its tangent basis"
                 A[r : r + 3, 3:5] = G @ basis
                 b[r : r + 3] -= G @ g_fixed
-        return np.linalg.lstsq(A, b, rcond=None)[0]
+        x = np.linalg.lstsq(A, b, rcond=None)[0]
+        residual = A @ x - b
+        noise_var = float(residual @ residual) / max(len(b) - A.shape[1], 1)
+        return x, noise_var * float(np.linalg.pinv(A.T @ A)[-1, -1])
 
-    x = solve(None, None)
+    x, _ = solve(None, None)
     g = x[3:6]
     for _ in range(4):
         g = g / np.linalg.norm(g) * gravity
         basis = _tangent_basis(g)
-        x = solve(g, basis)
+        x, scale_var = solve(g, basis)
         g = g + basis @ x[3:5]
     g = g / np.linalg.norm(g) * gravity
     v0 = x[:3]
     v = [v0] + [v0 + d.dt * g + R[0] @ d.dv for d in total]
-    return float(x[-1]), g, np.stack(v)
+    scale = float(x[-1])
+    return Alignment(scale, g, np.stack(v), float(np.sqrt(scale_var)) / max(abs(scale), 1e-12))
 
 
 GYRO_ROTATION_FLOOR_RAD = 1e-4  # sigma floor of one interval's gyro rotation: integration, first-order bias

@@ -156,9 +156,13 @@ def moving_init(
     R_0_B = [T[:3, :3] @ R_B_C.T for T in T_C0_C]
     deltas = [preintegrate(h, bias_gyro) for h in held]
     c = [T[:3, 3] for T in T_C0_C]
-    s, g_C0, v_C0 = solve_scale_gravity_velocity(c, R_0_B, deltas, T_B_C[:3, 3], gravity)
+    aligned = solve_scale_gravity_velocity(c, R_0_B, deltas, T_B_C[:3, 3], gravity)
+    s, g_C0, v_C0 = aligned.scale, aligned.g_C0, aligned.v_C0
     if not np.isfinite(s) or s <= 0 or np.linalg.norm(bias_gyro) > cfg.health.max_bias_gyro:
         log.info("moving init rejected: scale %.3g, gyro bias %s", s, bias_gyro)
+        return None
+    if not aligned.scale_rel_sigma <= start.init_max_scale_rel_sigma:
+        log.info("moving init rejected: scale uncertain (sigma %.3g of it)", aligned.scale_rel_sigma)
         return None
     # World frame: gravity along -z, so world +z is along -g.
     R_W_C0 = gravity_aligned_rotation(-g_C0)
@@ -221,14 +225,16 @@ class Initializer:
         log.warning(
             "no start yet after %d moving-start tries: the first frame of the %.1f s window shares at most %d "
             "tracks with a later one (%d needed, with %.0f px parallax), or the window leaves the gyro bias "
-            "uncertain (sigma above %.3g rad/s; rotate more); move with more translation and rotation, or tune "
-            "init_window_s / init_min_parallax_px / init_max_bias_gyro_sigma",
+            "uncertain (sigma above %.3g rad/s; rotate more) or the scale (sigma above %.3g of it; accelerate "
+            "more); move with more translation and rotation, or tune init_window_s / init_min_parallax_px / "
+            "init_max_bias_gyro_sigma / init_max_scale_rel_sigma",
             self.attempts,
             self.cfg.moving_start.init_window_s,
             shared,
             MIN_SHARED_TRACKS,
             self.cfg.moving_start.init_min_parallax_px,
             self.cfg.moving_start.init_max_bias_gyro_sigma,
+            self.cfg.moving_start.init_max_scale_rel_sigma,
         )
 
     def _subsample(self) -> list[FrameObservations]:

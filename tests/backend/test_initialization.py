@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from mdvio.backend.estimator import NOMINAL_FOCAL_PX
 from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_error
+from mdvio.backend.init_alignment import held_samples, preintegrate, solve_scale_gravity_velocity
 from mdvio.backend.init_structure import up_to_scale_structure
 from mdvio.backend.initialization import Initializer, InitResult
 from mdvio.calib.euroc_defaults import EUROC_IMU_NOISE, EUROC_T_B_C0
@@ -53,10 +56,11 @@ def _scale_ratio(result: InitResult, traj: Trajectory) -> float:
     return float(np.linalg.norm(est) / np.linalg.norm(traj.T_W_B(t[-1])[:3, 3] - traj.T_W_B(t[0])[:3, 3]))
 
 
-@pytest.mark.parametrize("seed", [2, 3, 4])
+@pytest.mark.parametrize("seed", [3, 4, 6])
 def test_a_moving_start_finds_scale_gyro_bias_and_gravity(seed):
     # Everything from the first 1.5 s (the alignment window), in one attempt: metric scale and speed within 6 %,
     # gyro bias within twice its prior, gravity within 1.5 deg, loose enough for the spread over these seeds.
+    # (Seed 2's first windows leave the scale too uncertain to start from: it starts at 1.6 s.)
     traj, sim, frames = _walk(seed)
     result, init = _start(sim, frames)
     assert result is not None and result.mode == "moving" and init.attempts == 1
@@ -85,6 +89,59 @@ def test_a_moving_start_finds_a_real_sized_gyro_bias(seed):
     i = int(np.searchsorted(sim.imu.t_ns, result.frames[-1].t_ns))
     assert np.abs(result.bias_gyro - sim.bias_gyro[i]).max() < 0.006
     assert _scale_ratio(result, traj) == pytest.approx(1.0, abs=0.06)
+
+
+def _start_with(sim, frames, max_scale_rel_sigma: float) -> tuple[InitResult, Initializer]:
+    moving_start = dataclasses.replace(SYNTHETIC_CONFIG.moving_start, init_max_scale_rel_sigma=max_scale_rel_sigma)
+    cfg = dataclasses.replace(SYNTHETIC_CONFIG, moving_start=moving_start)
+    init = Initializer(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE.gravity, cfg, (GYRO_SIGMA, ACCEL_SIGMA))
+    result = next((r for r in (init.add_frame(f, sim.imu) for f in frames) if r is not None), None)
+    assert result is not None, "no start within the walk"
+    return result, init
+
+
+@pytest.mark.parametrize("seed", [5, 15, 23, 27])
+def test_a_window_that_leaves_the_scale_uncertain_waits(seed):
+    # Of the 30 walks in docs/results.md ("Moving starts"), those whose first accepted window, without the scale
+    # test, started at 0.29-0.53 of the scale and up to 5.9 deg tilted; with it they wait 0.1-0.8 s for a window
+    # that pins the scale.
+    traj, sim, frames = _walk(seed)
+    ungated, _ = _start_with(sim, frames, max_scale_rel_sigma=np.inf)
+    assert _scale_ratio(ungated, traj) < 0.6
+    result, _ = _start_with(sim, frames, SYNTHETIC_CONFIG.moving_start.init_max_scale_rel_sigma)
+    assert result.frames[-1].t_ns > ungated.frames[-1].t_ns
+    assert 0.75 < _scale_ratio(result, traj) < 1.33
+    t_last = result.frames[-1].t_ns * 1e-9
+    assert _up_angle_deg(result.T_W_B[-1], traj.T_W_B(t_last)) < 2.5
+
+
+def _alignment_inputs(traj: Trajectory, sim, t_s: np.ndarray, scale: float):
+    """The linear alignment's inputs at frame times `t_s`, from the truth: camera centres in the first camera's
+    frame divided by `scale`, rotations `R_C0_Bi`, and the IMU preintegrated at the true gyro bias."""
+    T_W_C = [traj.T_W_B(t) @ EUROC_T_B_C0 for t in t_s]
+    T_C0_W = np.linalg.inv(T_W_C[0])
+    c = [(T_C0_W @ T)[:3, 3] / scale for T in T_W_C]
+    R = [T_C0_W[:3, :3] @ traj.T_W_B(t)[:3, :3] for t in t_s]
+    t_ns = (t_s * 1e9).astype(np.int64) + sim.imu.t_ns[0]
+    i = int(np.searchsorted(sim.imu.t_ns, t_ns[0]))
+    deltas = [preintegrate(held_samples(sim.imu, t_ns[k], t_ns[k + 1]), sim.bias_gyro[i]) for k in range(len(t_s) - 1)]
+    return c, R, deltas
+
+
+def test_the_alignment_says_how_well_its_window_pins_the_scale():
+    # Exact centres give the scale and a small uncertainty; centres off by 3 % of the window's path (what a poor
+    # up-to-scale structure gives) make it uncertain beyond what a start accepts, so such a window waits.
+    traj, sim, _ = _walk(3)  # seed 2's accelerometer bias (0.16 m/s^2, which the alignment ignores) costs 27 %
+    t_s = np.arange(0.0, 1.5001, 0.1)
+    c, R, deltas = _alignment_inputs(traj, sim, t_s, scale=3.0)
+    exact = solve_scale_gravity_velocity(c, R, deltas, EUROC_T_B_C0[:3, 3], EUROC_IMU_NOISE.gravity)
+    assert exact.scale == pytest.approx(3.0, rel=0.03)
+    assert exact.scale_rel_sigma < 0.02
+    path = sum(np.linalg.norm(b - a) for a, b in zip(c[:-1], c[1:], strict=True))
+    rng = np.random.default_rng(0)
+    noisy = [c[0]] + [ci + rng.normal(0.0, 0.03 * path, 3) for ci in c[1:]]
+    poor = solve_scale_gravity_velocity(noisy, R, deltas, EUROC_T_B_C0[:3, 3], EUROC_IMU_NOISE.gravity)
+    assert poor.scale_rel_sigma > SYNTHETIC_CONFIG.moving_start.init_max_scale_rel_sigma
 
 
 def test_the_structure_spans_frames_the_window_ends_do_not_share():
