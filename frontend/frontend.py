@@ -67,6 +67,8 @@ class FrameStats:
     # with verdicts in flight, the frame the detected_* and kept_* pixels (and class_map) belong to: the classified
     # frame, d frames before this one, where its verdict arrived; None: this frame
     classified_t_ns: int | None = None
+    # ... and where those corners are on this frame's image (NaN: lost while waiting), for a viewer to draw them
+    detected_uv_now: np.ndarray | None = None
     filter: FilterCounts = field(default_factory=FilterCounts)  # new corners and re-checked tracks
     desc_rejected: int = 0  # tracks dropped by descriptor verification
     n_tracks: int = 0  # tracks output for this frame
@@ -433,6 +435,8 @@ class Frontend:
                 self.tracks.desc = np.zeros((len(self.tracks), desc.shape[1]), desc.dtype)
             self.tracks.desc[rows], self.tracks.desc_valid[rows] = desc, valid
         self.tracks.pending[rows] = False
+        stats.detected_uv_now = np.full((len(uv), 2), np.nan, np.float32)
+        stats.detected_uv_now[live] = self.tracks.uv[np.isin(self.tracks.ids, job.new_ids)]
         self.tracks.select(~np.isin(self.tracks.ids, job.new_ids[~admitted]))
         for k, ids, xy in self._pending_seen:  # what they saw while waiting goes to the backend now
             seen = np.isin(ids, job.new_ids[admitted])

@@ -73,6 +73,8 @@ def test_verdicts_are_the_classifiers_and_nothing_unjudged_is_output(synthetic_d
             atol=1e-6,
         )
         judged.update({int(t): i for t in s.kept_ids})
+        # a viewer draws them where they are on this frame: the kept ones at their tracks' pixels
+        np.testing.assert_array_equal(s.detected_uv_now[kept_rows], [pixels[i][int(t)] for t in s.kept_ids])
         # what the admitted corners saw while waiting goes to the backend with this frame: frames k .. k+d-1
         back, ids, xy = observations[i].backfill
         assert set(ids.tolist()) <= set(s.kept_ids.tolist()) and set(back.tolist()) <= set(range(1, LATENCY + 1))

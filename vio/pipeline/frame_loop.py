@@ -267,14 +267,20 @@ class _Loop:
         imu = self.seq.imu.between(self.prev_t_ns if self.prev_t_ns is not None else t_ns, t_ns)
         if index == 0:
             self.first_t_ns = t_ns
+        uv = stats.detected_uv if stats.detected_uv is not None else none
+        cls = stats.detected_class if stats.detected_class is not None else np.zeros(0, np.int64)
+        kept = stats.detected_kept if stats.detected_kept is not None else np.zeros(0, bool)
+        if stats.detected_uv_now is not None:  # a verdict in flight: its corners where they are now, if still there
+            shown = np.isfinite(stats.detected_uv_now).all(axis=1)
+            uv, cls, kept = stats.detected_uv_now[shown], cls[shown], kept[shown]
         self.view.put(
             FrameView(
                 index,
                 t_cam_ns,
                 image,
-                stats.detected_uv if stats.detected_uv is not None else none,
-                stats.detected_class if stats.detected_class is not None else np.zeros(0, np.int64),
-                stats.detected_kept if stats.detected_kept is not None else np.zeros(0, bool),
+                uv,
+                cls,
+                kept,
                 self.frontend.track_ids,
                 self.frontend.track_uv,
                 stats.n_tracks,
