@@ -90,8 +90,8 @@ class Alignment:
     scale: float
     g_C0: np.ndarray  # (3,), |g| fixed
     v_C0: np.ndarray  # (n, 3), one per frame
-    # the scale's standard deviation over the scale, from the final solve's residuals (noise and structure errors
-    # alike raise it): a window whose motion barely excites the IMU trades scale against tilt
+    # the scale's standard deviation relative to the scale, from the final solve's residuals (noise and structure
+    # errors alike raise it): a window whose motion barely excites the IMU trades scale against tilt
     scale_rel_sigma: float
 
 
