@@ -179,10 +179,13 @@ class MovingStartConfig(Tunables):
     init_max_bias_gyro_sigma: float = tunable(
         0.004, "a start whose window leaves the gyro bias less certain than this waits", unit="rad/s", gt=0
     )
-    # the streets' good starts: 0.004-0.055; one that began 3-5 deg tilted at 0.75 of the scale and strayed 1.8 m:
-    # 0.12 (docs/results.md, "Moving starts")
+    # off: at 0.08 it kept a street's start from straying 1.8 m, but it also waited out an unstated camera-IMU time
+    # offset (whose alignments are all inconsistent) until too late for the consistency watch to say so, and
+    # passed over a good start with the filter off (docs/results.md, "Moving starts")
     init_max_scale_rel_sigma: float = tunable(
-        0.08, "... and one whose alignment leaves the scale less certain than this share of it; .inf: no test",
+        float("inf"),
+        "... and one whose alignment leaves the scale less certain than this share of it (0.08 in docs/results.md); "
+        ".inf: no test",
         gt=0, inf_ok=True,
     )  # fmt: skip
 

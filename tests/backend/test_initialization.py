@@ -56,11 +56,10 @@ def _scale_ratio(result: InitResult, traj: Trajectory) -> float:
     return float(np.linalg.norm(est) / np.linalg.norm(traj.T_W_B(t[-1])[:3, 3] - traj.T_W_B(t[0])[:3, 3]))
 
 
-@pytest.mark.parametrize("seed", [3, 4, 6])
+@pytest.mark.parametrize("seed", [2, 3, 4])
 def test_a_moving_start_finds_scale_gyro_bias_and_gravity(seed):
     # Everything from the first 1.5 s (the alignment window), in one attempt: metric scale and speed within 6 %,
     # gyro bias within twice its prior, gravity within 1.5 deg, loose enough for the spread over these seeds.
-    # (Seed 2's first windows leave the scale too uncertain to start from: it starts at 1.6 s.)
     traj, sim, frames = _walk(seed)
     result, init = _start(sim, frames)
     assert result is not None and result.mode == "moving" and init.attempts == 1
@@ -100,15 +99,18 @@ def _start_with(sim, frames, max_scale_rel_sigma: float) -> tuple[InitResult, In
     return result, init
 
 
+SCALE_TEST = 0.08  # `init_max_scale_rel_sigma` as measured in docs/results.md ("Moving starts"); off by default
+
+
 @pytest.mark.parametrize("seed", [5, 15, 23, 27])
 def test_a_window_that_leaves_the_scale_uncertain_waits(seed):
     # Of the 30 walks in docs/results.md ("Moving starts"), those whose first accepted window, without the scale
-    # test, started at 0.29-0.53 of the scale and up to 5.9 deg tilted; with it they wait 0.1-0.8 s for a window
-    # that pins the scale.
+    # test (the default), started at 0.29-0.53 of the scale and up to 5.9 deg tilted; with it they wait 0.1-0.8 s
+    # for a window that pins the scale.
     traj, sim, frames = _walk(seed)
-    ungated, _ = _start_with(sim, frames, max_scale_rel_sigma=np.inf)
+    ungated, _ = _start_with(sim, frames, SYNTHETIC_CONFIG.moving_start.init_max_scale_rel_sigma)
     assert _scale_ratio(ungated, traj) < 0.6
-    result, _ = _start_with(sim, frames, SYNTHETIC_CONFIG.moving_start.init_max_scale_rel_sigma)
+    result, _ = _start_with(sim, frames, SCALE_TEST)
     assert result.frames[-1].t_ns > ungated.frames[-1].t_ns
     assert 0.75 < _scale_ratio(result, traj) < 1.33
     t_last = result.frames[-1].t_ns * 1e-9
@@ -141,7 +143,7 @@ def test_the_alignment_says_how_well_its_window_pins_the_scale():
     rng = np.random.default_rng(0)
     noisy = [c[0]] + [ci + rng.normal(0.0, 0.03 * path, 3) for ci in c[1:]]
     poor = solve_scale_gravity_velocity(noisy, R, deltas, EUROC_T_B_C0[:3, 3], EUROC_IMU_NOISE.gravity)
-    assert poor.scale_rel_sigma > SYNTHETIC_CONFIG.moving_start.init_max_scale_rel_sigma
+    assert poor.scale_rel_sigma > SCALE_TEST
 
 
 def test_the_structure_spans_frames_the_window_ends_do_not_share():
