@@ -16,6 +16,7 @@ end. Having heard those later tracks, they are the more accurate ones; `bench/be
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import deque
 
@@ -42,7 +43,12 @@ from mdvio.calib.imu_noise import ImuNoise
 from mdvio.stream_limits import IMU_SPLIT_GAP_S
 from mdvio.types import FrameObservations, ImuBatch, StateEstimate
 
+log = logging.getLogger(__name__)
+
 BACKFILL_FRAMES = 16  # how far back a backfill may reach, frames (MD-Net's verdicts come a few frames late)
+# a moving start's scale sigma above this is said: the streets' good starts had 0.004-0.055, one that strayed
+# 1.8 m 0.12 (docs/results.md, "Moving starts")
+UNCERTAIN_START_SCALE = 0.08
 
 # The focal length (px) for callers with no camera calibration to take it from: the simulated scenarios and tests
 # (they have always converted the pixel tunables with it, whatever their simulated camera's) and track files without
@@ -228,6 +234,7 @@ class VioEstimator:
             init_mode=stats.init_mode,
             init_t_s=None if stats.init_t_s is None else round(stats.init_t_s, 4),
             init_attempts_moving=self.initializer.attempts,
+            init_scale_rel_sigma=None if (v := stats.init_scale_rel_sigma) is None else round(v, 4),
             zero_velocity_keyframes=self.stillness.n_zero_velocity,
             outlier_observations=self.book.n_outliers,
             smoothed_keyframes=self.output.n_smoothed,
@@ -325,8 +332,15 @@ class VioEstimator:
             detail = f"start: {type(err).__name__}: {' '.join(str(err).split())[:100]}"
             self._reinitialize(init.frames[-1], detail, kind="solver")
             return []
-        self.stats.record_start(init.mode, self._rel_s(init.frames[-1].t_ns))
-        self.consistency.restart(self._rel_s(init.frames[-1].t_ns))
+        t_start_s = self._rel_s(init.frames[-1].t_ns)
+        self.stats.record_start(init.mode, t_start_s, init.scale_rel_sigma)
+        if init.scale_rel_sigma is not None and init.scale_rel_sigma > UNCERTAIN_START_SCALE:
+            log.warning(
+                "t=%.2f s: started moving on an uncertain scale (sigma %.0f %% of it): the first seconds may be off "
+                "by metres until the window corrects them (a still start, or more acceleration, avoids it)",
+                t_start_s, 100 * init.scale_rel_sigma,
+            )  # fmt: skip
+        self.consistency.restart(t_start_s)
         if not static:
             self._refine_start(range(first_kf, self.kf + 1), init.frames[-1].t_ns)
         self.last_kf_obs = init.frames[-1]

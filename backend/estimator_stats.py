@@ -15,16 +15,18 @@ class EstimatorStats:
     def __init__(self) -> None:
         self.init_mode: str | None = None  # "static" or "moving", None before the first start
         self.init_t_s: float | None = None  # sequence time of the first start, s
+        self.init_scale_rel_sigma: float | None = None  # a moving first start's scale uncertainty (a share)
         self.timings_ms: list[float] = []
         self.window_sizes: list[int] = []
         self.factor_counts: list[int] = []
         self.no_parallax_s = 0.0
         self.frames_without_vision = 0
 
-    def record_start(self, mode: str, t_s: float) -> None:
-        """A start was made in `mode` at sequence time `t_s`; only the first is kept."""
+    def record_start(self, mode: str, t_s: float, scale_rel_sigma: float | None = None) -> None:
+        """A start was made in `mode` at sequence time `t_s` (a moving one with that scale uncertainty); only the
+        first is kept."""
         if self.init_mode is None:
-            self.init_mode, self.init_t_s = mode, t_s
+            self.init_mode, self.init_t_s, self.init_scale_rel_sigma = mode, t_s, scale_rel_sigma
 
     def record_keyframe(self, ms: float, window_size: int, n_factors: int) -> None:
         """One keyframe update took `ms`, over `window_size` keyframes with `n_factors` smart factors."""

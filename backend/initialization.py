@@ -38,6 +38,7 @@ class InitResult:
     v_W: list[np.ndarray]
     bias_gyro: np.ndarray
     bias_accel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    scale_rel_sigma: float | None = None  # a moving start's: how well its window pinned the scale
 
 
 def _yaw(R: np.ndarray) -> float:
@@ -174,7 +175,7 @@ def moving_init(
         T_W_B.append(T_wb)
         v_W.append(R_W_C0 @ v)
     log.info("moving init: scale %.3f over %d frames", s, len(frames))
-    return InitResult("moving", list(frames), T_W_B, v_W, bias_gyro)
+    return InitResult("moving", list(frames), T_W_B, v_W, bias_gyro, scale_rel_sigma=aligned.scale_rel_sigma)
 
 
 WARN_EVERY_ATTEMPTS = 100  # a moving start still failing after this many tries (5 s at 20 Hz) is said, and again

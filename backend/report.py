@@ -66,6 +66,10 @@ class BackendReport:
     process_cpu_s: float | None = field(
         default=None, metadata=doc("CPU time of the backend's own process, s; null: it ran in the pipeline's process")
     )
+    init_scale_rel_sigma: float | None = field(
+        default=None,
+        metadata=doc("a moving start's scale uncertainty, a share of the scale (above 0.08: its first poses suspect)"),
+    )
 
 
 @dataclass

@@ -117,6 +117,25 @@ def test_a_window_that_leaves_the_scale_uncertain_waits(seed):
     assert _up_angle_deg(result.T_W_B[-1], traj.T_W_B(t_last)) < 2.5
 
 
+@pytest.mark.parametrize(("seed", "uncertain"), [(3, False), (15, True)])
+def test_a_start_on_an_uncertain_scale_is_said(seed, uncertain, caplog):
+    # Seed 15's first window gives 0.29 of the scale (above): the run says so at its start, and the report keeps
+    # the sigma; seed 3's is right and says nothing.
+    from mdvio.backend.estimator import UNCERTAIN_START_SCALE, VioEstimator
+
+    _, sim, frames = _walk(seed)
+    est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE, config=SYNTHETIC_CONFIG)
+    est.add_imu(sim.imu)
+    with caplog.at_level("WARNING", logger="mdvio.backend.estimator"):
+        for frame in frames:
+            est.add_frame(frame)
+    report = est.report()
+    assert report.init_mode == "moving" and report.init_scale_rel_sigma is not None
+    assert (report.init_scale_rel_sigma > UNCERTAIN_START_SCALE) == uncertain
+    said = [r.getMessage() for r in caplog.records if "uncertain scale" in r.getMessage()]
+    assert len(said) == int(uncertain)
+
+
 def _alignment_inputs(traj: Trajectory, sim, t_s: np.ndarray, scale: float):
     """The linear alignment's inputs at frame times `t_s`, from the truth: camera centres in the first camera's
     frame divided by `scale`, rotations `R_C0_Bi`, and the IMU preintegrated at the true gyro bias."""
