@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mdvio.backend.estimator import NOMINAL_FOCAL_PX
+from mdvio.backend.estimator import NOMINAL_FOCAL_PX, UNCERTAIN_START_SCALE, VioEstimator
 from mdvio.backend.gyro_rotation_factor import GyroRotation, gyro_rotation_error
 from mdvio.backend.init_alignment import held_samples, preintegrate, solve_scale_gravity_velocity
 from mdvio.backend.init_structure import up_to_scale_structure
@@ -121,8 +121,6 @@ def test_a_window_that_leaves_the_scale_uncertain_waits(seed):
 def test_a_start_on_an_uncertain_scale_is_said(seed, uncertain, caplog):
     # Seed 15's first window gives 0.29 of the scale (above): the run says so at its start, and the report keeps
     # the sigma; seed 3's is right and says nothing.
-    from mdvio.backend.estimator import UNCERTAIN_START_SCALE, VioEstimator
-
     _, sim, frames = _walk(seed)
     est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE, config=SYNTHETIC_CONFIG)
     est.add_imu(sim.imu)
