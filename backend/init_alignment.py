@@ -110,9 +110,8 @@ def solve_scale_gravity_velocity(
     """
     total = from_first(deltas)
 
-    def solve(g_fixed: np.ndarray | None, basis: np.ndarray | None) -> tuple[np.ndarray, float]:
-        """The least-squares unknowns `(v_0, g or its tangent step, s)`, and the scale's variance from the
-        residuals."""
+    def solve(g_fixed: np.ndarray | None, basis: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The least-squares unknowns `(v_0, g or its tangent step, s)`, and the system `A`, `b` they solve."""
         ng = 3 if g_fixed is None else 2
         A = np.zeros((3 * len(total), 3 + ng + 1))
         b = np.zeros(3 * len(total))
@@ -127,22 +126,22 @@ def solve_scale_gravity_velocity(
                 assert basis is not None, "a fixed gravity comes with its tangent basis"
                 A[r : r + 3, 3:5] = G @ basis
                 b[r : r + 3] -= G @ g_fixed
-        x = np.linalg.lstsq(A, b, rcond=None)[0]
-        residual = A @ x - b
-        noise_var = float(residual @ residual) / max(len(b) - A.shape[1], 1)
-        return x, noise_var * float(np.linalg.pinv(A.T @ A)[-1, -1])
+        return np.linalg.lstsq(A, b, rcond=None)[0], A, b
 
-    x, _ = solve(None, None)
+    x = solve(None, None)[0]
     g = x[3:6]
     for _ in range(4):
         g = g / np.linalg.norm(g) * gravity
         basis = _tangent_basis(g)
-        x, scale_var = solve(g, basis)
+        x, A, b = solve(g, basis)
         g = g + basis @ x[3:5]
     g = g / np.linalg.norm(g) * gravity
     v0 = x[:3]
     v = [v0] + [v0 + d.dt * g + R[0] @ d.dv for d in total]
     scale = float(x[-1])
+    # the final solve's scale variance: its residuals' variance times the scale's entry of (A^T A)^-1
+    residual = A @ x - b
+    scale_var = float(residual @ residual) / max(len(b) - A.shape[1], 1) * float(np.linalg.pinv(A.T @ A)[-1, -1])
     return Alignment(scale, g, np.stack(v), float(np.sqrt(scale_var)) / max(abs(scale), 1e-12))
 
 
