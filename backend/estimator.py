@@ -16,6 +16,7 @@ end. Having heard those later tracks, they are the more accurate ones; `bench/be
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections import deque
@@ -97,9 +98,12 @@ class VioEstimator:
         self.focal_px = float(focal_px)
         self.gravity = imu_noise.gravity
         imu_cfg = self.cfg.imu
-        self.params = preintegration_params(imu_noise, imu_cfg.imu_noise_scale, imu_cfg.integration_sigma)
-        # Modelled white noise of one sample (continuous density * sqrt(rate)): both stillness tests use it.
         scaled = imu_noise.scaled(imu_cfg.imu_noise_scale)
+        gyro = scaled.gyro_noise_density * imu_cfg.gyro_noise_scale
+        self.params = preintegration_params(
+            dataclasses.replace(scaled, gyro_noise_density=gyro), integration_sigma=imu_cfg.integration_sigma
+        )
+        # Modelled white noise of one sample (continuous density * sqrt(rate)): both stillness tests use it.
         self.imu_sigmas = (
             scaled.gyro_noise_density * np.sqrt(imu_noise.rate_hz),
             scaled.accel_noise_density * np.sqrt(imu_noise.rate_hz),

@@ -28,8 +28,10 @@ def _turn_in_place(
     blank_after_s: float | None = None,
     zero_rotation_sigma_rad: float = 0.0,
     stops: tuple[tuple[float, float], ...] = (),
+    imu_model: dict | None = None,
 ):
-    """The estimator after a rotation-only run (static start 1.5 s) and its rotation RMSE (deg)."""
+    """The estimator after a rotation-only run (static start 1.5 s) and its rotation RMSE (deg); `imu_model`:
+    overrides of the IMU noise model (`backend.imu`)."""
     traj = make_rotation_trajectory("rotation", duration_s, seed, EUROC_T_B_C0[:3, 3], static_start_s=1.5, stops=stops)
     imu = simulate_imu(traj, EUROC_IMU_NOISE, seed=seed)
     points = make_world("static", seed=seed).sample_static_points(20000, seed=seed)
@@ -40,6 +42,7 @@ def _turn_in_place(
         SYNTHETIC_CONFIG,
         vision={"rotation_only_tracks": rotation_only_tracks},
         stillness={"zero_rotation_sigma_rad": zero_rotation_sigma_rad},
+        imu=imu_model or {},
     )
     est = VioEstimator(EUROC_T_B_C0, NOMINAL_FOCAL_PX, EUROC_IMU_NOISE, config)
     est.add_imu(imu.imu)
@@ -60,6 +63,16 @@ def test_a_camera_turning_in_place_keeps_its_visual_factors_and_never_resets():
     assert rep_on.no_parallax_s > 15.0 and rep_off.no_parallax_s == 0.0
     assert on.book.n_landmarks > 50  # tracks at infinity outlive the window as far landmarks
     assert rmse_on < 0.1 < rmse_off
+
+
+@pytest.mark.slow
+def test_a_datasheet_gyro_keeps_vision_noise_out_of_a_turning_camera():
+    # the IMU model inflates the datasheet 5x for vibration; `gyro_noise_scale: 0.2` gives the gyro its own back
+    for seed in (1, 2):
+        _, rmse_inflated = _turn_in_place(20.0, seed, True, imu_model={"imu_noise_scale": 5.0})
+        datasheet = {"imu_noise_scale": 5.0, "gyro_noise_scale": 0.2}
+        _, rmse_datasheet = _turn_in_place(20.0, seed, True, imu_model=datasheet)
+        assert rmse_datasheet < 0.85 * rmse_inflated, seed
 
 
 def test_zero_rotation_factors_teach_a_still_start_the_gyro_bias():
