@@ -58,6 +58,7 @@ def run_one(sequence: Path, out: Path, config: PipelineConfig) -> dict:
         "smoothed_ate_se3_m": round(smoothed["se3"]["ate_rmse_m"], 4),
         "desc_rejected": report["frontend"].get("desc_rejected"),
         "resets": report["backend"]["resets"],
+        "status": report["status"],
         "realtime_factor": report["realtime_factor"],
     }
 
