@@ -17,10 +17,10 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from mdvio.datasets.synthetic.hard_motion import ROTATION_STYLES
 from mdvio.datasets.synthetic.warped_rotation import (
-    R_S_V_at,
     RotationWarp,
     SourceRig,
     generate_warped_rotation,
@@ -28,6 +28,7 @@ from mdvio.datasets.synthetic.warped_rotation import (
     read_source,
     rotation_trajectory,
     source_motion,
+    source_views,
     virtual_camera,
 )
 from mdvio.errors import MdvioError
@@ -40,7 +41,7 @@ def outside_shares(rig: SourceRig, style: str, duration_s: float, seed: int) -> 
     traj = rotation_trajectory(rig, style, duration_s, seed, STATIC_START_S)
     warp = RotationWarp(virtual_camera(rig.camera), rig.camera)
     t_s = np.arange(int(np.floor(duration_s * rig.rate_hz + 1e-9)) + 1) / rig.rate_hz
-    return np.array([outside_share(*warp.maps(R), rig.camera) for R in R_S_V_at(rig, traj, t_s)])
+    return np.array([outside_share(*warp.maps(R), rig.camera) for R in source_views(rig, traj, t_s)[1]])
 
 
 def run_and_score(sequence: Path, run_dir: Path) -> None:
@@ -85,6 +86,8 @@ def main() -> int:
         return 2
     moved_m, turned_deg = source_motion(rig)
     print(f"source: cam0 centre within {moved_m * 1e3:.1f} mm, orientation within {turned_deg:.2f} deg of its mean")
+    own_turn_deg = np.degrees(Rotation.from_matrix(rig.R_Sj_S0).magnitude())
+    print(f"source: its images turn up to {own_turn_deg.max():.3f} deg from the first (taken out by the warp)")
     generate_warped_rotation(args.source, args.out, args.duration, args.seed, args.style, STATIC_START_S)
     shares = outside_shares(rig, args.style, args.duration, args.seed)
     print(

@@ -2,9 +2,13 @@
 
 For a camera that only rotates, the image it sees is the real one warped by the homography `K_v R_S_V K_v^-1`
 (virtual pixel -> ray -> source camera -> source distortion and projection), exactly and at any depth, since
-both cameras share one centre. The source recording (an EuRoC/ASL folder with ground truth) stands still and is
-taken as exactly still: its camera pose is the mean over the excerpt, and the real frames, played forwards and
-backwards (0, 1, ..., n-1, n-2, ...), keep their sensor noise and lighting. The motion is
+both cameras share one centre. The source recording (an EuRoC/ASL folder with ground truth) stands: its camera
+centre is the mean over the excerpt, and the real frames, played forwards and backwards (0, 1, ..., n-1, n-2,
+...), keep their sensor noise and lighting. A standing body still turns a little (the EuRoC excerpt's MAV rocks
+0.2 deg on its legs with its motors on), and that turn is in its images but not in the ground truth or the IMU made
+here: the warp takes it out, measured from the images themselves (`measure_source_rotations`; the motion-capture
+orientation does not match what the images show). Left in, it biased the gyro and cost the rotation 5x
+(docs/results.md, issue #40); the source centre's millimetres of motion remain, as parallax under 0.1 px. The motion is
 `hard_motion.make_rotation_trajectory` about the source camera's centre, the IMU `imu_sim.simulate_imu` with the
 source IMU's noise densities, the virtual body that of the trajectory (`T_B_C` is the source cam0's).
 
@@ -45,13 +49,18 @@ from mdvio.eval.trajectory_io import write_tum_exact
 ZOOM = 1.6
 AMPLITUDE = 0.2
 OUTSIDE = -1.0  # map value for a virtual pixel the source does not see: cv2.remap fills it black
+# the source's own turn: corners tracked from its first frame into each (forward-backward checked), the rotation fit
+# to their bearings with the worst trimmed (a mover in view); a frame with fewer trusted corners is an error
+MIN_SOURCE_CORNERS = 30
+TRACK_CHECK_PX = 0.5
 
 
 @dataclass
 class SourceRig:
     """What the real recording gives the virtual one: its cam0 (model, `T_B_C`, rate), IMU noise, the frames'
-    image paths, the first camera stamp, the ground-truth body poses over the frames `T_W_B_gt (N, 4, 4)` and
-    the standing body's mean pose (`R_W_B0`, cam0 centre `c_W`)."""
+    image paths, the first camera stamp, the ground-truth body poses over the frames `T_W_B_gt (N, 4, 4)`, the
+    standing body's mean pose (`R_W_B0`, cam0 centre `c_W`) and each frame's camera rotation from the first's,
+    measured from the images (`R_Sj_S0 (n_frames, 3, 3)`: first-frame directions in frame j's camera)."""
 
     camera: CameraModel
     T_B_C: np.ndarray
@@ -62,10 +71,12 @@ class SourceRig:
     T_W_B_gt: np.ndarray
     R_W_B0: np.ndarray
     c_W: np.ndarray
+    R_Sj_S0: np.ndarray
 
     @property
     def R_W_S(self) -> np.ndarray:
-        """The source camera's fixed orientation in the world."""
+        """The orientation in the world of the source camera at its first frame (the reference the warp turns
+        from; the body's mean orientation)."""
         return self.R_W_B0 @ self.T_B_C[:3, :3]
 
 
@@ -83,17 +94,57 @@ def read_source(source: Path) -> SourceRig:
     T_B_C = seq.cam0.T_B_C
     c_W = (T_W_B[:, :3, :3] @ T_B_C[:3, 3] + T_W_B[:, :3, 3]).mean(axis=0)
     R_W_B0 = Rotation.from_matrix(T_W_B[:, :3, :3]).mean().as_matrix()
+    paths = [str(f.path) for f in frames]
+    R_Sj_S0 = measure_source_rotations(paths, seq.cam0.camera)
     return SourceRig(
         seq.cam0.camera,
         T_B_C,
         seq.cam0.rate_hz,
         seq.imu_sensor.noise,
-        [str(f.path) for f in frames],
+        paths,
         int(frames[0].t_ns),
         T_W_B,
         R_W_B0,
         c_W,
+        R_Sj_S0,
     )
+
+
+def measure_source_rotations(image_paths: list[str], camera: CameraModel) -> np.ndarray:
+    """Each frame's camera rotation from the first's `(N, 3, 3)` (first-frame directions in frame j's camera), for
+    a camera that stands (its centre fixed): corners of the first frame tracked into each frame, the rotation that
+    best maps their bearings (Wahba's problem), refit without the corners beyond 3x the median misfit.
+    MdvioError for an image that does not decode or a frame with too few corners to trust."""
+    first = _load(image_paths[0])
+    corners = cv2.goodFeaturesToTrack(first, maxCorners=600, qualityLevel=0.01, minDistance=8)
+    if corners is None or len(corners) < MIN_SOURCE_CORNERS:
+        raise MdvioError(f"{image_paths[0]}: too few corners to measure how the source camera turns")
+    b0 = camera.unproject(corners.reshape(-1, 2))
+    rotations = [np.eye(3)]
+    for path in image_paths[1:]:
+        image = _load(path)
+        ahead, ok, _ = cv2.calcOpticalFlowPyrLK(first, image, corners, None, winSize=(21, 21), maxLevel=3)
+        back, ok_back, _ = cv2.calcOpticalFlowPyrLK(image, first, ahead, None, winSize=(21, 21), maxLevel=3)
+        good = (ok.ravel() == 1) & (ok_back.ravel() == 1)
+        good &= np.linalg.norm((back - corners).reshape(-1, 2), axis=1) < TRACK_CHECK_PX
+        bj = camera.unproject(ahead.reshape(-1, 2)[good])
+        keep = np.isfinite(bj).all(axis=1)
+        if keep.sum() < MIN_SOURCE_CORNERS:
+            raise MdvioError(f"{path}: {keep.sum()} corners tracked from the first frame; the source must stand")
+        b0_good = b0[good]
+        for _ in range(3):
+            R = Rotation.align_vectors(bj[keep], b0_good[keep])[0]
+            misfit = np.linalg.norm(bj - R.apply(b0_good), axis=1)
+            keep = misfit <= 3.0 * np.median(misfit[keep])
+        rotations.append(Rotation.align_vectors(bj[keep], b0_good[keep])[0].as_matrix())
+    return np.stack(rotations)
+
+
+def _load(path: str) -> np.ndarray:
+    image = load_gray(path)
+    if image is None:
+        raise MdvioError(f"{path}: the image does not decode")
+    return image
 
 
 def _groundtruth_over_frames(seq: EurocSequence, t_first_ns: int, t_last_ns: int) -> np.ndarray:
@@ -183,9 +234,17 @@ def outside_share(map_x: np.ndarray, map_y: np.ndarray, source: CameraModel) -> 
 
 
 def R_S_V_at(rig: SourceRig, traj: BodyTrajectory, t_s: np.ndarray) -> np.ndarray:
-    """The rotations from the virtual camera at times `t_s (N,)` to the fixed source camera `(N, 3, 3)`."""
+    """The rotations from the virtual camera at times `t_s (N,)` to the source camera at its first frame
+    `(N, 3, 3)`."""
     R_W_V = traj.sample(np.atleast_1d(t_s)).R_W_B @ rig.T_B_C[:3, :3]
     return np.einsum("ji,njk->nik", rig.R_W_S, R_W_V)
+
+
+def source_views(rig: SourceRig, traj: BodyTrajectory, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For virtual frames `k = 0, 1, ...` at times `t_s (N,)`: the source frame each shows (`pingpong`) `(N,)` and
+    the rotation from the virtual camera to that frame's camera `(N, 3, 3)`, the source's own turn included."""
+    frames = np.array([pingpong(k, len(rig.image_paths)) for k in range(len(t_s))], dtype=int)
+    return frames, rig.R_Sj_S0[frames] @ R_S_V_at(rig, traj, t_s)
 
 
 def pingpong(k: int, n: int) -> int:
@@ -240,14 +299,10 @@ def generate_warped_rotation(
     sensor = CameraSensor(warp.virtual, rig.T_B_C, rig.rate_hz, name="cam0")
     write_euroc_camera_yaml(cam_dir / "sensor.yaml", sensor, comment="mdvio rotation-only view of real cam0")
     write_camera_csv(cam_dir, t_ns)
-    R_S_V = R_S_V_at(rig, traj, t_s)
-    frames = tqdm(range(len(t_ns)), desc="warped rotation", unit="frame", disable=not progress)
-    for k in frames:
-        path = rig.image_paths[pingpong(k, len(rig.image_paths))]
-        image = load_gray(path)
-        if image is None:
-            raise MdvioError(f"{path}: the image does not decode")
-        map_x, map_y = warp.maps(R_S_V[k])
+    shown, R_Sj_V = source_views(rig, traj, t_s)
+    for k in tqdm(range(len(t_ns)), desc="warped rotation", unit="frame", disable=not progress):
+        image = _load(rig.image_paths[shown[k]])
+        map_x, map_y = warp.maps(R_Sj_V[k])
         warped = cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         write_png(cam_dir / "data" / f"{int(t_ns[k])}.png", warped)
     return Path(out_dir)

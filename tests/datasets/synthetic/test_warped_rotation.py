@@ -1,5 +1,6 @@
 """Rotation-only footage warped from the real EuRoC excerpt: the IMU agrees with the ground truth, the warp is the
-exact view of a camera turning about the source camera's centre, and the files are a mono EuRoC sequence."""
+exact view of a camera turning about the source camera's centre (the source's own little turn taken out, so the
+images turn as the ground truth does), and the files are a mono EuRoC sequence."""
 
 from __future__ import annotations
 
@@ -17,14 +18,16 @@ from scipy.spatial.transform import Rotation
 from mdvio.calib.euroc_yaml import read_euroc_camera_yaml
 from mdvio.datasets.euroc.groundtruth import read_tum_groundtruth
 from mdvio.datasets.euroc.reader import load_gray, open_euroc
+from mdvio.datasets.euroc.writer import write_png
 from mdvio.datasets.synthetic.warped_rotation import (
     ZOOM,
-    R_S_V_at,
     RotationWarp,
     generate_warped_rotation,
+    measure_source_rotations,
     pingpong,
     read_source,
     rotation_trajectory,
+    source_views,
     virtual_camera,
 )
 from tests.helpers import shared_path
@@ -90,14 +93,19 @@ def test_the_warp_is_exact_for_pure_rotation_at_any_depth(source: Path, footage:
     depths = np.array([0.5, 5.0, 500.0])
     p_V = (rays[None, :, :] * depths[:, None, None]).reshape(-1, 3)
     p_W = p_V @ T_W_V[:3, :3].T + T_W_V[:3, 3]
-    # through the virtual camera from the written pose, and through the source camera at its fixed pose
+    # through the virtual camera from the written pose, and through the source camera of the frame shown, at its
+    # centre and with its own turn from the first frame
+    j = pingpong(k, len(rig.image_paths))
+    R_W_Sj = rig.R_W_S @ rig.R_Sj_S0[j].T
     uv_virtual = virtual.project((p_W - T_W_V[:3, 3]) @ T_W_V[:3, :3])
-    uv_source = rig.camera.project((p_W - rig.c_W) @ rig.R_W_S)
+    uv_source = rig.camera.project((p_W - rig.c_W) @ R_W_Sj)
     np.testing.assert_allclose(uv_virtual, np.tile(uv_grid, (3, 1)), atol=1e-9)
     assert rig.camera.in_image(uv_source).all()
     traj = rotation_trajectory(rig, "rotation", DURATION_S, SEED, STATIC_START_S)
-    R_S_V = R_S_V_at(rig, traj, np.array([(seq.frames(0)[k].t_ns - rig.t0_ns) * 1e-9]))[0]
-    assert np.degrees(Rotation.from_matrix(R_S_V).magnitude()) > 1.0
+    t_s = np.array([(f.t_ns - rig.t0_ns) * 1e-9 for f in seq.frames(0)])
+    shown, R_Sj_V = source_views(rig, traj, t_s)
+    R_S_V = R_Sj_V[k]
+    assert shown[k] == j and np.degrees(Rotation.from_matrix(R_S_V).magnitude()) > 1.0
     warp = RotationWarp(virtual_camera(rig.camera), rig.camera)
     map_x, map_y = warp.maps(R_S_V)
     u, v = uv_grid[:, 0].astype(int), uv_grid[:, 1].astype(int)
@@ -105,9 +113,40 @@ def test_the_warp_is_exact_for_pure_rotation_at_any_depth(source: Path, footage:
     assert np.abs(mapped - uv_source).max() < 0.05
     assert np.abs(warp.to_source(uv_virtual, R_S_V) - uv_source).max() < 1e-6
     # and the written image is the source frame sampled through these maps
-    image = load_gray(rig.image_paths[pingpong(k, len(rig.image_paths))])
+    image = load_gray(rig.image_paths[j])
     expected = cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     np.testing.assert_array_equal(seq.frames(0)[k].load(), expected)
+
+
+def test_the_footage_turns_as_its_groundtruth_says(footage: Path) -> None:
+    # what a camera sees of the footage: its frames' rotation from the first, measured from the images alone
+    seq = open_euroc(footage)
+    frames = seq.frames(0)
+    measured = measure_source_rotations([str(f.path) for f in frames], seq.cam0.camera)
+    R_W_C = read_tum_groundtruth(footage / "groundtruth.txt", Counter()).T_W_B[:, :3, :3] @ seq.cam0.T_B_C[:3, :3]
+    truth = np.einsum("nji,jk->nik", R_W_C, R_W_C[0])  # first-frame directions in frame k's camera
+    errors = (Rotation.from_matrix(measured).inv() * Rotation.from_matrix(truth)).magnitude()
+    # the source turns ~0.1 deg over these frames by itself: left in the images, the errors would be as large
+    assert np.degrees(errors.max()) < 0.03, np.degrees(errors.max())
+
+
+def test_the_source_turn_is_measured_from_its_images(source: Path, tmp_path: Path) -> None:
+    rig = read_source(source)
+    camera = rig.camera
+    first = load_gray(rig.image_paths[0])
+    R_1_0 = Rotation.from_rotvec(np.radians([0.15, -0.25, 0.1])).as_matrix()
+    # the first frame as a camera turned by R_1_0 about its centre sees it: each pixel's ray back into frame 0
+    u, v = np.meshgrid(np.arange(camera.width, dtype=float), np.arange(camera.height, dtype=float))
+    rays_1 = camera.unproject(np.column_stack([u.ravel(), v.ravel()]))
+    uv_0 = camera.project(rays_1 @ R_1_0).astype(np.float32).reshape(camera.height, camera.width, 2)
+    turned = cv2.remap(first, uv_0[..., 0], uv_0[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    paths = [tmp_path / "0.png", tmp_path / "1.png"]
+    write_png(paths[0], first)
+    write_png(paths[1], turned)
+    measured = measure_source_rotations([str(p) for p in paths], camera)
+    np.testing.assert_allclose(measured[0], np.eye(3))
+    error = Rotation.from_matrix(measured[1].T @ R_1_0).magnitude()
+    assert np.degrees(error) < 0.005, np.degrees(error)
 
 
 def test_rays_the_source_does_not_see_are_outside(source: Path) -> None:
