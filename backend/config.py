@@ -87,8 +87,8 @@ class ImuConfig(Tunables):
     # motor vibration and unmodelled effects; tuned on the real eqvio file (`bench/bench_backend.py --quick`)
     imu_noise_scale: float = tunable(5.0, "factor on the datasheet noise densities", gt=0)
     # the gyro's white noise on top: 0.2 gives its datasheet density, which a datasheet gyro meets over a keyframe
-    # interval (vision measures that rotation less precisely): better on simulated turning and stopping, worse on
-    # turning real footage and hand-held (`bench/bench_hard_motion.py`, docs/results.md "The gyro's own noise")
+    # interval (vision measures that rotation less precisely): better on simulated and real turning footage and on
+    # stopping, worse on hover ATE and hand-held (`bench/bench_hard_motion.py`, docs/results.md "The gyro's own noise")
     gyro_noise_scale: float = tunable(1.0, "factor on imu_noise_scale for the gyro's white-noise density", gt=0)
     # it decorrelates p from v in the preintegrated covariance; much smaller, a datasheet-tight IMU's covariance
     # is too near singular for Cholesky (resets in `bench/bench_backend_seeds.py`)
