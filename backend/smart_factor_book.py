@@ -26,10 +26,10 @@ adjustment (`backend.init_structure`) use Huber.
 
 A camera that only turns has no parallax: no track triangulates, and the window would hold no visual factor at
 all. When at least `no_parallax_share` of the tracks fit a point at infinity (every observation within the outlier
-threshold of the track's mean world bearing, and a finite point fitting them not much better: `INFINITY_FIT_RATIO`),
-the window has no parallax (`no_parallax`): the tracks within that threshold and the ones short of
-`min_parallax_px` become smart factors with GTSAM's HANDLE_INFINITY degeneracy mode instead: a point at infinity,
-which constrains the cameras' rotations only. They are gated like the rest, against their mean world bearing
+threshold of the track's mean world bearing, and, to enter the state, a finite point fitting them not much better:
+`INFINITY_FIT_RATIO`), the window has no parallax (`no_parallax`): the tracks within that threshold and the ones
+short of `min_parallax_px` become smart factors with GTSAM's HANDLE_INFINITY degeneracy mode instead: a point at
+infinity, which constrains the cameras' rotations only. They are gated like the rest, against their mean world bearing
 instead of a DLT point, and leave the window as landmarks far out (`_far_landmarks`). The state switches on after
 half a second of such windows and off after half a second without. Only while the camera turns
 (`no_parallax_min_turn_deg` over the window) and the body is not known to stand still: a zero-velocity prior holds
@@ -70,7 +70,10 @@ NO_PARALLAX_MIN_PLANS = 5
 # a track fits a point at infinity when its observations do within the outlier threshold and a finite point does not
 # fit them much better: noise alone leaves the two fits about equal (a point has one more degree of freedom), a little
 # true parallax under tracks less noisy than it makes the infinity fit many times worse (a slow start from rest, the
-# slow test `test_tracks_leaving_the_window_keep_their_information`); the floor stands for the tracker's noise
+# slow test `test_tracks_leaving_the_window_keep_their_information`); the floor stands for the tracker's noise. It
+# guards the way into the no-parallax state, not the way out: once in it, the window's positions are dead reckoning,
+# and their made-up baseline (metres, on the 60 s real footage of `bench/make_rotation_footage.py`) lets a finite
+# point fit real images' tracks better and would turn the state off while the camera only turns (docs/results.md)
 INFINITY_FIT_RATIO = 2.0
 INFINITY_FIT_FLOOR_PX = 0.1
 
@@ -495,15 +498,17 @@ class SmartFactorBook:
         xy[mask] = [rec.obs[k] if cam == 0 else rec.obs_right[k] for rec, slots in rec_slots for k, cam in slots]
         return stack[index], xy, mask
 
-    def _fits_infinity(self, T_C_W: np.ndarray, xy: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    def _fits_infinity(
+        self, T_C_W: np.ndarray, xy: np.ndarray, mask: np.ndarray, finite_test: bool = True
+    ) -> np.ndarray:
         """Whether each track's masked observations fit one point at infinity (`INFINITY_FIT_RATIO`), for padded
         camera poses `T_C_W (T, K, 4, 4)` and normalised observations `xy (T, K, 2)`. Where under
-        `no_parallax_share` of them are within the threshold, that alone (the share the caller asks for is out of
-        reach): the finite fit is skipped."""
+        `no_parallax_share` of them are within the threshold, or without `finite_test`, that alone (the share the
+        caller asks for is out of reach): the finite fit is skipped."""
         R_W_C = np.swapaxes(T_C_W[..., :3, :3], -1, -2)
         inf_err = np.tan(direction_errors(R_W_C, xy, mask))
         fits = inf_err.max(axis=1) <= self.config.outlier_threshold_px / self.focal_px
-        if fits.mean() < self.config.no_parallax_share:  # most do not fit even so: the finite fit cannot change that
+        if not finite_test or fits.mean() < self.config.no_parallax_share:  # (most do not fit even so)
             return fits
         p_W, ok = triangulate_dlt(T_C_W, xy, mask)
         point_err, _ = reprojection_errors(T_C_W, xy, p_W)
@@ -546,7 +551,8 @@ class SmartFactorBook:
             and len(judged) >= NO_PARALLAX_MIN_TRACKS
             and _turn_deg(T_C_W) >= cfg.no_parallax_min_turn_deg
         ):
-            looks = self._fits_infinity(poses[judged], xy[judged], keep[judged]).mean() >= cfg.no_parallax_share
+            fits = self._fits_infinity(poses[judged], xy[judged], keep[judged], finite_test=not self._no_parallax_on)
+            looks = fits.mean() >= cfg.no_parallax_share
         # a trigger with memory: on after NO_PARALLAX_MIN_PLANS plans that look so, off after as many that do not
         step = 1 if looks else -1 if moving else -NO_PARALLAX_MIN_PLANS  # a still body: off at once
         self._no_parallax_plans = min(max(self._no_parallax_plans + step, 0), NO_PARALLAX_MIN_PLANS)

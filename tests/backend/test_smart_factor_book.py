@@ -136,6 +136,33 @@ def test_a_point_at_infinity_is_told_from_a_little_parallax():
         assert share > 0.9 if fits else share < 0.1
 
 
+def test_a_window_without_parallax_stays_so_while_its_positions_are_dead_reckoning():
+    # Turning in place, the window's positions are dead reckoning: metres of made-up baseline (the 60 s real footage
+    # of bench/make_rotation_footage.py). With the estimate's rotation a little off (0.05 deg a keyframe, within
+    # the outlier threshold), a finite point along that baseline fits the tracks better than infinity: the finite
+    # fit, asked, would turn the state off. It guards the way in only: a window in the state does not ask it.
+    book = SmartFactorBook(np.eye(4), NOMINAL_FOCAL_PX, VisionConfig())
+    rng = np.random.default_rng(3)
+    points = np.c_[rng.uniform(-2, 2, (40, 2)), rng.uniform(3, 6, 40)]
+    true, estimated = [], []
+    for k in range(6):
+        R = gtsam.Rot3.Ypr(0.0, np.radians(1.0 * k), np.radians(0.3 * k)).matrix()
+        R_est = gtsam.Rot3.Ypr(0.0, np.radians(1.05 * k), np.radians(0.3 * k)).matrix()
+        true.append(np.block([[R.T, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]))
+        T = np.block([[R_est.T, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])
+        T[:3, 3] = -R_est.T @ np.array([0.3 * k, 0.0, 0.0])  # 1.5 m over the window, the true camera centre fixed
+        estimated.append(T)
+    xy = _observed(np.stack(true), points, 0.3, seed=4)
+    mask = np.ones((40, 6), bool)
+    poses = np.broadcast_to(np.stack(estimated), (40, 6, 4, 4))
+    entering = book._fits_infinity(poses, xy, mask).mean()
+    staying = book._fits_infinity(poses, xy, mask, finite_test=False).mean()
+    assert entering < book.config.no_parallax_share <= staying
+    still = poses.copy()
+    still[..., :3, 3] = 0.0  # the same rotations, no baseline: infinity fits, asked or not
+    assert book._fits_infinity(still, xy, mask).mean() >= book.config.no_parallax_share
+
+
 def test_window_points_are_the_factors_triangulated_and_the_landmarks_estimated():
     book = _book_with_one_factor()
     values = _values(0.0)
