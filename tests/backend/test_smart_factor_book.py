@@ -114,20 +114,31 @@ def _observed(T_C_W: np.ndarray, points: np.ndarray, noise_px: float, seed: int)
     return xy + np.random.default_rng(seed).normal(0.0, noise_px / NOMINAL_FOCAL_PX, xy.shape)
 
 
+def _T_C_W(R_W_C: np.ndarray, c_W: np.ndarray | None = None) -> np.ndarray:
+    """The world-to-camera pose of a camera with orientation `R_W_C` and centre `c_W` (the origin by default)."""
+    T = np.eye(4)
+    T[:3, :3] = R_W_C.T
+    T[:3, 3] = 0.0 if c_W is None else -R_W_C.T @ c_W
+    return T
+
+
+def _scene(near_m: float, far_m: float) -> np.ndarray:
+    """40 points ahead of the cameras `(40, 3)`, seeded, at depths between `near_m` and `far_m`."""
+    rng = np.random.default_rng(3)
+    return np.c_[rng.uniform(-2, 2, (40, 2)), rng.uniform(near_m, far_m, 40)]
+
+
 def test_a_point_at_infinity_is_told_from_a_little_parallax():
     # The no-parallax state asks whether a track fits a point at infinity. A camera turning about its centre gives
     # tracks that do, noise and all; one setting off slowly from rest gives near-exact tracks a pixel or two of true
     # parallax, which is within the outlier threshold but a finite point fits many times better.
     book = SmartFactorBook(np.eye(4), NOMINAL_FOCAL_PX, VisionConfig())
-    rng = np.random.default_rng(3)
-    points = np.c_[rng.uniform(-2, 2, (40, 2)), rng.uniform(4, 8, 40)]
+    points = _scene(4.0, 8.0)
     turning, sliding = [], []
     for k in range(6):
         R = gtsam.Rot3.Ypr(np.radians(0.6 * k), np.radians(0.2 * k), 0.0).matrix()
-        turning.append(np.block([[R.T, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]))
-        T = turning[-1].copy()
-        T[:3, 3] = -R.T @ np.array([0.004 * k, 0.0, 0.0])  # 2 cm over the window: ~1-2 px at 4-8 m
-        sliding.append(T)
+        turning.append(_T_C_W(R))
+        sliding.append(_T_C_W(R, np.array([0.004 * k, 0.0, 0.0])))  # 2 cm over the window: ~1-2 px at 4-8 m
     mask = np.ones((40, 6), bool)
     for T_C_W, noise_px, fits in ((turning, 0.7, True), (sliding, 0.01, False)):
         T_C_W = np.stack(T_C_W)
@@ -142,16 +153,12 @@ def test_a_window_without_parallax_stays_so_while_its_positions_are_dead_reckoni
     # the outlier threshold), a finite point along that baseline fits the tracks better than infinity: the finite
     # fit, asked, would turn the state off. It guards the way in only: a window in the state does not ask it.
     book = SmartFactorBook(np.eye(4), NOMINAL_FOCAL_PX, VisionConfig())
-    rng = np.random.default_rng(3)
-    points = np.c_[rng.uniform(-2, 2, (40, 2)), rng.uniform(3, 6, 40)]
+    points = _scene(3.0, 6.0)
     true, estimated = [], []
     for k in range(6):
-        R = gtsam.Rot3.Ypr(0.0, np.radians(1.0 * k), np.radians(0.3 * k)).matrix()
+        true.append(_T_C_W(gtsam.Rot3.Ypr(0.0, np.radians(1.0 * k), np.radians(0.3 * k)).matrix()))
         R_est = gtsam.Rot3.Ypr(0.0, np.radians(1.05 * k), np.radians(0.3 * k)).matrix()
-        true.append(np.block([[R.T, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]))
-        T = np.block([[R_est.T, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])
-        T[:3, 3] = -R_est.T @ np.array([0.3 * k, 0.0, 0.0])  # 1.5 m over the window, the true camera centre fixed
-        estimated.append(T)
+        estimated.append(_T_C_W(R_est, np.array([0.3 * k, 0.0, 0.0])))  # 1.5 m over the window; truly still
     xy = _observed(np.stack(true), points, 0.3, seed=4)
     mask = np.ones((40, 6), bool)
     poses = np.broadcast_to(np.stack(estimated), (40, 6, 4, 4))
