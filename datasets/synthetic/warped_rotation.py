@@ -277,7 +277,7 @@ def generate_warped_rotation(
 
     Args:
         source: an EuRoC/ASL folder (holding `mav0/`) with cam0, imu0 and ground truth, of a standing body
-            (taken as exactly still: its mean pose).
+            (its camera centre the mean over the excerpt, its own turn measured from its images: `read_source`).
         out_dir: where `mav0/` and `groundtruth.txt` go.
         duration_s: length in seconds; frames at the source's camera rate.
         seed: seeds the motion and the IMU noise and biases.

@@ -22,6 +22,7 @@ from mdvio.datasets.euroc.writer import write_png
 from mdvio.datasets.synthetic.warped_rotation import (
     ZOOM,
     RotationWarp,
+    SourceRig,
     generate_warped_rotation,
     measure_source_rotations,
     pingpong,
@@ -40,6 +41,11 @@ STATIC_START_S = 1.0  # shorter than the default so that 3 s turn by a few degre
 @pytest.fixture(scope="module")
 def source() -> Path:
     return shared_path("euroc_v101_micro")
+
+
+@pytest.fixture(scope="module")
+def rig(source: Path) -> SourceRig:
+    return read_source(source)  # it tracks the source's frames to measure its turn: once for the module
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +86,7 @@ def test_imu_integrated_back_reproduces_the_groundtruth_rotation(footage: Path) 
     assert np.degrees(worst) < 0.05
 
 
-def test_the_warp_is_exact_for_pure_rotation_at_any_depth(source: Path, footage: Path) -> None:
-    rig = read_source(source)
+def test_the_warp_is_exact_for_pure_rotation_at_any_depth(rig: SourceRig, footage: Path) -> None:
     seq = open_euroc(footage)
     k = len(seq.frames(0)) - 1  # the most turned frame
     T_W_V = read_tum_groundtruth(footage / "groundtruth.txt", Counter()).T_W_B[k] @ seq.cam0.T_B_C
@@ -130,8 +135,7 @@ def test_the_footage_turns_as_its_groundtruth_says(footage: Path) -> None:
     assert np.degrees(errors.max()) < 0.03, np.degrees(errors.max())
 
 
-def test_the_source_turn_is_measured_from_its_images(source: Path, tmp_path: Path) -> None:
-    rig = read_source(source)
+def test_the_source_turn_is_measured_from_its_images(rig: SourceRig, tmp_path: Path) -> None:
     camera = rig.camera
     first = load_gray(rig.image_paths[0])
     R_1_0 = Rotation.from_rotvec(np.radians([0.15, -0.25, 0.1])).as_matrix()
@@ -149,8 +153,7 @@ def test_the_source_turn_is_measured_from_its_images(source: Path, tmp_path: Pat
     assert np.degrees(error) < 0.005, np.degrees(error)
 
 
-def test_rays_the_source_does_not_see_are_outside(source: Path) -> None:
-    rig = read_source(source)
+def test_rays_the_source_does_not_see_are_outside(rig: SourceRig) -> None:
     warp = RotationWarp(virtual_camera(rig.camera), rig.camera)
     map_x, map_y = warp.maps(Rotation.from_euler("y", 180, degrees=True).as_matrix())
     assert (map_x == -1).all() and (map_y == -1).all()
