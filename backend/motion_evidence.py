@@ -15,7 +15,10 @@ A mover that slides along its epipolar lines fits two views at some wrong depth,
 camera's speed or the mover's changes; a mover in front of a camera that only turns never fits the point at
 infinity. A mover going the camera's way at a steady pace fits a static point farther away, seen with little
 parallax: a track's fit counts for it only when its rays spread over `trust_min_parallax_px` (a misfit always
-counts against it). `bench/bench_motion_belief.py` scores the test on the synthetic streets' motion truth.
+counts against it), or when the camera stayed within `trust_still_baseline_m` over the test (standing or only
+turning): a mover fits a static point only by going the camera's way at a share of its speed, so a camera that
+stays put leaves no mover a fit. `bench/bench_motion_belief.py` scores the test on the synthetic streets' motion
+truth.
 """
 
 from __future__ import annotations
@@ -111,5 +114,10 @@ class TrackMotionTest:
             mask[i, : len(ks)] = True
         llr = static_log_likelihood_ratio(poses, xy, mask, self.focal_px, cfg)
         parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, mask) * self.focal_px
-        llr = np.where(parallax_px >= cfg.trust_min_parallax_px, llr, np.minimum(llr, 0.0))
+        # a camera that stays put (or only turns): no mover fits (module docstring)
+        centres = -np.einsum("tkji,tkj->tki", poses[..., :3, :3], poses[..., :3, 3])
+        baseline_m = np.where(mask, np.linalg.norm(centres - centres[:, :1], axis=-1), 0.0).max(axis=1)
+        still = (baseline_m <= cfg.trust_still_baseline_m) & (cfg.trust_still_baseline_m > 0)
+        trusted = (parallax_px >= cfg.trust_min_parallax_px) | still
+        llr = np.where(trusted, llr, np.minimum(llr, 0.0))
         return np.array([tid for tid, _ in rows], np.int64), llr

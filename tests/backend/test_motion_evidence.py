@@ -109,3 +109,24 @@ def test_track_motion_test_scores_tracks_with_enough_keyframes_at_the_given_pose
     test.drop_before(K - 2)
     assert test.score(T_W_B, np.array([1, 2]))[0].size == 0  # two keyframes left: too few to test
     assert sorted(test.history(1)) == [K - 2, K - 1]
+
+
+@pytest.mark.parametrize("turn_rad", [0.0, 0.2])
+def test_a_camera_that_stays_put_trusts_fits_without_parallax(turn_rad: float) -> None:
+    """Standing (or only turning), no mover fits a static point, so a fit earns trust with no parallax at all;
+    the same fit from a camera that walks a little more than the bound earns nothing."""
+    rng = np.random.default_rng(5)
+    t = np.arange(K)[:, None] * 0.1
+    cases = {"standing": np.zeros((K, 3)), "walking": np.hstack([0 * t, 0 * t, 0.1 * t / t[-1]])}
+    llr = {}
+    for name, centres in cases.items():
+        T_C_W = _poses(centres, np.linspace(0, turn_rad, K))
+        T_W_B = {k: np.linalg.inv(T) for k, T in enumerate(T_C_W)}
+        point = _observe(T_C_W, np.tile([0.5, 0.2, 30.0], (K, 1)), rng, 0.3)
+        walker = _observe(T_C_W, np.array([-1.0, 0.2, 7.0]) + t * np.array([1.0, 0, 0]), rng, 0.3)
+        test = TrackMotionTest(np.eye(4), FOCAL, MotionConfig(trust_still_baseline_m=0.05))
+        for k in range(K):
+            test.add(k, np.array([1, 2]), np.stack([point[k], walker[k]]))
+        llr[name] = test.score(T_W_B, np.array([1, 2]))[1]
+    assert llr["standing"][0] > 0 > llr["standing"][1]
+    assert llr["walking"][0] == 0.0 and llr["walking"][1] < 0

@@ -102,6 +102,16 @@ def test_belief_draws_which_tracks_the_estimator_used(synthetic_dynamic_3s, tmp_
     assert "believed static" in capsys.readouterr().out
 
 
+def test_belief_on_the_real_standing_mav_believes_nearly_every_track_static(tmp_path, capsys):
+    """Nothing moves in the real EuRoC excerpt, and the camera stands: MD-Net's doubtful tracks earn their place
+    without parallax (a standing camera leaves no mover a static fit)."""
+    out = tmp_path / "belief"
+    assert main(["classify", "--sequence", str(shared_path("euroc_v101_micro")), "--belief", "--out", str(out)]) == 0
+    summary = json.loads((out / "belief_summary.json").read_text())
+    assert summary["tracks_static_at_end"] >= 0.97
+    assert json.loads((out / "run" / "report.json").read_text())["status"] == "ok"
+
+
 def test_belief_reads_a_bag_like_a_folder(synthetic_dynamic_3s, tmp_path, capsys):
     # the street as a ROS 1 bag, its calibration as Kalibr files beside it (what a bag user has)
     assert main(["calib", "--from", "euroc", str(synthetic_dynamic_3s), "--to", "kalibr", str(tmp_path)]) == 0
