@@ -16,9 +16,10 @@ camera's speed or the mover's changes; a mover in front of a camera that only tu
 infinity. A mover going the camera's way at a steady pace fits a static point farther away, seen with little
 parallax: a track's fit counts for it only when its rays spread over `trust_min_parallax_px` (a misfit always
 counts against it), or when the camera stayed within `trust_still_baseline_m` over the test (standing or only
-turning): a mover fits a static point only by going the camera's way at a share of its speed, so a camera that
-stays put leaves no mover a fit. `bench/bench_motion_belief.py` scores the test on the synthetic streets' motion
-truth.
+turning): a mover fits a static point only by going along the camera's path, so a standing camera leaves none a
+fit. One creeping within the bound leaves a mover going against it, which fits a point a few decimetres away with
+its rays spread: the parallax rule's hole too (`docs/experiments/motion_belief.md`). `bench/bench_motion_belief.py`
+scores the test on the synthetic streets' motion truth.
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ class TrackMotionTest:
             mask[i, : len(ks)] = True
         llr = static_log_likelihood_ratio(poses, xy, mask, self.focal_px, cfg)
         parallax_px = parallax_rad(np.swapaxes(poses[..., :3, :3], -1, -2), xy, mask) * self.focal_px
-        # a camera that stays put (or only turns): no mover fits (module docstring)
+        # a camera that stays put (or only turns) leaves movers no static fit (module docstring)
         centres = -np.einsum("tkji,tkj->tki", poses[..., :3, :3], poses[..., :3, 3])
         baseline_m = np.where(mask, np.linalg.norm(centres - centres[:, :1], axis=-1), 0.0).max(axis=1)
         still = (baseline_m <= cfg.trust_still_baseline_m) & (cfg.trust_still_baseline_m > 0)

@@ -102,7 +102,7 @@ def test_belief_draws_which_tracks_the_estimator_used(synthetic_dynamic_3s, tmp_
     assert "believed static" in capsys.readouterr().out
 
 
-def test_belief_on_the_real_standing_mav_believes_nearly_every_track_static(tmp_path, capsys):
+def test_belief_on_the_real_standing_mav_believes_nearly_every_track_static(tmp_path):
     """Nothing moves in the real EuRoC excerpt, and the camera stands: MD-Net's doubtful tracks earn their place
     without parallax (a standing camera leaves no mover a static fit)."""
     out = tmp_path / "belief"
