@@ -502,9 +502,9 @@ class SmartFactorBook:
         self, T_C_W: np.ndarray, xy: np.ndarray, mask: np.ndarray, finite_test: bool = True
     ) -> np.ndarray:
         """Whether each track's masked observations fit one point at infinity (`INFINITY_FIT_RATIO`), for padded
-        camera poses `T_C_W (T, K, 4, 4)` and normalised observations `xy (T, K, 2)`. Where under
-        `no_parallax_share` of them are within the threshold, or without `finite_test`, that alone (the share the
-        caller asks for is out of reach): the finite fit is skipped."""
+        camera poses `T_C_W (T, K, 4, 4)` and normalised observations `xy (T, K, 2)`. Without `finite_test`, or
+        where under `no_parallax_share` of them are within the threshold (the share the caller asks for is then out
+        of reach), the threshold alone decides: the finite fit is skipped."""
         R_W_C = np.swapaxes(T_C_W[..., :3, :3], -1, -2)
         inf_err = np.tan(direction_errors(R_W_C, xy, mask))
         fits = inf_err.max(axis=1) <= self.config.outlier_threshold_px / self.focal_px
