@@ -117,6 +117,14 @@ class PriorConfig(Tunables):
         0.05, "weak prior on the oldest pose kept (conditioning): rotation", unit="rad", gt=0
     )
     oldest_pose_pos_sigma_m: float = tunable(0.1, "... and position", unit="m", gt=0)
+    # a still body's window otherwise slides against the poses it gave out, most as the body moves off
+    # (docs/results.md, "Hard motion"; `python bench/bench_hard_motion.py --cases stops hover`)
+    oldest_still_pos_sigma_m: float = tunable(
+        0.005,
+        "... and position, while that keyframe stands still after the body moved (a stop); 0: as when moving",
+        unit="m",
+        ge=0,
+    )
 
 
 @dataclass

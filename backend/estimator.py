@@ -462,7 +462,8 @@ class VioEstimator:
         remove = _apply_edits([landmarks, seen], graph, values, stamps)
         plan = self.book.plan(poses, moving=not still)
         remove += plan.remove_indices
-        prior_added = self.priors.add_oldest_pose(graph, k_oldest, self.estimate, remove)
+        still_oldest = k_oldest in self.stillness.still_after_motion
+        prior_added = self.priors.add_oldest_pose(graph, k_oldest, self.estimate, remove, still_oldest)
         n_fixed = graph.size()
         for i in range(plan.graph.size()):
             graph.add(plan.graph.at(i))

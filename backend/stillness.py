@@ -32,6 +32,10 @@ class StillnessDetector:
         self.gyro_sigma, self.accel_sigma = gyro_sigma, accel_sigma
         self.recent_kf_obs: list[FrameObservations] = []  # keyframes of the last zero_velocity_baseline_s
         self.zero_velocity_times_s: list[float] = []  # sequence time of each zero-velocity prior, s
+        # still keyframes after the body moved since the last start (a start's own stillness is its first pose
+        # prior's): the window's oldest-pose prior holds those tighter (`PriorConfig.oldest_still_pos_sigma_m`)
+        self.still_after_motion: set[int] = set()
+        self.moved = False
 
     @property
     def n_zero_velocity(self) -> int:
@@ -41,6 +45,7 @@ class StillnessDetector:
     def restart(self, keyframes: list[FrameObservations]) -> None:
         """The smoother (re)started at these keyframes: the baseline begins with them."""
         self.recent_kf_obs = list(keyframes)
+        self.moved = False
 
     def add_zero_velocity(
         self,
@@ -70,7 +75,10 @@ class StillnessDetector:
                 noise = gtsam.noiseModel.Diagonal.Sigmas(sigmas)
                 graph.add(gtsam.BetweenFactorPose3(X(k - 1), X(k), gtsam.Pose3(), noise))
             self.zero_velocity_times_s.append(t_s)
+            if self.moved:
+                self.still_after_motion.add(k)
             return True
+        self.moved = True
         return False
 
     def _imu_still(self, imu: ImuBatch, t_ns: int) -> bool:

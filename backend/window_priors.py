@@ -1,5 +1,6 @@
 """Priors the estimator puts on the sliding window: on the first keyframe of a start, on the keyframe a reset
-restarts from, and one weak pose prior kept on whichever keyframe is currently the oldest in the window."""
+restarts from, and one weak pose prior kept on whichever keyframe is currently the oldest in the window (tight in
+position while that keyframe stands still mid-run)."""
 
 from __future__ import annotations
 
@@ -76,9 +77,19 @@ class WindowPriors:
         graph.add(gtsam.PriorFactorConstantBias(B(k), bias, self._bias_noise()))
 
     def add_oldest_pose(
-        self, graph: gtsam.NonlinearFactorGraph, k_oldest: int, estimate: gtsam.Values, remove: list[int]
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        k_oldest: int,
+        estimate: gtsam.Values,
+        remove: list[int],
+        still: bool = False,
     ) -> bool:
         """Keep one weak prior on the oldest pose in the window, at its current estimate (conditioning).
+
+        `still`: that keyframe stands still (mid-run): its position prior is `oldest_still_pos_sigma_m`. The
+        window's absolute position is held by the marginal alone, which is broad, so without it the window of a
+        still body slides against the poses it already gave out, most when the body moves off again
+        (`python bench/bench_hard_motion.py --cases stops`).
 
         Appends the previous one's factor index to `remove`; True when a prior was added as `graph`'s last factor,
         whose smoother index goes to `oldest_added` once the update has run."""
@@ -89,7 +100,10 @@ class WindowPriors:
         if self.oldest_prior is not None:
             remove.append(self.oldest_prior[1])
         cfg = self.cfg
-        noise = _sigmas(cfg.oldest_pose_rot_sigma_rad, cfg.oldest_pose_pos_sigma_m)
+        pos_sigma = cfg.oldest_pose_pos_sigma_m
+        if still and cfg.oldest_still_pos_sigma_m > 0:
+            pos_sigma = cfg.oldest_still_pos_sigma_m
+        noise = _sigmas(cfg.oldest_pose_rot_sigma_rad, pos_sigma)
         graph.add(gtsam.PriorFactorPose3(X(k_oldest), estimate.atPose3(X(k_oldest)), noise))
         return True
 

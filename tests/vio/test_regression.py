@@ -7,10 +7,13 @@ trips them; docs/results.md lists what they give.
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mdvio.datasets.euroc.reader import open_euroc
+from mdvio.datasets.synthetic.motion import STATIC_START_RAMP_S
 from mdvio.datasets.synthetic.sequence import SynthConfig, generate_sequence
+from mdvio.eval.trajectory_io import read_trajectory
 from mdvio.vio.config import PipelineConfig
 from mdvio.vio.pipeline.frame_loop import run_sequence
 from mdvio.vio.report.run_report import RunReport, Score
@@ -66,3 +69,23 @@ def test_loop_final_drift(tmp_path):
     assert score.se3.path_length_m > 140
     # far above the 1 % target, for 20 s at 10 Hz; bench/bench_pipeline.py --preset loop --duration 90 measures it
     assert drift_percent < 4.0
+
+
+def test_a_car_at_a_light_stays_put(tmp_path):
+    # A car stops for 7 s with traffic in view. When it drives off, the window slides against the poses it already
+    # gave out (its absolute position is held by the marginal alone) unless the still oldest keyframe is held
+    # (`backend.priors.oldest_still_pos_sigma_m`; at 0 this drifts twice the bound).
+    start, still = 4.0, 7.0
+    synth = SynthConfig(
+        "dynamic", seed=1, duration_s=16.0, static_start_s=1.0, motion="car", stops=((start, still),),
+        cityscapes_every=0,
+    )  # fmt: skip
+    report, _ = _run(tmp_path, synth, "oracle")
+    assert report.status == "ok" and report.backend.resets == 0
+    smoothed = read_trajectory(tmp_path / "run_oracle_True" / "trajectory_smoothed.txt", "tum")
+    t0 = open_euroc(tmp_path / "seq").groundtruth.t_ns[0] * 1e-9
+    a = t0 + start + STATIC_START_RAMP_S
+    inside = (smoothed.t_s >= a) & (smoothed.t_s <= a + still)
+    drift_m = np.linalg.norm(smoothed.p[inside] - smoothed.p[inside][0], axis=1).max()
+    # about twice what this seed gives; `python bench/bench_hard_motion.py --cases stops` runs 60 s streets
+    assert drift_m < 0.005
