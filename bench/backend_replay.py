@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import inspect
 import pickle
 import sys
 from pathlib import Path
@@ -29,6 +30,7 @@ from mdvio.eval.trajectory_io import TumWriter
 from mdvio.types import StateEstimate
 from mdvio.vio import cli
 from mdvio.vio.pipeline import backend_worker
+from mdvio.vio.studies.backend_scenario import run_frames
 
 
 def record(sequence: str, out: Path, vio_args: list[str]) -> int:
@@ -36,12 +38,13 @@ def record(sequence: str, out: Path, vio_args: list[str]) -> int:
     rec: dict = {"obs": []}
     init, submit = backend_worker.BackendWorker.__init__, backend_worker.BackendWorker.submit
 
-    def capturing_init(self, T_B_C, focal_px, noise, config, imu, *args, **kwargs) -> None:
-        names = ("separate_process", "T_B_C1", "motion_evidence", "window_points")
-        given = dict(zip(names, args, strict=False)) | kwargs
-        rec["args"] = (T_B_C, focal_px, noise, config, given.get("T_B_C1"), given.get("motion_evidence", False))
-        rec["imu"] = imu
-        init(self, T_B_C, focal_px, noise, config, imu, *args, **kwargs)
+    def capturing_init(self, *args, **kwargs) -> None:
+        given = inspect.signature(init).bind(self, *args, **kwargs)
+        given.apply_defaults()
+        a = given.arguments
+        rec["args"] = (a["T_B_C"], a["focal_px"], a["noise"], a["config"], a["T_B_C1"], a["motion_evidence"])
+        rec["imu"] = a["imu"]
+        init(self, *args, **kwargs)
 
     def capturing_submit(self, obs) -> None:
         rec["obs"].append(copy.deepcopy(obs))  # the online calibration edits held frames before submitting them
@@ -73,11 +76,7 @@ def replay(recording: Path, out: Path, overrides: list[str]) -> int:
     T_B_C, focal_px, noise, config, T_B_C1, motion_evidence = rec["args"]
     est = VioEstimator(T_B_C, focal_px, noise, with_overrides(config, overrides), T_B_C1, motion_evidence)
     est.add_imu(rec["imu"])
-    causal, smoothed = [], []
-    for obs in rec["obs"]:
-        causal += est.add_frame(obs)
-        smoothed += est.pop_smoothed()
-    smoothed += est.finish()
+    causal, smoothed = run_frames(est, rec["obs"])
     out.mkdir(parents=True, exist_ok=True)
     _write(out / "trajectory.txt", causal)
     _write(out / "trajectory_smoothed.txt", smoothed)
