@@ -268,7 +268,10 @@ class MotionConfig(Tunables):
         25.0, "a test counts towards static only if the track's rays spread over this many px", unit="px"
     )
     trust_still_baseline_m: float = tunable(
-        0.05, "... or if the camera moved less than this over the track's test (standing, turning; 0: off)", unit="m"
+        0.05,
+        "... or if the camera moved less than this over the track's test (standing, turning; 0: off)",
+        unit="m",
+        ge=0,
     )
     evidence_decay: float = tunable(
         0.9, "per keyframe, old evidence keeps this share: a parked car that drives off is evicted", gt=0, le=1
